@@ -1,0 +1,63 @@
+#!/usr/bin/env bash
+# Creates .venv (Python 3.11) when missing, installs the pinned requirements and our packages, and
+# builds the c4il_msgs messages into the venv. Each step is skipped when its inputs are unchanged,
+# so a second run takes a second or two.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+ROOT=$PWD
+VENV=$ROOT/.venv
+PY=${PYTHON:-python3.11}
+
+say() { printf '[setup] %s\n' "$*"; }
+digest() { cat "$@" | sha256sum | cut -d' ' -f1; }
+
+if [ ! -x "$VENV/bin/python" ]; then
+  command -v "$PY" >/dev/null || { echo "setup: $PY not found; the ROS 2 wheels need Python 3.11 (set PYTHON=...)" >&2; exit 1; }
+  "$PY" -c 'import sys; sys.exit(sys.version_info[:2] != (3, 11))' || {
+    echo "setup: $PY is $("$PY" --version 2>&1); the ROS 2 wheels need Python 3.11 (set PYTHON=...)" >&2; exit 1; }
+  say "creating $VENV"
+  "$PY" -m venv "$VENV"
+fi
+
+PACKAGES="c4il_sim c4il_matcher c4il_learner"
+deps_inputs="requirements.txt"
+for p in $PACKAGES; do deps_inputs="$deps_inputs src/$p/setup.py src/$p/setup.cfg src/$p/package.xml"; done
+deps_stamp=$(digest $deps_inputs)
+if [ "$(cat "$VENV/.c4il-deps" 2>/dev/null)" != "$deps_stamp" ]; then
+  say "installing pinned requirements (first time: about a minute)"
+  "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check -r requirements.txt
+  say "installing c4il_sim, c4il_matcher, c4il_learner (editable)"
+  for p in $PACKAGES; do
+    "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation \
+      -e "src/$p" >"$VENV/.c4il-pip-$p.log" 2>&1 || { cat "$VENV/.c4il-pip-$p.log" >&2; exit 1; }
+  done
+  echo "$deps_stamp" > "$VENV/.c4il-deps"
+fi
+
+msgs_stamp=$(digest src/c4il_msgs/CMakeLists.txt src/c4il_msgs/package.xml src/c4il_msgs/msg/*.msg src/c4il_msgs/srv/*.srv)
+if [ "$(cat "$VENV/.c4il-msgs" 2>/dev/null)" != "$msgs_stamp" ]; then
+  say "building c4il_msgs into the venv (about 20 s)"
+  build=$VENV/build/c4il_msgs
+  rm -rf "$build" && mkdir -p "$build"
+  (
+    cd "$build"
+    export AMENT_PREFIX_PATH=$VENV CMAKE_PREFIX_PATH=$VENV PATH=$VENV/bin:$PATH
+    cmake "$ROOT/src/c4il_msgs" -DCMAKE_INSTALL_PREFIX="$VENV" -DPython3_EXECUTABLE="$VENV/bin/python" \
+      -DBUILD_TESTING=OFF >cmake.log 2>&1 || { tail -n 40 cmake.log >&2; exit 1; }
+    make -j"$(nproc)" install >make.log 2>&1 || { tail -n 40 make.log >&2; exit 1; }
+  )
+  echo "$msgs_stamp" > "$VENV/.c4il-msgs"
+fi
+
+# Make the venv a ROS 2 prefix as well: `ros2 run` finds a package in the ament index and runs
+# <prefix>/lib/<package>/<executable>. (pip puts console scripts in bin/ and skips data_files.)
+index=$VENV/share/ament_index/resource_index/packages
+mkdir -p "$index"
+for p in $PACKAGES; do
+  touch "$index/$p"
+  mkdir -p "$VENV/share/$p" "$VENV/lib/$p"
+  cp "src/$p/package.xml" "$VENV/share/$p/package.xml"
+  grep -o '"[a-z_0-9]* = ' "src/$p/setup.py" | tr -d '"= ' | while read -r exe; do
+    ln -sf "$VENV/bin/$exe" "$VENV/lib/$p/$exe"
+  done
+done

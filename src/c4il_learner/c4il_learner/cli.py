@@ -1,0 +1,71 @@
+"""The `c4il` command line: one entry point, a subcommand per job.
+
+Each subcommand lives in the package that owns it and is imported only when it runs, so that
+`c4il --help` stays fast. A subcommand module provides `configure(parser)` and `run(args) -> int`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+# name -> (module, one-line help)
+COMMANDS: dict[str, tuple[str, str]] = {
+    "match": ("c4il_matcher.cli_match", "match two robots' embodiment graphs and print the correspondence"),
+    "bench": ("c4il_matcher.bench", "benchmark the correspondence core (forward kinematics, matching, reward)"),
+    "record": ("c4il_sim.record", "record an expert policy's joint states to a rosbag2 bag"),
+    "train": ("c4il_learner.train_cli", "train PPO in one process (no ROS transport)"),
+    "demo": ("c4il_learner.demo", "run the whole node graph: the double pendulum learns from the single"),
+    "experiment": ("c4il_learner.experiment", "reproduce the thesis' experiment (three rewards, six seeds)"),
+}
+
+
+def _available() -> dict[str, tuple[str, str]]:
+    from importlib.util import find_spec
+
+    found = {}
+    for name, (module, text) in COMMANDS.items():
+        try:
+            if find_spec(module) is not None:
+                found[name] = (module, text)
+        except ModuleNotFoundError:
+            continue
+    return found
+
+
+def build_parser() -> tuple[argparse.ArgumentParser, dict[str, argparse.ArgumentParser]]:
+    parser = argparse.ArgumentParser(
+        prog="c4il",
+        description="C4IL: structured-graph correspondence for imitation learning across robot bodies.",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    parsers = {}
+    for name, (_module, text) in _available().items():
+        parsers[name] = sub.add_parser(name, help=text, description=text)
+    return parser, parsers
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser, parsers = build_parser()
+    # Configure only the chosen subcommand: importing every module would cost seconds.
+    chosen = next((a for a in argv if not a.startswith("-")), None)
+    if chosen in parsers:
+        module = importlib.import_module(COMMANDS[chosen][0])
+        module.configure(parsers[chosen])
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 2
+    module = importlib.import_module(COMMANDS[args.command][0])
+    try:
+        return int(module.run(args) or 0)
+    except KeyboardInterrupt:
+        print("c4il: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

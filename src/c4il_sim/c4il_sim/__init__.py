@@ -1,0 +1,1 @@
+"""MuJoCo simulator node, demonstration recorder and bag player of C4IL."""
