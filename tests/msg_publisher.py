@@ -1,0 +1,52 @@
+"""A separate process for the message round-trip test: publishes `sample(T)` of every c4il_msgs
+message on /c4il_msgs_test/<Type> (reliable, transient local) and serves Reset on
+/c4il_msgs_test/reset, answering `sample(Reset.Response, request.seed)`."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from msg_samples import sample  # noqa: E402
+
+import c4il_msgs.msg  # noqa: E402
+from c4il_msgs.srv import Reset  # noqa: E402
+
+MESSAGE_TYPES = ["StepResult", "Action", "CorrespondenceReward", "NodePair", "Correspondence"]
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def main() -> None:
+    rclpy.init()
+    node = rclpy.create_node("c4il_msgs_publisher")
+    publishers = []
+    for name in MESSAGE_TYPES:
+        msg_type = getattr(c4il_msgs.msg, name)
+        pub = node.create_publisher(msg_type, f"/c4il_msgs_test/{name}", LATCHED)
+        pub.publish(sample(msg_type))
+        publishers.append(pub)
+
+    def answer(request: Reset.Request, response: Reset.Response) -> Reset.Response:
+        filled = sample(Reset.Response, int(request.seed))
+        for field in response.get_fields_and_field_types():
+            setattr(response, field, getattr(filled, field))
+        return response
+
+    node.create_service(Reset, "/c4il_msgs_test/reset", answer)
+    print("ready", flush=True)
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,112 @@
+"""The workspace as a user meets it: a fresh clone sets itself up, and a colcon build gives
+`ros2 run`-compatible executables (the ament index lookup that `ros2 run` does)."""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+VENV = Path(sys.prefix)
+PYTHON_PACKAGES = ["c4il_sim", "c4il_matcher", "c4il_learner"]
+
+pytestmark = pytest.mark.slow
+
+
+def declared_executables() -> dict[str, list[str]]:
+    """The console scripts each ament_python package declares in its setup.py."""
+    found = {}
+    for package in PYTHON_PACKAGES:
+        text = (ROOT / "src" / package / "setup.py").read_text()
+        found[package] = re.findall(r'"([a-z_0-9]+) = [a-z_0-9.]+:main"', text)
+        assert found[package], f"{package}/setup.py declares no console script"
+    return found
+
+
+def sourced_env(prefix: Path) -> dict[str, str]:
+    """The environment after `. prefix/setup.sh`, as a user's shell would have it."""
+    out = subprocess.run(
+        ["sh", "-c", f'. "{prefix}/setup.sh" && env -0'], capture_output=True, check=True, timeout=60
+    )
+    return dict(item.split("=", 1) for item in out.stdout.decode().split("\0") if "=" in item)
+
+
+def test_colcon_build_installs_every_executable_where_ros2_run_finds_it(tmp_path: Path) -> None:
+    env = dict(os.environ)
+    env["PATH"] = f"{VENV / 'bin'}:{env['PATH']}"
+    env["AMENT_PREFIX_PATH"] = env["CMAKE_PREFIX_PATH"] = str(VENV)
+    build = subprocess.run(
+        [str(VENV / "bin" / "colcon"), "--log-base", str(tmp_path / "log"), "build",
+         "--base-paths", str(ROOT / "src"), "--build-base", str(tmp_path / "build"),
+         "--install-base", str(tmp_path / "install"), "--merge-install",
+         "--cmake-args", f"-DPython3_EXECUTABLE={VENV / 'bin' / 'python'}", "-DBUILD_TESTING=OFF"],
+        cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600,
+    )  # fmt: skip
+    assert build.returncode == 0, f"colcon build failed:\n{build.stdout[-3000:]}\n{build.stderr[-3000:]}"
+
+    prefix = tmp_path / "install"
+    user_env = sourced_env(prefix)
+    lookup = (
+        "import sys, os\n"
+        "from ament_index_python.packages import get_package_prefix\n"
+        "for pkg_exe in sys.argv[1:]:\n"
+        "    pkg, exe = pkg_exe.split('/')\n"
+        "    print(os.path.join(get_package_prefix(pkg), 'lib', pkg, exe))\n"
+    )
+    wanted = [f"{pkg}/{exe}" for pkg, exes in declared_executables().items() for exe in exes]
+    out = subprocess.run(
+        [str(VENV / "bin" / "python"), "-c", lookup, *wanted],
+        env=user_env, capture_output=True, text=True, check=True, timeout=60,
+    )
+    paths = [Path(line) for line in out.stdout.split()]
+    assert len(paths) == len(wanted)
+    for name, path in zip(wanted, paths, strict=True):
+        assert path.parent.parent.parent == prefix, f"{name} resolved outside the colcon prefix: {path}"
+        assert path.is_file() and os.access(path, os.X_OK), f"{name}: {path} is not an executable file"
+
+    # Start one resolved executable and see it answer, running the colcon-installed code.
+    c4il = next(p for p in paths if p.name == "c4il")
+    answer = subprocess.run([str(c4il), "--help"], env=user_env, capture_output=True, text=True, timeout=60)
+    assert answer.returncode == 0, answer.stderr
+    assert "usage: c4il" in answer.stdout
+    where = subprocess.run(
+        [str(VENV / "bin" / "python"), "-c", "import c4il_sim, c4il_msgs; print(c4il_sim.__file__, c4il_msgs.__file__)"],
+        env=user_env, capture_output=True, text=True, check=True, timeout=60,
+    )  # fmt: skip
+    assert all(str(prefix) in p for p in where.stdout.split()), where.stdout
+
+
+def test_fresh_clone_sets_itself_up_and_a_second_run_reuses_it(tmp_path: Path) -> None:
+    clone = tmp_path / "clone"
+    subprocess.run(["git", "clone", "--quiet", str(ROOT), str(clone)], check=True, timeout=120)
+    assert not (clone / ".venv").exists()
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("VIRTUAL_ENV", "_ROS_WHEELS", "PYTHON"))}
+    env["PATH"] = ":".join(p for p in env["PATH"].split(":") if not p.startswith(str(VENV)))
+    env.pop("LD_LIBRARY_PATH", None)
+    try:
+        started = time.monotonic()
+        cold = subprocess.run(
+            ["bash", "scripts/setup.sh"], cwd=clone, env=env, capture_output=True, text=True, timeout=900
+        )
+        cold_s = time.monotonic() - started
+        assert cold.returncode == 0, f"cold set-up failed:\n{cold.stdout[-3000:]}\n{cold.stderr[-3000:]}"
+        check = "import rclpy, c4il_msgs.msg, c4il_sim, c4il_matcher, c4il_learner, mujoco, stable_baselines3"
+        subprocess.run([str(clone / ".venv/bin/python"), "-c", check], env=env, check=True, timeout=120)
+
+        started = time.monotonic()
+        warm = subprocess.run(
+            ["bash", "scripts/setup.sh"], cwd=clone, env=env, capture_output=True, text=True, timeout=300
+        )
+        warm_s = time.monotonic() - started
+        assert warm.returncode == 0, warm.stderr
+        assert "installing" not in warm.stdout and "building" not in warm.stdout, warm.stdout
+        print(f"set-up from a fresh clone: cold {cold_s:.0f} s, warm {warm_s:.1f} s")
+    finally:
+        shutil.rmtree(clone, ignore_errors=True)
