@@ -1,0 +1,197 @@
+"""Contract tests of c4il_sim.env_core.SimCore over every supported environment (real MuJoCo)."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import mujoco
+import numpy as np
+import pytest
+
+from c4il_sim.env_core import SUPPORTED_ENVS, SimCore, SimError, StepOutcome
+from c4il_sim.errors import ActionError, UnknownEnvError
+
+
+@pytest.fixture(params=SUPPORTED_ENVS)
+def core(request: pytest.FixtureRequest) -> Iterator[SimCore]:
+    c = SimCore(request.param, seed=3)
+    yield c
+    c.close()
+
+
+def _expected_names(model: mujoco.MjModel) -> list[str]:
+    """The documented expansion of the model's joints, computed straight from the MuJoCo model."""
+    names: list[str] = []
+    for j in range(model.njnt):
+        joint = model.joint(j)
+        if int(joint.type[0]) == mujoco.mjtJoint.mjJNT_FREE:
+            names += [joint.name + s for s in ("_x", "_y", "_z", "_rx", "_ry", "_rz")]
+        elif int(joint.type[0]) == mujoco.mjtJoint.mjJNT_BALL:
+            names += [joint.name + s for s in ("_rx", "_ry", "_rz")]
+        else:
+            names.append(joint.name)
+    return names
+
+
+def test_joint_names_match_the_model(core: SimCore) -> None:
+    model = core.env.unwrapped.model  # type: ignore[attr-defined]
+    assert core.joint_names == _expected_names(model)
+    assert len(set(core.joint_names)) == len(core.joint_names)
+    assert core.action_dim == model.nu
+    core.reset()
+    pos, vel = core.joint_positions(), core.joint_velocities()
+    assert pos.shape == vel.shape == (len(core.joint_names),)
+    assert pos.dtype == vel.dtype == np.float64
+    data = core.env.unwrapped.data  # type: ignore[attr-defined]
+    # A scalar joint's entry is exactly its qpos/qvel in the model (name-keyed access).
+    for j in range(model.njnt):
+        joint = model.joint(j)
+        if joint.name in core.joint_names:
+            i = core.joint_names.index(joint.name)
+            assert pos[i] == data.joint(joint.name).qpos[0]
+            assert vel[i] == data.joint(joint.name).qvel[0]
+
+
+def test_observations_and_positions_stay_finite(core: SimCore) -> None:
+    obs = core.reset()
+    assert obs.shape == (core.observation_dim,)
+    assert core.episode_id == 1 and core.step_id == 0
+    rng = np.random.default_rng(0)
+    space = core.action_space
+    in_episode = 0
+    for _ in range(150):
+        out = core.step(rng.uniform(space.low, space.high))
+        in_episode += 1
+        assert core.step_id == in_episode
+        assert isinstance(out, StepOutcome)
+        assert out.observation.shape == (core.observation_dim,)
+        assert np.isfinite(out.observation).all() and np.isfinite(out.reward)
+        assert np.isfinite(core.joint_positions()).all() and np.isfinite(core.joint_velocities()).all()
+        assert not out.diverged
+        if out.done:
+            core.reset()
+            in_episode = 0
+    assert core.dt > 0
+
+
+def _trajectory(env_id: str, seed: int, steps: int) -> list[np.ndarray]:
+    with SimCore(env_id, seed=seed) as c:
+        rows = [np.concatenate([c.reset(), c.joint_positions(), c.joint_velocities()])]
+        rng = np.random.default_rng(42)
+        for _ in range(steps):
+            out = c.step(rng.uniform(-1.0, 1.0, c.action_dim))
+            rows.append(np.concatenate([out.observation, c.joint_positions(), c.joint_velocities()]))
+            if out.done:
+                break
+        return rows
+
+
+@pytest.mark.parametrize("env_id", SUPPORTED_ENVS)
+def test_same_seed_same_trajectory(env_id: str) -> None:
+    a, b = _trajectory(env_id, 11, 40), _trajectory(env_id, 11, 40)
+    assert len(a) == len(b)
+    for ra, rb in zip(a, b, strict=True):
+        np.testing.assert_array_equal(ra, rb)
+    other = _trajectory(env_id, 12, 0)
+    assert not np.array_equal(a[0], other[0]), "a different seed must give a different start"
+
+
+def test_seed_of_constructor_and_of_reset() -> None:
+    with SimCore("InvertedPendulum-v5", seed=5) as c1, SimCore("InvertedPendulum-v5") as c2:
+        first = c1.reset()
+        np.testing.assert_array_equal(c2.reset(seed=5), first)
+        assert not np.array_equal(c1.reset(), first), "a reset without seed continues the stream"
+        np.testing.assert_array_equal(c1.reset(seed=5), first)
+
+
+def test_reset_increments_episode_ids(core: SimCore) -> None:
+    assert core.episode_id == 0 and core.done
+    for expected in (1, 2, 3):
+        core.reset()
+        assert core.episode_id == expected and core.step_id == 0 and not core.done
+        core.step(np.zeros(core.action_dim))
+        core.step(np.zeros(core.action_dim))
+        assert core.step_id == 2
+
+
+@pytest.mark.parametrize(
+    "bad",
+    [np.zeros(0), np.zeros(9), np.zeros((1, 1)), [float("nan")], [float("inf")], ["x"]],
+    ids=["empty", "too-long", "2d", "nan", "inf", "text"],
+)
+def test_bad_action_rejected_and_nothing_changes(bad: object) -> None:
+    with SimCore("InvertedPendulum-v5", seed=0) as c:
+        c.reset()
+        c.step([0.1])
+        qpos = c.joint_positions()
+        with pytest.raises(ActionError) as err:
+            c.step(bad)  # type: ignore[arg-type]
+        assert isinstance(err.value, SimError)
+        assert c.step_id == 1 and c.episode_id == 1
+        np.testing.assert_array_equal(c.joint_positions(), qpos)
+
+
+def test_wrong_length_message_names_the_expected_length() -> None:
+    with SimCore("HalfCheetah-v5") as c:
+        c.reset()
+        with pytest.raises(ActionError, match="must have 6 component"):
+            c.step(np.zeros(2))
+
+
+def test_step_needs_a_running_episode() -> None:
+    with SimCore("InvertedPendulum-v5", max_episode_steps=3) as c:
+        with pytest.raises(ActionError, match="reset"):
+            c.step([0.0])
+        c.reset(seed=0)
+        outs = [c.step([0.0]) for _ in range(3)]
+        assert [o.truncated for o in outs] == [False, False, True]
+        assert c.done
+        with pytest.raises(ActionError, match="over"):
+            c.step([0.0])
+
+
+def test_unknown_env_id_names_the_supported_ones() -> None:
+    with pytest.raises(UnknownEnvError) as err:
+        SimCore("Humanoid-v9")
+    for env_id in SUPPORTED_ENVS:
+        assert env_id in str(err.value)
+
+
+@pytest.mark.parametrize("kwargs", [{"seed": -1}, {"max_episode_steps": 0}, {"seed": True}])
+def test_bad_constructor_arguments(kwargs: dict[str, int]) -> None:
+    with pytest.raises(SimError):
+        SimCore("InvertedPendulum-v5", **kwargs)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("absurd", [1e30, np.inf, np.nan])
+def test_divergence_truncates_with_finite_observation(core: SimCore, absurd: float) -> None:
+    core.reset(seed=0)
+    before = core.step(np.zeros(core.action_dim)).observation
+    data = core.env.unwrapped.data  # type: ignore[attr-defined]
+    data.qvel[:] = absurd  # inject divergence into the real MuJoCo state
+    out = core.step(np.zeros(core.action_dim))
+    assert out.diverged and out.truncated and not out.terminated
+    assert "diverged" in out.info
+    assert np.isfinite(out.observation).all() and out.reward == 0.0
+    np.testing.assert_array_equal(out.observation, before)
+    assert core.done
+    with pytest.raises(ActionError):
+        core.step(np.zeros(core.action_dim))
+    obs = core.reset()
+    assert np.isfinite(obs).all() and core.episode_id == 2
+    assert not core.step(np.zeros(core.action_dim)).diverged
+
+
+def test_free_joint_rotation_vector() -> None:
+    with SimCore("Ant-v5", seed=0) as c:
+        c.reset()
+        data = c.env.unwrapped.data  # type: ignore[attr-defined]
+        half = np.pi / 4  # 90 degrees about z
+        data.qpos[:7] = [1.0, 2.0, 0.5, np.cos(half), 0.0, 0.0, np.sin(half)]
+        pos = c.joint_positions()
+        np.testing.assert_allclose(pos[:6], [1.0, 2.0, 0.5, 0.0, 0.0, np.pi / 2], atol=1e-12)
+        data.qpos[3:7] = [-np.cos(half), 0.0, 0.0, -np.sin(half)]  # the same rotation, other sign
+        np.testing.assert_allclose(c.joint_positions()[3:6], [0.0, 0.0, np.pi / 2], atol=1e-12)
+        data.qpos[3:7] = [1.0, 0.0, 0.0, 0.0]
+        np.testing.assert_array_equal(c.joint_positions()[3:6], [0.0, 0.0, 0.0])
+        np.testing.assert_array_equal(c.joint_velocities(), data.qvel)
