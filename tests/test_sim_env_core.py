@@ -34,7 +34,7 @@ def _expected_names(model: mujoco.MjModel) -> list[str]:
 
 
 def test_joint_names_match_the_model(core: SimCore) -> None:
-    model = core.env.unwrapped.model  # type: ignore[attr-defined]
+    model = core.env.unwrapped.model
     assert core.joint_names == _expected_names(model)
     assert len(set(core.joint_names)) == len(core.joint_names)
     assert core.action_dim == model.nu
@@ -42,7 +42,7 @@ def test_joint_names_match_the_model(core: SimCore) -> None:
     pos, vel = core.joint_positions(), core.joint_velocities()
     assert pos.shape == vel.shape == (len(core.joint_names),)
     assert pos.dtype == vel.dtype == np.float64
-    data = core.env.unwrapped.data  # type: ignore[attr-defined]
+    data = core.env.unwrapped.data
     # A scalar joint's entry is exactly its qpos/qvel in the model (name-keyed access).
     for j in range(model.njnt):
         joint = model.joint(j)
@@ -167,7 +167,7 @@ def test_bad_constructor_arguments(kwargs: dict[str, int]) -> None:
 def test_divergence_truncates_with_finite_observation(core: SimCore, absurd: float) -> None:
     core.reset(seed=0)
     before = core.step(np.zeros(core.action_dim)).observation
-    data = core.env.unwrapped.data  # type: ignore[attr-defined]
+    data = core.env.unwrapped.data
     data.qvel[:] = absurd  # inject divergence into the real MuJoCo state
     out = core.step(np.zeros(core.action_dim))
     assert out.diverged and out.truncated and not out.terminated
@@ -185,7 +185,7 @@ def test_divergence_truncates_with_finite_observation(core: SimCore, absurd: flo
 def test_free_joint_rotation_vector() -> None:
     with SimCore("Ant-v5", seed=0) as c:
         c.reset()
-        data = c.env.unwrapped.data  # type: ignore[attr-defined]
+        data = c.env.unwrapped.data
         half = np.pi / 4  # 90 degrees about z
         data.qpos[:7] = [1.0, 2.0, 0.5, np.cos(half), 0.0, 0.0, np.sin(half)]
         pos = c.joint_positions()
