@@ -160,7 +160,7 @@ def test_unknown_env_id_names_the_supported_ones() -> None:
 @pytest.mark.parametrize("kwargs", [{"seed": -1}, {"max_episode_steps": 0}, {"seed": True}])
 def test_bad_constructor_arguments(kwargs: dict[str, int]) -> None:
     with pytest.raises(SimError):
-        SimCore("InvertedPendulum-v5", **kwargs)  # type: ignore[arg-type]
+        SimCore("InvertedPendulum-v5", **kwargs)
 
 
 @pytest.mark.parametrize("absurd", [1e30, np.inf, np.nan])
