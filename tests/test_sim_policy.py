@@ -79,7 +79,7 @@ def test_zip_without_a_model(tmp_path: Path) -> None:
 
 
 def test_dimensions_must_fit(saved_ppo: Path) -> None:
-    with pytest.raises(PolicyError, match="observations of length 4.*gives 9"):
+    with pytest.raises(PolicyError, match=r"observations of length 4.*gives 9"):
         load_policy(saved_ppo, observation_dim=9)
-    with pytest.raises(PolicyError, match="actions of length 1.*takes 6"):
+    with pytest.raises(PolicyError, match=r"actions of length 1.*takes 6"):
         load_policy(saved_ppo, action_dim=6)

@@ -94,6 +94,7 @@ def load_policy(
         )
     if action_dim is not None and policy.action_dim != action_dim:
         raise PolicyError(
-            f"policy {str(path)!r} gives actions of length {policy.action_dim}, the environment takes {action_dim}"
+            f"policy {str(path)!r} gives actions of length {policy.action_dim}, "
+            f"the environment takes {action_dim}"
         )
     return policy
