@@ -4,21 +4,19 @@ message on /c4il_msgs_test/<Type> (reliable, transient local) and serves Reset o
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
+import c4il_msgs.msg
 import rclpy
+from c4il_msgs.srv import Reset
 from rclpy.executors import ExternalShutdownException
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from msg_samples import sample  # noqa: E402
-
-import c4il_msgs.msg  # noqa: E402
-from c4il_msgs.srv import Reset  # noqa: E402
+# Run as a script, this file's folder is first on sys.path: msg_samples imports as in the tests.
+from msg_samples import sample
 
 MESSAGE_TYPES = ["StepResult", "Action", "CorrespondenceReward", "NodePair", "Correspondence"]
-LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+LATCHED = QoSProfile(
+    depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+)
 
 
 def main() -> None:

@@ -17,7 +17,8 @@ _INT_BITS |= {"uint64": 64, "octet": 8, "char": 7, "byte": 8}
 
 def _message_class(namespaced: d.NamespacedType) -> type:
     module = importlib.import_module(".".join(namespaced.namespaces))
-    return getattr(module, namespaced.name)  # type: ignore[no-any-return]
+    cls: type = getattr(module, namespaced.name)
+    return cls
 
 
 def _value(slot: Any, k: int) -> Any:

@@ -8,13 +8,13 @@ import time
 from pathlib import Path
 from typing import Any
 
+import c4il_msgs.msg
 import pytest
 import rclpy
-from msg_samples import assert_fields_equal, sample
+from c4il_msgs.srv import Reset
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-import c4il_msgs.msg
-from c4il_msgs.srv import Reset
+from msg_samples import assert_fields_equal, sample
 
 MESSAGE_TYPES = ["StepResult", "Action", "CorrespondenceReward", "NodePair", "Correspondence"]
 PUBLISHER = Path(__file__).with_name("msg_publisher.py")

@@ -63,7 +63,11 @@ def test_colcon_build_installs_every_executable_where_ros2_run_finds_it(tmp_path
     wanted = [f"{pkg}/{exe}" for pkg, exes in declared_executables().items() for exe in exes]
     out = subprocess.run(
         [str(VENV / "bin" / "python"), "-c", lookup, *wanted],
-        env=user_env, capture_output=True, text=True, check=True, timeout=60,
+        env=user_env,
+        capture_output=True,
+        text=True,
+        check=True,
+        timeout=60,
     )
     paths = [Path(line) for line in out.stdout.split()]
     assert len(paths) == len(wanted)
@@ -76,10 +80,10 @@ def test_colcon_build_installs_every_executable_where_ros2_run_finds_it(tmp_path
     answer = subprocess.run([str(c4il), "--help"], env=user_env, capture_output=True, text=True, timeout=60)
     assert answer.returncode == 0, answer.stderr
     assert "usage: c4il" in answer.stdout
+    code = "import c4il_sim, c4il_msgs; print(c4il_sim.__file__, c4il_msgs.__file__)"
     where = subprocess.run(
-        [str(VENV / "bin" / "python"), "-c", "import c4il_sim, c4il_msgs; print(c4il_sim.__file__, c4il_msgs.__file__)"],
-        env=user_env, capture_output=True, text=True, check=True, timeout=60,
-    )  # fmt: skip
+        [str(VENV / "bin" / "python"), "-c", code], env=user_env, capture_output=True, text=True, timeout=60
+    )
     assert all(str(prefix) in p for p in where.stdout.split()), where.stdout
 
 

@@ -13,8 +13,8 @@ from collections.abc import Sequence
 
 # name -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
-    "match": ("c4il_matcher.cli_match", "match two robots' embodiment graphs and print the correspondence"),
-    "bench": ("c4il_matcher.bench", "benchmark the correspondence core (forward kinematics, matching, reward)"),
+    "match": ("c4il_matcher.cli_match", "match two robots' embodiment graphs, print the correspondence"),
+    "bench": ("c4il_matcher.bench", "benchmark the correspondence core (kinematics, matching, reward)"),
     "record": ("c4il_sim.record", "record an expert policy's joint states to a rosbag2 bag"),
     "train": ("c4il_learner.train_cli", "train PPO in one process (no ROS transport)"),
     "demo": ("c4il_learner.demo", "run the whole node graph: the double pendulum learns from the single"),
