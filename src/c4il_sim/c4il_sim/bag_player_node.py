@@ -1,0 +1,200 @@
+"""``bag_player``: replay a demonstration bag's joint states onto a topic.
+
+    ros2 run c4il_sim bag_player --ros-args -p bag:=bags/inverted_pendulum_expert -p mode:=lockstep
+
+Modes (the choice of sample is `c4il_sim.playback`):
+
+- ``realtime``: the samples at their recorded spacing (times ``rate``), episode after episode,
+  looping when ``loop`` is true; stamped with the time of publishing.
+- ``lockstep``: for every c4il_msgs/StepResult on ``step_result_topic`` (the learner's steps),
+  expert sample ``min(step_id, len - 1)`` of expert episode ``(episode_id - 1) mod n_episodes``,
+  stamped with the StepResult's own stamp so that a consumer can pair the two.
+
+Published messages carry ``header.frame_id = episode_<k>`` (the expert episode, see
+`c4il_sim.bags`). The demonstration's description (JSON in std_msgs/String) is latched on
+``info_topic``. It plays bags of any origin (``ros2 bag record`` too); ``bag_topic`` picks the
+JointState topic when a bag has several.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from collections.abc import Sequence
+
+import rclpy
+from c4il_msgs.msg import StepResult
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor  # type: ignore[import-untyped]
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+
+from c4il_sim.bags import DEFAULT_TOPIC, BagError, Demonstration, episode_tag, read_demonstration
+from c4il_sim.errors import SimError
+from c4il_sim.playback import RealtimeSchedule, lockstep_sample
+
+MODES = ("realtime", "lockstep")
+
+# Lock-step pairs every learner step with one expert sample: nothing may be dropped.
+_LOCKSTEP_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=100)
+# Real time is a stream (like `ros2 bag play`): reliable so that both reliable and best-effort
+# subscribers receive it, shallow so that a slow one does not hold old samples.
+_REALTIME_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=10)
+_LATCHED_QOS = QoSProfile(
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+)
+
+
+def _text(description: str) -> ParameterDescriptor:
+    return ParameterDescriptor(description=description, read_only=True)
+
+
+class BagPlayerNode(Node):
+    """Reads the bag at start (a bad bag fails the start) and publishes its samples."""
+
+    def __init__(self) -> None:
+        super().__init__("bag_player")
+        bag = self.declare_parameter(
+            "bag", "", _text("the demonstration: a rosbag2 folder, or a .mcap / .db3 file")
+        ).value
+        bag_topic = self.declare_parameter(
+            "bag_topic", "", _text("the bag's JointState topic to play ('': the only / the recorded one)")
+        ).value
+        topic = self.declare_parameter(
+            "topic", DEFAULT_TOPIC, _text("where the expert joint states are published")
+        ).value
+        mode = self.declare_parameter("mode", "realtime", _text("'realtime' or 'lockstep'")).value
+        rate = self.declare_parameter(
+            "rate",
+            1.0,
+            ParameterDescriptor(
+                description="realtime playback speed (1.0: as recorded)",
+                read_only=True,
+                floating_point_range=[FloatingPointRange(from_value=0.01, to_value=100.0)],
+            ),
+        ).value
+        loop = self.declare_parameter(
+            "loop", True, _text("realtime: start again at the first episode after the last")
+        ).value
+        step_topic = self.declare_parameter(
+            "step_result_topic", "/learner/step_result", _text("lockstep: the learner's c4il_msgs/StepResult")
+        ).value
+        info_topic = self.declare_parameter(
+            "info_topic", "/expert/demonstration_info", _text("latched JSON description of the demonstration")
+        ).value
+
+        if mode not in MODES:
+            raise SimError(f"parameter mode must be one of {list(MODES)}, got {mode!r}")
+        if not bag:
+            raise SimError("parameter bag is required: the path of a demonstration bag")
+        self.demo: Demonstration = read_demonstration(bag, topic=bag_topic or None)
+        self.mode: str = mode
+        self._names = list(self.demo.joint_names)
+        self._rows = [self._episode_rows(i) for i in range(len(self.demo.episodes))]
+        self.published = 0
+        self.rejected = 0
+
+        qos = _LOCKSTEP_QOS if mode == "lockstep" else _REALTIME_QOS
+        self._pub = self.create_publisher(JointState, topic, qos)
+        self._info_pub = self.create_publisher(String, info_topic, _LATCHED_QOS)
+        self._info_pub.publish(String(data=json.dumps(self._describe())))
+
+        if mode == "lockstep":
+            self._lengths = [len(e) for e in self.demo.episodes]
+            self.create_subscription(StepResult, step_topic, self._on_step_result, _LOCKSTEP_QOS)
+            self.get_logger().info(f"lockstep: {step_topic} -> {topic}; {self.demo.summary()}")
+        else:
+            self._schedule = RealtimeSchedule(self.demo, rate=rate, loop=loop)
+            self._t0 = time.monotonic_ns()
+            self._timer = self.create_timer(self._schedule.period_s, self._on_tick)
+            self.get_logger().info(f"realtime x{rate} (loop {loop}) -> {topic}; {self.demo.summary()}")
+
+    def _episode_rows(self, position: int) -> list[tuple[list[float], list[float], list[float]]]:
+        """Per sample (positions, velocities, efforts) as float lists, converted once at start."""
+        e = self.demo.episodes[position]
+        empty: list[float] = []
+        pos = e.positions.tolist()
+        vel = e.velocities.tolist() if e.velocities is not None else [empty] * len(e)
+        eff = e.efforts.tolist() if e.efforts is not None else [empty] * len(e)
+        return list(zip(pos, vel, eff, strict=True))
+
+    def _describe(self) -> dict[str, object]:
+        info = self.demo.info
+        return {
+            "bag": str(self.demo.path),
+            "bag_topic": self.demo.topic,
+            "mode": self.mode,
+            "joint_names": self._names,
+            "episode_lengths": [len(e) for e in self.demo.episodes],
+            "episode_source": self.demo.episode_source,
+            "env_id": info.env_id,
+            "seed": info.seed,
+            "policy": info.policy,
+            "policy_sha256": info.policy_sha256,
+            "dt": info.dt,
+        }
+
+    def _message(self, position: int, index: int, stamp: object) -> JointState:
+        pos, vel, eff = self._rows[position][index]
+        msg = JointState()
+        msg.header.stamp = stamp
+        msg.header.frame_id = episode_tag(self.demo.episodes[position].index)
+        msg.name = self._names
+        msg.position = pos
+        msg.velocity = vel
+        msg.effort = eff
+        return msg
+
+    def _on_step_result(self, step: StepResult) -> None:
+        try:
+            position, index = lockstep_sample(self._lengths, int(step.episode_id), int(step.step_id))
+            self._pub.publish(self._message(position, index, step.header.stamp))
+            self.published += 1
+        except Exception as err:  # a bad message is logged and counted, never fatal
+            self.rejected += 1
+            self.get_logger().warning(
+                f"step result (episode {step.episode_id}, step {step.step_id}) not answered: {err} "
+                f"({self.rejected} rejected so far)"
+            )
+
+    def _on_tick(self) -> None:
+        stamp = self.get_clock().now().to_msg()
+        for position, index in self._schedule.due(time.monotonic_ns() - self._t0):
+            self._pub.publish(self._message(position, index, stamp))
+            self.published += 1
+        if self._schedule.finished:
+            self._timer.cancel()
+            self.get_logger().info(
+                f"played all {len(self.demo.episodes)} episode(s) ({self.published} samples)"
+            )
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    """Entry point of ``ros2 run c4il_sim bag_player`` (exit status 1 when the bag cannot be played)."""
+    rclpy.init(args=args)
+    node: BagPlayerNode | None = None
+    try:
+        node = BagPlayerNode()
+        rclpy.spin(node)
+    except (BagError, SimError, ParameterException) as err:
+        print(f"bag_player: {err}", file=sys.stderr)
+        return 1
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

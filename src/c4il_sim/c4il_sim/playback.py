@@ -1,0 +1,106 @@
+"""Which expert sample to replay when: the ROS-free core of ``bag_player``.
+
+Two ways to replay a `Demonstration`:
+
+- lock-step: the learner's step ``t`` of its episode ``e`` (ids as in c4il_msgs/StepResult:
+  episodes from 1, steps from 0 after a reset) gets expert sample ``min(t, len - 1)`` of expert
+  episode ``(e - 1) mod n_episodes``: `lockstep_sample`;
+- real time: the samples at their recorded spacing (scaled by a rate), episode after episode,
+  looping: `RealtimeSchedule`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from c4il_sim.bags import BagError, Demonstration
+
+# Spacing used between episodes (and for one-sample episodes) when the bag gives none to measure.
+_FALLBACK_DT_NS = 20_000_000
+
+
+def lockstep_sample(lengths: Sequence[int], episode_id: int, step_id: int) -> tuple[int, int]:
+    """(expert episode position, sample index) for the learner's ``step_id`` of ``episode_id``.
+
+    :param lengths: number of samples of each expert episode (all >= 1).
+    :param episode_id: the learner's episode id (1-based; 0 maps to the last expert episode).
+    :param step_id: the learner's step in its episode (0 after a reset). Past the end of the expert
+        episode the last expert sample is held.
+    """
+    if not lengths or min(lengths) < 1:
+        raise BagError(f"a demonstration needs non-empty episodes; got lengths {list(lengths)}")
+    if step_id < 0:
+        raise BagError(f"step_id must be non-negative, got {step_id}")
+    position = (int(episode_id) - 1) % len(lengths)
+    return position, min(int(step_id), lengths[position] - 1)
+
+
+def typical_dt_ns(demo: Demonstration) -> int:
+    """The median spacing of consecutive samples inside episodes, in ns (fallback 20 ms)."""
+    diffs = [np.diff(e.stamps_ns) for e in demo.episodes if len(e) > 1]
+    joined = np.concatenate(diffs) if diffs else np.zeros(0, dtype=np.int64)
+    joined = joined[joined > 0]
+    return int(np.median(joined)) if joined.size else _FALLBACK_DT_NS
+
+
+class RealtimeSchedule:
+    """Samples of a demonstration at their recorded times, scaled by ``rate``, optionally looping.
+
+    Inside an episode the samples keep their recorded spacing (stamp differences, so gaps and
+    jitter are kept); consecutive episodes are one typical step apart. Call `due` with the time
+    since playback began; it returns every sample whose time has come since the last call.
+
+    :param demo: the demonstration.
+    :param rate: playback speed (1.0: as recorded; 2.0: twice as fast); > 0.
+    :param loop: start again at the first episode after the last one.
+    :param max_burst: at most this many samples per `due` call, so that a stalled caller catches up
+        gradually instead of flooding the topic.
+    """
+
+    def __init__(
+        self, demo: Demonstration, rate: float = 1.0, loop: bool = True, max_burst: int = 100
+    ) -> None:
+        if not (rate > 0.0 and np.isfinite(rate)):
+            raise BagError(f"playback rate must be a positive number, got {rate}")
+        self.rate = float(rate)
+        self.loop = loop
+        self.max_burst = max_burst
+        self.dt_ns = typical_dt_ns(demo)
+        self._offsets = [np.asarray(e.stamps_ns - e.stamps_ns[0], dtype=np.int64) for e in demo.episodes]
+        self._starts: list[int] = []
+        t = 0
+        for offsets in self._offsets:
+            self._starts.append(t)
+            t += int(max(offsets[-1], 0)) + self.dt_ns
+        self._cycle_ns = t
+        self._cycle = 0
+        self._episode = 0
+        self._index = 0
+        self.finished = False
+
+    @property
+    def period_s(self) -> float:
+        """A sensible timer period for calling `due`: one typical step at this rate, 1-100 ms."""
+        return float(np.clip(self.dt_ns / self.rate / 1e9, 0.001, 0.1))
+
+    def _next_time_ns(self) -> int:
+        offsets = self._offsets[self._episode]
+        return self._cycle * self._cycle_ns + self._starts[self._episode] + int(offsets[self._index])
+
+    def due(self, elapsed_ns: int) -> list[tuple[int, int]]:
+        """(episode position, sample index) of each sample due by ``elapsed_ns`` of wall time."""
+        bag_time = elapsed_ns * self.rate
+        out: list[tuple[int, int]] = []
+        while not self.finished and len(out) < self.max_burst and self._next_time_ns() <= bag_time:
+            out.append((self._episode, self._index))
+            self._index += 1
+            if self._index >= len(self._offsets[self._episode]):
+                self._index = 0
+                self._episode += 1
+                if self._episode >= len(self._offsets):
+                    self._episode = 0
+                    self._cycle += 1
+                    self.finished = not self.loop
+        return out
