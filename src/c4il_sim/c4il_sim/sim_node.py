@@ -1,0 +1,447 @@
+"""``sim_node``: a thin rclpy node over :class:`c4il_sim.env_core.SimCore`.
+
+Run: ``ros2 run c4il_sim sim_node --ros-args -p env_id:=InvertedDoublePendulum-v5 -r __ns:=/learner``
+
+Interface (all names relative, so ``__ns`` namespaces them):
+
+- publishes ``joint_states`` (sensor_msgs/JointState: the model's joint names, positions,
+  velocities) and ``step_result`` (c4il_msgs/StepResult) after every step and every reset. The two
+  messages of one step carry the identical ``header.stamp`` (node clock, strictly increasing), so a
+  consumer pairs them by stamp; joint_states is published first.
+- subscribes ``action`` (c4il_msgs/Action).
+- serves ``reset`` (c4il_msgs/srv/Reset; a negative seed continues the random stream).
+- publishes ``~/status`` (std_msgs/String, JSON, latched): ids, step and episode counts, accepted
+  and rejected actions by reason, divergences.
+
+QoS: joint_states, step_result and action are RELIABLE, KEEP_LAST depth 100, VOLATILE. Lock-step
+training must not lose a single message, and a reliable publisher also serves best-effort
+(sensor-data) subscribers, so every consumer can match. ``~/status`` is reliable, transient local,
+depth 1.
+
+Modes:
+
+- ``lockstep``: steps only when an action arrives whose (episode_id, step_id) is the step the
+  simulator is at; anything else is rejected, logged (throttled) and counted. After an episode ends
+  it waits for the ``reset`` service.
+- ``realtime``: steps on a timer every dt / realtime_factor seconds, holding the last valid action
+  (zeros at first; action ids are not checked) or, with ``policy``, the policy's action, and
+  resets by itself when an episode ends. With a policy the node drives itself (the expert); a
+  policy needs realtime mode.
+
+The node resets once at start (episode 1). Clients in lock-step call ``reset`` before their first
+action and answer the StepResult they got.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from array import array
+from collections import Counter
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import rclpy
+import rclpy.exceptions
+import rclpy.logging
+from builtin_interfaces.msg import Time
+from c4il_msgs.msg import Action, StepResult
+from c4il_msgs.srv import Reset
+from numpy.typing import NDArray
+from rcl_interfaces.msg import (  # type: ignore[import-untyped]
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+
+from c4il_sim.env_core import SUPPORTED_ENVS, SimCore, StepOutcome
+from c4il_sim.errors import SimError
+from c4il_sim.policy import Policy, load_policy
+
+__all__ = ["MODES", "STEP_QOS", "SimNode", "SimNodeConfig", "main"]
+
+MODES = ("lockstep", "realtime")
+REJECT_LOG_PERIOD = 1.0  # seconds between two log lines about the same kind of rejected action
+
+# Every step message matters in lock-step; reliable also matches best-effort subscribers.
+STEP_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=100,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+STATUS_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+
+
+@dataclass(frozen=True)
+class SimNodeConfig:
+    """The node's parameters, validated."""
+
+    env_id: str
+    """One of SUPPORTED_ENVS."""
+    seed: int | None
+    """Seed of the first episode (parameter -1: random)."""
+    mode: str
+    """'lockstep' or 'realtime'."""
+    policy: str
+    """Path of a saved SB3 PPO model driving the simulator ('' = none)."""
+    realtime_factor: float
+    """Speed of realtime mode relative to the environment's own rate (1 = real time)."""
+    max_episode_steps: int | None
+    """Time limit in steps (parameter 0: the environment's default)."""
+    status_period: float
+    """Seconds between ~/status messages."""
+
+
+def _descriptor(description: str, *, read_only: bool = True, constraints: str = "", **ranges: Any) -> Any:
+    return ParameterDescriptor(
+        description=description, read_only=read_only, additional_constraints=constraints, **ranges
+    )
+
+
+class SimNode(Node):
+    """The simulator node. Raises :class:`SimError` at construction for a bad configuration."""
+
+    def __init__(self, node_name: str = "sim_node", **kwargs: Any) -> None:
+        super().__init__(node_name, **kwargs)
+        try:
+            self.config = self._declare_parameters()
+            self.core = SimCore(self.config.env_id, self.config.seed, self.config.max_episode_steps)
+            self.policy: Policy | None = None
+            if self.config.policy:
+                self.policy = self._load_policy(self.config.policy)
+        except BaseException:
+            self.destroy_node()
+            raise
+        core = self.core
+        self.counts: Counter[str] = Counter()
+        self.rejected: Counter[str] = Counter()
+        self._held_action = np.zeros(core.action_dim, dtype=np.float64)
+        self._last_stamp_ns = 0
+        self._last_reject_log: dict[str, float] = {}
+
+        # Messages are reused: publish() serialises at once, so only the changing fields are set.
+        self._joint_msg = JointState()
+        self._joint_msg.name = list(core.joint_names)
+        self._step_msg = StepResult()
+
+        self._joint_pub = self.create_publisher(JointState, "joint_states", STEP_QOS)
+        self._step_pub = self.create_publisher(StepResult, "step_result", STEP_QOS)
+        self._status_pub = self.create_publisher(String, "~/status", STATUS_QOS)
+        self.create_subscription(Action, "action", self._on_action, STEP_QOS)
+        self.create_service(Reset, "reset", self._on_reset)
+        self.create_timer(self.config.status_period, self._publish_status)
+        self._timer = None
+        if self.config.mode == "realtime":
+            self._timer = self.create_timer(core.dt / self.config.realtime_factor, self._tick)
+            self.add_post_set_parameters_callback(self._on_parameters_set)
+        self.add_on_set_parameters_callback(self._check_parameters)
+
+        self._reset(self.config.seed)
+        self.get_logger().info(
+            f"{core.env_id} in {self.config.mode} mode, dt={core.dt:g}s, action_dim={core.action_dim}, "
+            f"joints={core.joint_names}" + (f", policy={self.config.policy}" if self.policy else "")
+        )
+        self._publish_status()
+
+    # -- configuration -----------------------------------------------------------------------
+
+    def _declare_parameters(self) -> SimNodeConfig:
+        declared = [
+            (
+                "env_id",
+                "InvertedPendulum-v5",
+                _descriptor(
+                    "Gymnasium MuJoCo environment id", constraints="one of " + ", ".join(SUPPORTED_ENVS)
+                ),
+            ),
+            (
+                "seed",
+                -1,
+                _descriptor(
+                    "seed of the first episode (-1: random)",
+                    integer_range=[IntegerRange(from_value=-1, to_value=2**31 - 1)],
+                ),
+            ),
+            (
+                "mode",
+                "lockstep",
+                _descriptor(
+                    "lockstep: step on each action answering the current step; realtime: step every dt",
+                    constraints="lockstep or realtime",
+                ),
+            ),
+            (
+                "policy",
+                "",
+                _descriptor(
+                    "saved stable-baselines3 PPO .zip that drives the simulator ('' = none); needs realtime"
+                ),
+            ),
+            (
+                "realtime_factor",
+                1.0,
+                _descriptor(
+                    "realtime mode: speed relative to the environment's own rate (1.0 = real time)",
+                    read_only=False,
+                    floating_point_range=[FloatingPointRange(from_value=0.01, to_value=100.0)],
+                ),
+            ),
+            (
+                "max_episode_steps",
+                0,
+                _descriptor(
+                    "time limit in steps (0: the environment's default)",
+                    integer_range=[IntegerRange(from_value=0, to_value=100_000_000)],
+                ),
+            ),
+            (
+                "status_period",
+                1.0,
+                _descriptor(
+                    "seconds between ~/status messages",
+                    floating_point_range=[FloatingPointRange(from_value=0.05, to_value=3600.0)],
+                ),
+            ),
+        ]
+        try:
+            for name, default, descriptor in declared:
+                self.declare_parameter(name, default, descriptor)
+        except rclpy.exceptions.ParameterException as exc:
+            raise SimError(f"bad parameter: {exc}") from None
+
+        def get(name: str) -> Any:
+            return self.get_parameter(name).value
+
+        mode = str(get("mode"))
+        if mode not in MODES:
+            raise SimError(f"unknown mode {mode!r}; expected one of {', '.join(MODES)}")
+        policy = str(get("policy"))
+        if policy and mode != "realtime":
+            raise SimError(
+                f"policy {policy!r} drives the simulator by itself, which needs mode:=realtime "
+                "(lockstep steps only on actions)"
+            )
+        seed = int(get("seed"))
+        max_steps = int(get("max_episode_steps"))
+        return SimNodeConfig(
+            env_id=str(get("env_id")),
+            seed=None if seed < 0 else seed,
+            mode=mode,
+            policy=policy,
+            realtime_factor=float(get("realtime_factor")),
+            max_episode_steps=max_steps or None,
+            status_period=float(get("status_period")),
+        )
+
+    def _load_policy(self, path: str) -> Policy:
+        policy = load_policy(path, observation_dim=self.core.observation_dim, action_dim=self.core.action_dim)
+        import torch  # loaded by load_policy already
+
+        torch.set_num_threads(1)  # tiny MLPs: more threads only add overhead
+        return policy
+
+    def _check_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        # Ranges and read-only flags are enforced by rclpy; only realtime_factor may change, and
+        # changing it only makes sense in realtime mode.
+        for p in params:
+            if p.name == "realtime_factor" and self.config.mode != "realtime":
+                return SetParametersResult(
+                    successful=False, reason="realtime_factor only applies to realtime mode"
+                )
+        return SetParametersResult(successful=True)
+
+    def _on_parameters_set(self, params: list[Parameter]) -> None:
+        for p in params:
+            if p.name == "realtime_factor" and self._timer is not None:
+                self._timer.timer_period_ns = int(self.core.dt / float(p.value) * 1e9)
+
+    # -- stepping ----------------------------------------------------------------------------
+
+    def _stamp(self) -> Time:
+        """The node clock's now, made strictly increasing so that a stamp names one step."""
+        now = self.get_clock().now().nanoseconds
+        if now <= self._last_stamp_ns:
+            now = self._last_stamp_ns + 1
+        self._last_stamp_ns = now
+        return Time(sec=now // 1_000_000_000, nanosec=now % 1_000_000_000)
+
+    def _publish_step(
+        self, observation: NDArray[np.float64], reward: float, terminated: bool, truncated: bool
+    ) -> None:
+        stamp = self._stamp()
+        core = self.core
+        js = self._joint_msg
+        js.header.stamp = stamp
+        # array('d', bytes) takes the buffer as is: no per-element conversion by the message setter.
+        js.position = array("d", core.joint_positions().tobytes())
+        js.velocity = array("d", core.joint_velocities().tobytes())
+        self._joint_pub.publish(js)
+        sr = self._step_msg
+        sr.header.stamp = stamp
+        sr.episode_id = core.episode_id
+        sr.step_id = core.step_id
+        sr.observation = array("d", observation.tobytes())
+        sr.reward = reward
+        sr.terminated = terminated
+        sr.truncated = truncated
+        self._step_pub.publish(sr)
+
+    def _reset(self, seed: int | None) -> NDArray[np.float64]:
+        obs = self.core.reset(seed)
+        self.counts["episodes"] += 1
+        self._publish_step(obs, 0.0, False, False)
+        return obs
+
+    def _apply(self, action: NDArray[np.float64]) -> StepOutcome:
+        out = self.core.step(action)
+        self.counts["steps"] += 1
+        if out.diverged:
+            self.counts["diverged"] += 1
+            self.get_logger().warning(
+                f"simulation diverged at episode {self.core.episode_id} step {self.core.step_id} "
+                f"({out.info.get('diverged')}); episode truncated, "
+                + ("resetting" if self.config.mode == "realtime" else "waiting for reset"),
+                throttle_duration_sec=1.0,
+            )
+        self._publish_step(out.observation, out.reward, out.terminated, out.truncated)
+        return out
+
+    def _reject(self, reason: str, detail: str) -> None:
+        self.rejected[reason] += 1
+        # Throttled per reason (rclpy's throttle is per call site), so every kind of bad input shows.
+        now = time.monotonic()
+        if now - self._last_reject_log.get(reason, -np.inf) >= REJECT_LOG_PERIOD:
+            self._last_reject_log[reason] = now
+            self.get_logger().warning(
+                f"action rejected ({reason}): {detail} [{self.rejected[reason]} rejected for this reason, "
+                f"{sum(self.rejected.values())} in all]"
+            )
+
+    def _on_action(self, msg: Action) -> None:
+        core = self.core
+        self.counts["actions_received"] += 1
+        if self.policy is not None:
+            self._reject("policy_driven", "this simulator is driven by its policy")
+            return
+        action = np.asarray(msg.data, dtype=np.float64)
+        if action.shape != (core.action_dim,):
+            self._reject("wrong_length", f"expected {core.action_dim} component(s), got {action.size}")
+            return
+        if not np.isfinite(action).all():
+            self._reject("non_finite", f"components must be finite, got {action.tolist()}")
+            return
+        if self.config.mode == "realtime":
+            self._held_action = action.copy()
+            self.counts["actions_accepted"] += 1
+            return
+        ids = (msg.episode_id, msg.step_id)
+        if ids != (core.episode_id, core.step_id):
+            self._reject(
+                "stale_ids",
+                f"answers episode {ids[0]} step {ids[1]}, simulator is at episode {core.episode_id} "
+                f"step {core.step_id}",
+            )
+            return
+        if core.done:
+            self._reject(
+                "episode_over", f"episode {core.episode_id} ended at step {core.step_id}; call reset"
+            )
+            return
+        self.counts["actions_accepted"] += 1
+        self._apply(action)
+
+    def _tick(self) -> None:
+        core = self.core
+        if core.done:
+            self._reset(None)
+            return
+        try:
+            action = self.policy(core.observation) if self.policy is not None else self._held_action
+            self._apply(action)
+        except SimError as exc:
+            self.counts["policy_errors"] += 1
+            self.get_logger().error(f"step failed: {exc}", throttle_duration_sec=1.0)
+
+    def _on_reset(self, request: Reset.Request, response: Reset.Response) -> Reset.Response:
+        try:
+            obs = self._reset(None if request.seed < 0 else int(request.seed))
+        except SimError as exc:
+            response.success = False
+            response.message = str(exc)
+            return response
+        response.success = True
+        response.message = f"episode {self.core.episode_id} started"
+        response.episode_id = self.core.episode_id
+        response.observation = array("d", obs.tobytes())
+        return response
+
+    # -- status ------------------------------------------------------------------------------
+
+    def status(self) -> dict[str, Any]:
+        """The node's counters and state (what ~/status publishes as JSON)."""
+        core = self.core
+        return {
+            "env_id": core.env_id,
+            "mode": self.config.mode,
+            "policy": self.config.policy,
+            "episode_id": core.episode_id,
+            "step_id": core.step_id,
+            "waiting_for_reset": core.done and self.config.mode == "lockstep",
+            "episodes": self.counts["episodes"],
+            "steps": self.counts["steps"],
+            "actions_received": self.counts["actions_received"],
+            "actions_accepted": self.counts["actions_accepted"],
+            "rejected": dict(self.rejected),
+            "rejected_total": sum(self.rejected.values()),
+            "diverged": self.counts["diverged"],
+            "policy_errors": self.counts["policy_errors"],
+        }
+
+    def _publish_status(self) -> None:
+        self._status_pub.publish(String(data=json.dumps(self.status(), sort_keys=True)))
+
+    def close(self) -> None:
+        """Log the final counters, release the environment and destroy the node."""
+        self.get_logger().info(f"stopping: {json.dumps(self.status(), sort_keys=True)}")
+        self.core.close()
+        self.destroy_node()
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    """Entry point of ``sim_node``: 0 on a clean shutdown (SIGINT/SIGTERM), 2 on a bad configuration."""
+    rclpy.init(args=list(args) if args is not None else None)
+    node: SimNode | None = None
+    code = 0
+    try:
+        node = SimNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except SimError as exc:
+        rclpy.logging.get_logger("sim_node").fatal(f"cannot start: {exc}")
+        code = 2
+    finally:
+        if node is not None:
+            node.close()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())
