@@ -1,0 +1,164 @@
+"""`learner_node`: stable-baselines3 PPO whose environment is the ROS graph.
+
+    ros2 run c4il_learner learner_node --ros-args -p reward_mode:=combined -p total_timesteps:=200000
+
+Every `TrainConfig` field is a ROS parameter of the same name (its docstring is the parameter's
+description), plus where the simulators and matchers are: ``namespaces`` (one lock-step sim_node
+each) and ``reward_topics`` (the matcher's reward topic for each). Training is `train()` of
+`c4il_learner.training`, the same as `c4il train`, with `RosVecEnv` as its environment; so are
+its outputs (checkpoints it resumes from, TensorBoard and CSV logs, evaluations, the final policy).
+Evaluation runs the plain environment in this process: the yardstick is the environment's own
+return, whatever the training reward.
+"""
+
+from __future__ import annotations
+
+import ast
+import dataclasses
+import inspect
+import itertools
+import sys
+import textwrap
+from collections.abc import Sequence
+from functools import cache
+from typing import Any
+
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+
+from c4il_learner.errors import LearnerError
+from c4il_learner.rewards import RewardMix
+from c4il_learner.ros_env import LinkConfig, RosVecEnv
+from c4il_learner.training import TrainConfig, train
+
+# TrainConfig fields that the ROS path does not use: the matcher computes the correspondence.
+_MATCHER_SIDE = ("expert_bag", "expert_robot", "learner_robot", "alignment", "tau", "n_envs")
+
+
+@cache
+def _field_docs() -> dict[str, str]:
+    """The docstring under each TrainConfig field (the single source of their descriptions)."""
+    tree = ast.parse(textwrap.dedent(inspect.getsource(TrainConfig)))
+    body = tree.body[0].body
+    docs = {}
+    for stmt, after in itertools.pairwise(body):
+        documented = isinstance(after, ast.Expr) and isinstance(after.value, ast.Constant)
+        if isinstance(stmt, ast.AnnAssign) and isinstance(stmt.target, ast.Name) and documented:
+            docs[stmt.target.id] = " ".join(str(after.value.value).split())
+    return docs
+
+
+class LearnerNode(Node):
+    """Holds the parameters; the training loop spins this node while it waits for steps."""
+
+    def __init__(self) -> None:
+        super().__init__("learner_node")
+        docs = _field_docs()
+        for f in dataclasses.fields(TrainConfig):
+            if f.name in _MATCHER_SIDE:
+                continue
+            default = f.default
+            if isinstance(default, tuple):
+                default = list(default)
+            descriptor = ParameterDescriptor(description=docs.get(f.name, f.name), read_only=True)
+            self.declare_parameter(f.name, default, descriptor)
+        self.declare_parameter(
+            "namespaces",
+            ["/learner"],
+            ParameterDescriptor(
+                description="namespace of each lock-step sim_node to train on", read_only=True
+            ),
+        )
+        self.declare_parameter(
+            "reward_topics",
+            ["/correspondence/reward"],
+            ParameterDescriptor(
+                description="the matcher's CorrespondenceReward topic for each namespace (same order)",
+                read_only=True,
+            ),
+        )
+        self.declare_parameter(
+            "step_timeout",
+            5.0,
+            ParameterDescriptor(description="seconds to wait for a step's result and reward", read_only=True),
+        )
+        self.declare_parameter(
+            "service_timeout",
+            20.0,
+            ParameterDescriptor(
+                description="seconds to wait for a simulator to appear / reset", read_only=True
+            ),
+        )
+
+    def value(self, name: str) -> Any:
+        return self.get_parameter(name).value
+
+    def train_config(self) -> TrainConfig:
+        values = {
+            f.name: self.value(f.name) for f in dataclasses.fields(TrainConfig) if f.name not in _MATCHER_SIDE
+        }
+        values["n_envs"] = len(self.links())
+        if values["reward_mode"] != "env":
+            # Recorded in config.json: where the correspondence came from on this path.
+            values["expert_bag"] = "ros:" + ",".join(self.value("reward_topics"))
+        return TrainConfig.from_dict(values)
+
+    def links(self) -> list[LinkConfig]:
+        namespaces = list(self.value("namespaces"))
+        topics = list(self.value("reward_topics"))
+        if len(topics) != len(namespaces):
+            raise LearnerError(
+                f"reward_topics must name one topic per namespace; got {len(topics)} topics for "
+                f"{len(namespaces)} namespaces {namespaces}"
+            )
+        step_timeout = float(self.value("step_timeout"))
+        service_timeout = float(self.value("service_timeout"))
+        if step_timeout <= 0 or service_timeout <= 0:
+            raise LearnerError("step_timeout and service_timeout must be > 0 seconds")
+        return [
+            LinkConfig(
+                namespace=ns, reward_topic=topic, step_timeout=step_timeout, service_timeout=service_timeout
+            )
+            for ns, topic in zip(namespaces, topics, strict=True)
+        ]
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    rclpy.init(args=args)
+    node: LearnerNode | None = None
+    try:
+        node = LearnerNode()
+        config = node.train_config()
+        reward = RewardMix(config.reward_mode, config.w_env, config.w_corr)
+        links = node.links()
+        log = node.get_logger()
+        log.info(
+            f"training {config.env_id} with reward {config.reward_mode} on {[c.namespace for c in links]} "
+            f"for {config.total_timesteps} steps into {config.out_dir}"
+        )
+        built = node
+
+        def make_env() -> RosVecEnv:
+            return RosVecEnv(built, config.env_id, reward, links, seed=config.seed)
+
+        result = train(config, make_env, log=lambda line: log.info(line))
+        log.info(f"finished: {result.num_timesteps} steps; results in {config.out_dir}")
+        return 0
+    except (KeyboardInterrupt, ExternalShutdownException):
+        return 130
+    except LearnerError as error:
+        if node is not None:
+            node.get_logger().error(str(error))
+        else:
+            print(f"learner_node: {error}", file=sys.stderr)
+        return 1
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,385 @@
+"""The learner's environment is the ROS graph: Gymnasium and SB3 VecEnv adapters over topics.
+
+One `SimLink` talks to one ``sim_node`` (in lock-step mode) in its namespace, and to the matcher
+that scores that simulator's learner states:
+
+- ``step``: publish ``<ns>/action`` (c4il_msgs/Action, answering the current episode and step),
+  then wait for the ``<ns>/step_result`` of the next step and, when the reward mode needs it, the
+  ``CorrespondenceReward`` with the same episode and step ids. Results are keyed by
+  (episode, step), so a late or duplicated message is never taken for another step's.
+- ``reset``: call ``<ns>/reset`` (c4il_msgs/srv/Reset) and take its first observation.
+
+Every wait has a timeout; what timed out is named with its topic and what to check. A step whose
+result does not arrive is re-sent once (the simulator ignores an action for a step it has already
+taken, so a re-send cannot step twice); a reward that does not arrive is an error, never a guess.
+
+`RosEnv` (one simulator, a `gymnasium.Env`, passes SB3's ``check_env``) and `RosVecEnv` (several
+simulators stepped concurrently: all actions go out before any result is awaited) share the links.
+The training reward is made by `c4il_learner.rewards.RewardMix`, as in process, and ``info``
+carries ``r_env`` and ``r_corr`` apart.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any, Final
+
+import gymnasium as gym
+import numpy as np
+from c4il_msgs.msg import Action, CorrespondenceReward, StepResult
+from c4il_msgs.srv import Reset
+from numpy.typing import NDArray
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvObs, VecEnvStepReturn
+
+from c4il_learner.errors import LearnerError
+from c4il_learner.rewards import INFO_R_CORR, INFO_R_ENV, RewardMix
+
+# Lock-step traffic must not be dropped: reliable, and deep enough for a burst of N simulators.
+STEP_QOS: Final = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=100,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+# Results older than this many steps are dropped from the buffers (they can no longer be awaited).
+_KEEP_STEPS: Final = 64
+
+FloatArray = NDArray[np.float64]
+
+
+class RosTimeoutError(LearnerError):
+    """A simulator or matcher did not answer in time; the message names the topic or service."""
+
+
+@dataclass(frozen=True)
+class LinkConfig:
+    """Where one simulator and its matcher are.
+
+    :param namespace: the sim_node's namespace (``/learner``): its ``action``, ``step_result`` and
+        ``reset`` live under it.
+    :param reward_topic: the matcher's CorrespondenceReward topic for this simulator.
+    :param step_timeout: seconds to wait for a step's result (and its reward) before re-sending
+        once and then failing.
+    :param service_timeout: seconds to wait for the reset service to appear and to answer.
+    """
+
+    namespace: str = "/learner"
+    reward_topic: str = "/correspondence/reward"
+    step_timeout: float = 5.0
+    service_timeout: float = 20.0
+
+    def topic(self, name: str) -> str:
+        return f"{self.namespace.rstrip('/')}/{name}"
+
+
+@dataclass
+class StepData:
+    """One step as the learner sees it."""
+
+    observation: FloatArray
+    r_env: float
+    r_corr: float | None
+    terminated: bool
+    truncated: bool
+
+
+class SimLink:
+    """Publishers, subscriptions and the reset client for one simulator (see the module doc)."""
+
+    def __init__(self, node: Node, config: LinkConfig, *, needs_reward: bool) -> None:
+        self.node = node
+        self.config = config
+        self.needs_reward = needs_reward
+        self.episode_id = 0
+        self.step_id = 0
+        self._results: dict[tuple[int, int], StepResult] = {}
+        self._rewards: dict[tuple[int, int], CorrespondenceReward] = {}
+        self._last_action: Action | None = None
+        self._action_pub = node.create_publisher(Action, config.topic("action"), STEP_QOS)
+        self._subs = [
+            node.create_subscription(StepResult, config.topic("step_result"), self._on_result, STEP_QOS)
+        ]
+        if needs_reward:
+            self._subs.append(
+                node.create_subscription(CorrespondenceReward, config.reward_topic, self._on_reward, STEP_QOS)
+            )
+        self._reset_client = node.create_client(Reset, config.topic("reset"))
+
+    def _on_result(self, msg: StepResult) -> None:
+        self._results[(int(msg.episode_id), int(msg.step_id))] = msg
+
+    def _on_reward(self, msg: CorrespondenceReward) -> None:
+        if np.isfinite(msg.reward):
+            self._rewards[(int(msg.episode_id), int(msg.step_id))] = msg
+
+    def _forget_old(self) -> None:
+        def old(key: tuple[int, int]) -> bool:
+            return key[0] < self.episode_id or key[1] + _KEEP_STEPS < self.step_id
+
+        for buffer in (self._results, self._rewards):
+            for key in [k for k in buffer if old(k)]:
+                del buffer[key]
+
+    # -- reset ---------------------------------------------------------------------------------
+
+    def request_reset(self, seed: int | None) -> Any:
+        """Send a reset request; returns the future (wait with `spin_until`)."""
+        if not self._reset_client.wait_for_service(timeout_sec=self.config.service_timeout):
+            raise RosTimeoutError(
+                f"the reset service {self.config.topic('reset')} did not appear within "
+                f"{self.config.service_timeout:.0f} s: "
+                f"is sim_node running in namespace {self.config.namespace}?"
+            )
+        return self._reset_client.call_async(Reset.Request(seed=-1 if seed is None else int(seed)))
+
+    def finish_reset(self, future: Any) -> FloatArray:
+        if not future.done():
+            raise RosTimeoutError(
+                f"the reset service {self.config.topic('reset')} did not answer within "
+                f"{self.config.service_timeout:.0f} s"
+            )
+        response = future.result()
+        if response is None or not response.success:
+            reason = "no response" if response is None else response.message
+            raise RosTimeoutError(f"reset on {self.config.topic('reset')} failed: {reason}")
+        self.episode_id = int(response.episode_id)
+        self.step_id = 0
+        self._last_action = None
+        self._forget_old()
+        return np.asarray(response.observation, dtype=np.float64)
+
+    # -- step ----------------------------------------------------------------------------------
+
+    def send_action(self, action: FloatArray) -> None:
+        msg = Action()
+        msg.header.stamp = self.node.get_clock().now().to_msg()
+        msg.episode_id = self.episode_id
+        msg.step_id = self.step_id
+        msg.data = [float(a) for a in np.asarray(action, dtype=np.float64).ravel()]
+        self._last_action = msg
+        self._action_pub.publish(msg)
+
+    def _awaited(self) -> tuple[int, int]:
+        return (self.episode_id, self.step_id + 1)
+
+    def step_ready(self) -> bool:
+        key = self._awaited()
+        return key in self._results and (not self.needs_reward or key in self._rewards)
+
+    def resend(self) -> None:
+        if self._last_action is not None:
+            self._action_pub.publish(self._last_action)
+
+    def missing(self) -> str:
+        """What is still awaited for the current step, for an error message."""
+        episode, step = self._awaited()
+        if (episode, step) not in self._results:
+            return (
+                f"no StepResult on {self.config.topic('step_result')} for episode {episode} step {step}: "
+                f"is sim_node running in lockstep mode in namespace {self.config.namespace}?"
+            )
+        return (
+            f"no CorrespondenceReward on {self.config.reward_topic} for episode {episode} step {step}: "
+            "is matcher_node running, and does its expert source publish?"
+        )
+
+    def take_step(self) -> StepData:
+        key = self._awaited()
+        result = self._results.pop(key)
+        reward = self._rewards.pop(key, None)
+        self.step_id += 1
+        self._forget_old()
+        return StepData(
+            observation=np.asarray(result.observation, dtype=np.float64),
+            r_env=float(result.reward),
+            r_corr=None if reward is None else float(reward.reward),
+            terminated=bool(result.terminated),
+            truncated=bool(result.truncated),
+        )
+
+
+class RosGraph:
+    """A node and its executor, spun by the caller while it waits (no background thread)."""
+
+    def __init__(self, node: Node) -> None:
+        self.node = node
+        self.executor = SingleThreadedExecutor(context=node.context)
+        self.executor.add_node(node)
+
+    def spin_until(self, done: Callable[[], bool], timeout: float) -> bool:
+        """Process callbacks until ``done()`` or ``timeout`` seconds passed; returns ``done()``."""
+        deadline = time.monotonic() + timeout
+        while not done():
+            left = deadline - time.monotonic()
+            if left <= 0:
+                return done()
+            self.executor.spin_once(timeout_sec=min(left, 0.05))
+        return True
+
+    def wait_for_subscribers(self, links: Sequence[SimLink], timeout: float) -> None:
+        """Wait until every simulator subscribes to its action topic (DDS discovery takes ~1 s)."""
+
+        def matched() -> bool:
+            return all(link._action_pub.get_subscription_count() > 0 for link in links)
+
+        if not self.spin_until(matched, timeout):
+            lost = [
+                link.config.topic("action")
+                for link in links
+                if link._action_pub.get_subscription_count() == 0
+            ]
+            raise RosTimeoutError(
+                f"nobody subscribes to {', '.join(lost)} after {timeout:.0f} s: is sim_node running there?"
+            )
+
+
+def _spaces(env_id: str) -> tuple[gym.spaces.Box, gym.spaces.Box]:
+    env = gym.make(env_id)
+    try:
+        obs_space, act_space = env.observation_space, env.action_space
+    finally:
+        env.close()
+    assert isinstance(obs_space, gym.spaces.Box) and isinstance(act_space, gym.spaces.Box)
+    return obs_space, act_space
+
+
+def _run_step(graph: RosGraph, links: Sequence[SimLink]) -> list[StepData]:
+    """Wait for every link's step (re-sending once on a timeout) and take them."""
+    timeout = max(link.config.step_timeout for link in links)
+    if not graph.spin_until(lambda: all(link.step_ready() for link in links), timeout):
+        for link in links:
+            if not link.step_ready():
+                link.resend()
+        if not graph.spin_until(lambda: all(link.step_ready() for link in links), timeout):
+            problems = [link.missing() for link in links if not link.step_ready()]
+            raise RosTimeoutError(f"step timed out after 2 x {timeout:.1f} s: " + "; ".join(problems))
+    return [link.take_step() for link in links]
+
+
+def _info(step: StepData) -> dict[str, Any]:
+    info: dict[str, Any] = {INFO_R_ENV: step.r_env}
+    if step.r_corr is not None:
+        info[INFO_R_CORR] = step.r_corr
+    return info
+
+
+class RosEnv(gym.Env[FloatArray, FloatArray]):
+    """One lock-step simulator (and its matcher) as a Gymnasium environment.
+
+    :param node: the rclpy node to create publishers and subscriptions on.
+    :param env_id: the simulator's environment id (gives the observation and action spaces).
+    :param reward: how the training reward is made (`RewardMix`).
+    :param link: where the simulator and its matcher are.
+    """
+
+    metadata: dict[str, Any] = {"render_modes": []}  # noqa: RUF012 (Gymnasium's class attribute)
+
+    def __init__(self, node: Node, env_id: str, reward: RewardMix, link: LinkConfig | None = None) -> None:
+        super().__init__()
+        self.reward_mix = reward
+        self.observation_space, self.action_space = _spaces(env_id)
+        self.graph = RosGraph(node)
+        self.link = SimLink(node, link or LinkConfig(), needs_reward=reward.needs_correspondence)
+        self.graph.wait_for_subscribers([self.link], self.link.config.service_timeout)
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[FloatArray, dict[str, Any]]:
+        super().reset(seed=seed)
+        future = self.link.request_reset(seed)
+        self.graph.spin_until(future.done, self.link.config.service_timeout)
+        obs = self.link.finish_reset(future).astype(self.observation_space.dtype)
+        return obs, {}
+
+    def step(self, action: FloatArray) -> tuple[FloatArray, float, bool, bool, dict[str, Any]]:
+        self.link.send_action(np.asarray(action))
+        (step,) = _run_step(self.graph, [self.link])
+        reward = self.reward_mix.combine(step.r_env, step.r_corr)
+        obs = step.observation.astype(self.observation_space.dtype)
+        return obs, reward, step.terminated, step.truncated, _info(step)
+
+
+class RosVecEnv(VecEnv):
+    """Several lock-step simulators stepped concurrently, as an SB3 VecEnv (auto-reset on done).
+
+    :param node: the rclpy node to create publishers and subscriptions on.
+    :param env_id: the simulators' environment id.
+    :param reward: how the training reward is made.
+    :param links: one `LinkConfig` per simulator.
+    :param seed: base seed; simulator i is reset first with ``seed + i``.
+    """
+
+    def __init__(
+        self, node: Node, env_id: str, reward: RewardMix, links: Sequence[LinkConfig], seed: int | None = None
+    ) -> None:
+        if not links:
+            raise ValueError("RosVecEnv needs at least one simulator link")
+        obs_space, act_space = _spaces(env_id)
+        super().__init__(len(links), obs_space, act_space)
+        self.reward_mix = reward
+        self.graph = RosGraph(node)
+        self.links = [SimLink(node, cfg, needs_reward=reward.needs_correspondence) for cfg in links]
+        self.graph.wait_for_subscribers(self.links, max(cfg.service_timeout for cfg in links))
+        self._seeds: list[int | None] = [None if seed is None else seed + i for i in range(len(links))]
+        self._actions: NDArray[Any] | None = None
+
+    def _reset_links(self, indices: Sequence[int]) -> dict[int, FloatArray]:
+        futures = {i: self.links[i].request_reset(self._seeds[i]) for i in indices}
+        for i in indices:
+            self._seeds[i] = None  # seed the first reset only; later episodes continue the stream
+        timeout = max(self.links[i].config.service_timeout for i in indices)
+        self.graph.spin_until(lambda: all(f.done() for f in futures.values()), timeout)
+        return {i: self.links[i].finish_reset(f) for i, f in futures.items()}
+
+    def reset(self) -> VecEnvObs:
+        obs = self._reset_links(range(self.num_envs))
+        return np.stack([obs[i] for i in range(self.num_envs)]).astype(np.float32)
+
+    def step_async(self, actions: NDArray[Any]) -> None:
+        self._actions = np.asarray(actions)
+        for link, action in zip(self.links, self._actions, strict=True):
+            link.send_action(action)
+
+    def step_wait(self) -> VecEnvStepReturn:
+        steps = _run_step(self.graph, self.links)
+        obs = np.stack([s.observation for s in steps]).astype(np.float32)
+        rewards = np.array([self.reward_mix.combine(s.r_env, s.r_corr) for s in steps], dtype=np.float32)
+        dones = np.array([s.terminated or s.truncated for s in steps])
+        infos = [_info(s) for s in steps]
+        finished = [i for i, done in enumerate(dones) if done]
+        for i in finished:
+            infos[i]["terminal_observation"] = obs[i].copy()
+            infos[i]["TimeLimit.truncated"] = steps[i].truncated and not steps[i].terminated
+        if finished:
+            for i, first in self._reset_links(finished).items():
+                obs[i] = first
+        return obs, rewards, dones, infos
+
+    def seed(self, seed: int | None = None) -> Sequence[int | None]:
+        self._seeds = [None if seed is None else seed + i for i in range(self.num_envs)]
+        return list(self._seeds)
+
+    def close(self) -> None:
+        pass
+
+    def get_attr(self, attr_name: str, indices: Any = None) -> list[Any]:
+        return [getattr(self, attr_name)] * len(self._indices(indices))
+
+    def set_attr(self, attr_name: str, value: Any, indices: Any = None) -> None:
+        raise AttributeError(f"RosVecEnv has no per-simulator attribute {attr_name!r} to set")
+
+    def env_method(self, method_name: str, *args: Any, indices: Any = None, **kwargs: Any) -> list[Any]:
+        raise AttributeError(f"RosVecEnv's simulators run in other processes; no method {method_name!r}")
+
+    def env_is_wrapped(self, wrapper_class: type, indices: Any = None) -> list[bool]:
+        return [False] * len(self._indices(indices))
+
+    def _indices(self, indices: Any) -> list[int]:
+        if indices is None:
+            return list(range(self.num_envs))
+        return [indices] if isinstance(indices, int) else list(indices)
