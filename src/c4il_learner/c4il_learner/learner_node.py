@@ -41,7 +41,7 @@ _MATCHER_SIDE = ("expert_bag", "expert_robot", "learner_robot", "alignment", "ta
 def _field_docs() -> dict[str, str]:
     """The docstring under each TrainConfig field (the single source of their descriptions)."""
     tree = ast.parse(textwrap.dedent(inspect.getsource(TrainConfig)))
-    body = tree.body[0].body
+    body = tree.body[0].body  # type: ignore[attr-defined]
     docs = {}
     for stmt, after in itertools.pairwise(body):
         documented = isinstance(after, ast.Expr) and isinstance(after.value, ast.Constant)
