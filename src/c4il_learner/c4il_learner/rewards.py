@@ -1,0 +1,299 @@
+"""The three training rewards of the thesis, and the in-process correspondence reward wrapper.
+
+ROS-free. Two layers:
+
+- `RewardMix`: how the training reward is made from the environment reward r_env and the
+  correspondence reward r_corr (modes ``env``, ``correspondence``, ``combined``). The ROS adapter
+  gets r_corr from the matcher's topic and uses the same class, so both paths train on the same
+  reward; both also put ``r_env`` and ``r_corr`` in ``info`` (`INFO_R_ENV`, `INFO_R_CORR`), which
+  is how `c4il_learner.training` logs the returns apart.
+- `CorrespondenceRewardWrapper`: a Gymnasium wrapper that computes r_corr in-process for each step,
+  from the learner's joint positions and the expert demonstration (`ExpertTrajectories`), with
+  c4il_matcher's `CorrespondenceModel`.
+
+Scale. r_env of InvertedDoublePendulum-v5 is about 9.3 per step (alive bonus 10 minus distance and
+velocity penalties) and r_corr = exp(-d_C / tau) lies in (0, 1]. The defaults follow the thesis'
+reference code: ``combined = 0.5 * r_env + 0.5 * r_corr`` on these raw values, so r_corr moves the
+per-step reward by at most 0.5, about the size of the environment's own penalties, while the alive
+bonus dominates the sum. The weights are the scale option (``w_corr=10`` puts r_corr on the alive
+bonus' scale). With PPO's reward normalisation (on by default in `TrainConfig`) the overall scale of
+each mode does not matter, only the ratio inside ``combined``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any, Final, Protocol, SupportsFloat
+
+import gymnasium as gym
+import numpy as np
+from numpy.typing import NDArray
+
+from c4il_learner.errors import ConfigError, ExpertDataError
+
+REWARD_MODES: Final[tuple[str, ...]] = ("env", "correspondence", "combined")
+ALIGNMENTS: Final[tuple[str, ...]] = ("time", "nearest")
+
+#: info key: the environment's own reward of the step.
+INFO_R_ENV: Final = "r_env"
+#: info key: the correspondence reward of the step, in (0, 1].
+INFO_R_CORR: Final = "r_corr"
+#: info keys: which expert sample the step was compared with (0-based episode and sample index).
+INFO_EXPERT_EPISODE: Final = "expert_episode"
+INFO_EXPERT_SAMPLE: Final = "expert_sample"
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class RewardMix:
+    """The training reward of one mode (thesis section 4.2).
+
+    :param mode: ``env`` (r_env, vanilla RL), ``correspondence`` (r_corr only) or ``combined``
+        (``w_env * r_env + w_corr * r_corr``; the thesis' reference code used 0.5 / 0.5).
+    :param w_env: weight of r_env in ``combined`` (ignored by the other modes).
+    :param w_corr: weight of r_corr in ``combined`` (ignored by the other modes).
+    """
+
+    mode: str = "env"
+    w_env: float = 0.5
+    w_corr: float = 0.5
+
+    def __post_init__(self) -> None:
+        if self.mode not in REWARD_MODES:
+            raise ConfigError(f"reward mode {self.mode!r} is not one of {list(REWARD_MODES)}")
+        if not (np.isfinite(self.w_env) and np.isfinite(self.w_corr)):
+            raise ConfigError(f"reward weights must be finite; got w_env={self.w_env}, w_corr={self.w_corr}")
+
+    @property
+    def needs_correspondence(self) -> bool:
+        """True when the training reward depends on r_corr."""
+        return self.mode != "env"
+
+    def combine(self, r_env: float, r_corr: float | None) -> float:
+        """The training reward of one step.
+
+        :param r_env: the environment's reward.
+        :param r_corr: the correspondence reward (None only allowed in ``env`` mode).
+        :raises ConfigError: r_corr missing in a mode that needs it.
+        """
+        if self.mode == "env":
+            return float(r_env)
+        if r_corr is None:
+            raise ConfigError(f"reward mode {self.mode!r} needs the correspondence reward; got none")
+        if self.mode == "correspondence":
+            return float(r_corr)
+        return self.w_env * float(r_env) + self.w_corr * float(r_corr)
+
+
+class RewardModel(Protocol):
+    """What the wrapper needs of c4il_matcher's `CorrespondenceModel`."""
+
+    def reward(self, q_learner: Any, q_expert: Any) -> float: ...
+
+    def reward_batch(self, q_learner: Any, q_expert: Any) -> Any: ...
+
+
+@dataclass(frozen=True)
+class ExpertTrajectories:
+    """Expert joint positions per episode, in a fixed joint order.
+
+    :param joint_names: the n joint names, the column order of every episode.
+    :param episodes: one (T_i + 1, n) array per episode: the sample after the reset (index 0) and
+        the one after every step (index t after the t-th step), as the recorder writes them.
+    """
+
+    joint_names: tuple[str, ...]
+    episodes: tuple[FloatArray, ...]
+
+    def __post_init__(self) -> None:
+        if not self.episodes:
+            raise ExpertDataError("the expert demonstration has no episodes")
+        n = len(self.joint_names)
+        for i, e in enumerate(self.episodes):
+            if e.ndim != 2 or e.shape[1] != n or e.shape[0] == 0:
+                raise ExpertDataError(f"expert episode {i} has shape {e.shape}; expected (T>0, {n})")
+            if not np.isfinite(e).all():
+                raise ExpertDataError(f"expert episode {i} holds non-finite joint positions")
+
+    @classmethod
+    def from_demonstration(cls, demo: Any, joint_names: Sequence[str]) -> ExpertTrajectories:
+        """Take the columns ``joint_names`` (the expert robot's joints, in its order) of a
+        `c4il_sim.bags.Demonstration`.
+
+        :raises ExpertDataError: a joint of the expert robot is missing from the demonstration.
+        """
+        have = list(demo.joint_names)
+        missing = [n for n in joint_names if n not in have]
+        if missing:
+            raise ExpertDataError(
+                f"joints {missing} of the expert robot are missing from the demonstration "
+                f"{getattr(demo, 'path', '')}; it has {have}"
+            )
+        cols = [have.index(n) for n in joint_names]
+        episodes = tuple(
+            np.ascontiguousarray(np.asarray(e.positions, dtype=np.float64)[:, cols]) for e in demo.episodes
+        )
+        return cls(joint_names=tuple(joint_names), episodes=episodes)
+
+    @classmethod
+    def load(cls, bag: str, joint_names: Sequence[str]) -> ExpertTrajectories:
+        """Read a demonstration bag (`c4il_sim.bags.read_demonstration`) and keep ``joint_names``."""
+        from c4il_sim.bags import read_demonstration
+        from c4il_sim.errors import SimError
+
+        try:
+            demo = read_demonstration(bag)
+        except SimError as exc:
+            raise ExpertDataError(f"cannot read the expert demonstration {bag}: {exc}") from exc
+        return cls.from_demonstration(demo, joint_names)
+
+    @property
+    def n_samples(self) -> int:
+        return sum(len(e) for e in self.episodes)
+
+    def time_index(self, episode: int, step: int) -> tuple[int, int]:
+        """(expert episode, sample) for learner step ``step`` of learner episode ``episode``.
+
+        The expert episode cycles with the learner's episode count; the sample is the same step of
+        that episode, clamped to its last sample (an expert episode that ended early holds its last
+        state).
+        """
+        e = episode % len(self.episodes)
+        return e, min(max(step, 0), len(self.episodes[e]) - 1)
+
+    def all_samples(self) -> tuple[FloatArray, NDArray[np.intp]]:
+        """Every sample stacked, (N, n), and for each its (episode, sample) index, (N, 2)."""
+        stacked = np.concatenate(self.episodes, axis=0)
+        index = np.concatenate(
+            [np.stack([np.full(len(e), i), np.arange(len(e))], axis=1) for i, e in enumerate(self.episodes)]
+        ).astype(np.intp)
+        return stacked, index
+
+
+JointReader = Callable[[], FloatArray]
+
+
+def mujoco_joint_reader(env: gym.Env[Any, Any], joint_names: Sequence[str]) -> JointReader:
+    """A function returning the positions of ``joint_names`` (scalar joints) of a MuJoCo env.
+
+    :raises ConfigError: a joint is missing from the model or has more than one coordinate.
+    """
+    import mujoco
+
+    unwrapped: Any = env.unwrapped
+    model = getattr(unwrapped, "model", None)
+    if not isinstance(model, mujoco.MjModel):
+        raise ConfigError(f"{env} is not a MuJoCo environment: cannot read its joint positions")
+    have = [model.joint(j).name for j in range(model.njnt)]
+    addresses = []
+    for name in joint_names:
+        if name not in have:
+            raise ConfigError(f"joint {name!r} missing from the learner environment's model; it has {have}")
+        j = model.joint(name)
+        if int(j.type[0]) not in (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE)):
+            raise ConfigError(f"joint {name!r} has more than one coordinate; expected a hinge or slide")
+        addresses.append(int(j.qposadr[0]))
+    idx = np.asarray(addresses, dtype=np.intp)
+    data = unwrapped.data
+    return lambda: np.asarray(data.qpos[idx], dtype=np.float64)
+
+
+class CorrespondenceRewardWrapper(gym.Wrapper[Any, Any, Any, Any]):
+    """Adds the correspondence reward to each step of a learner environment (Eq. 3.6 - 3.8).
+
+    Each step: the learner's joint positions q_L (after the action) are compared with one expert
+    sample q_E, r_corr = model.reward(q_L, q_E), and the step's reward becomes
+    ``mix.combine(r_env, r_corr)``. ``info`` gains `INFO_R_ENV`, `INFO_R_CORR`,
+    `INFO_EXPERT_EPISODE` and `INFO_EXPERT_SAMPLE`.
+
+    Alignment:
+
+    - ``time``: step t (t = 1 after the first action, as ``StepResult.step_id``) of the learner's
+      k-th episode (k = 0, 1, ... counted by this wrapper) is compared with sample t of expert
+      episode k mod E, clamped to that episode's last sample (sample 0 is the expert's reset state).
+    - ``nearest``: the expert sample (over all episodes) with the highest reward for this q_L.
+
+    :param env: the learner environment (Gymnasium API).
+    :param model: the correspondence model; its reward takes q_L in ``learner_joints`` order and
+        q_E in ``expert.joint_names`` order.
+    :param expert: the expert demonstration.
+    :param mix: the reward mode and weights.
+    :param alignment: ``time`` or ``nearest``.
+    :param learner_joints: the learner robot's joint names, the order ``model`` expects.
+    :param joint_reader: returns q_L in ``learner_joints`` order; default: the env's own
+        ``joint_positions()``/``joint_names`` when it has them (`c4il_learner.sim_env.SimCoreEnv`),
+        else read from the MuJoCo model by name.
+    """
+
+    def __init__(
+        self,
+        env: gym.Env[Any, Any],
+        model: RewardModel,
+        expert: ExpertTrajectories,
+        mix: RewardMix,
+        *,
+        alignment: str = "time",
+        learner_joints: Sequence[str],
+        joint_reader: JointReader | None = None,
+    ) -> None:
+        super().__init__(env)
+        if alignment not in ALIGNMENTS:
+            raise ConfigError(f"alignment {alignment!r} is not one of {list(ALIGNMENTS)}")
+        self.model = model
+        self.expert = expert
+        self.mix = mix
+        self.alignment = alignment
+        self.learner_joints = tuple(learner_joints)
+        self._read = joint_reader or _default_reader(env, self.learner_joints)
+        self.episode = -1  # index of the current learner episode (0 after the first reset)
+        self.step_in_episode = 0
+        if alignment == "nearest":
+            self._all, self._all_index = expert.all_samples()
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[Any, dict[str, Any]]:
+        obs, info = self.env.reset(seed=seed, options=options)
+        self.episode += 1
+        self.step_in_episode = 0
+        return obs, info
+
+    def correspondence(self, q_learner: FloatArray) -> tuple[float, int, int]:
+        """r_corr of learner configuration ``q_learner`` at the current step, and the expert
+        (episode, sample) it was compared with."""
+        if self.alignment == "time":
+            e, t = self.expert.time_index(max(self.episode, 0), self.step_in_episode)
+            return float(self.model.reward(q_learner, self.expert.episodes[e][t])), e, t
+        rewards = np.asarray(
+            self.model.reward_batch(np.broadcast_to(q_learner, (len(self._all), len(q_learner))), self._all)
+        )
+        best = int(np.argmax(rewards))
+        return float(rewards[best]), int(self._all_index[best, 0]), int(self._all_index[best, 1])
+
+    def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
+        obs, r_env, terminated, truncated, info = self.env.step(action)
+        self.step_in_episode += 1
+        r_corr, e, t = self.correspondence(self._read())
+        info = dict(info)
+        info[INFO_R_ENV] = float(r_env)
+        info[INFO_R_CORR] = r_corr
+        info[INFO_EXPERT_EPISODE] = e
+        info[INFO_EXPERT_SAMPLE] = t
+        return obs, self.mix.combine(float(r_env), r_corr), terminated, truncated, info
+
+
+def _default_reader(env: gym.Env[Any, Any], joints: Sequence[str]) -> JointReader:
+    names = getattr(env.unwrapped, "joint_names", None)
+    positions = getattr(env.unwrapped, "joint_positions", None)
+    if names is not None and callable(positions):
+        have = list(names)
+        missing = [n for n in joints if n not in have]
+        if missing:
+            raise ConfigError(
+                f"joints {missing} of the learner robot are missing from the environment; it has {have}"
+            )
+        idx = np.asarray([have.index(n) for n in joints], dtype=np.intp)
+        return lambda: np.asarray(positions(), dtype=np.float64)[idx]
+    return mujoco_joint_reader(env, joints)

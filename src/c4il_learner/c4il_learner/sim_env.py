@@ -1,0 +1,118 @@
+"""The in-process learner environment: c4il_sim's `SimCore` as a Gymnasium env, plus the factories
+that `c4il train` hands to `c4il_learner.training.train`.
+
+ROS-free. `SimCoreEnv` is what ``sim_node`` is to the ROS graph: the same core, the same episode
+and step ids, the same divergence handling (a diverged step ends the episode as truncated), so
+in-process training and training through the node graph see the same environment.
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar, SupportsFloat
+
+import gymnasium as gym
+import numpy as np
+from numpy.typing import NDArray
+from stable_baselines3.common.vec_env import DummyVecEnv
+
+from c4il_learner.errors import ConfigError, ExpertDataError
+from c4il_learner.rewards import CorrespondenceRewardWrapper, ExpertTrajectories, RewardMix
+from c4il_learner.training import EnvFactory, EvalEnvFactory, TrainConfig
+
+
+class SimCoreEnv(gym.Env[NDArray[np.float64], NDArray[np.float64]]):
+    """A Gymnasium env over one `c4il_sim.env_core.SimCore`.
+
+    Observations (observation_dim,) float64; actions (action_dim,) within the env's bounds.
+    ``info`` carries ``episode_id`` and ``step_id`` (SimCore's ids) and ``diverged`` on a diverged
+    step. ``joint_names`` / ``joint_positions()`` give name-keyed joint access.
+
+    :param env_id: one of c4il_sim's supported environments.
+    :param max_episode_steps: time limit (None: the environment's own).
+    """
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": []}
+
+    def __init__(self, env_id: str, max_episode_steps: int | None = None) -> None:
+        from c4il_sim.env_core import SimCore
+        from c4il_sim.errors import SimError
+
+        try:
+            self.core = SimCore(env_id, max_episode_steps=max_episode_steps)
+        except SimError as exc:
+            raise ConfigError(str(exc)) from exc
+        space = self.core.env.observation_space
+        assert isinstance(space, gym.spaces.Box)
+        self.observation_space = gym.spaces.Box(space.low, space.high, space.shape, np.float64)
+        self.action_space = self.core.action_space
+        self.joint_names: list[str] = list(self.core.joint_names)
+        self.dt: float = self.core.dt
+        self.max_episode_steps = self.core.max_episode_steps
+
+    def joint_positions(self) -> NDArray[np.float64]:
+        """Joint positions aligned with `joint_names`, shape (n_joints,)."""
+        return self.core.joint_positions()
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[NDArray[np.float64], dict[str, Any]]:
+        super().reset(seed=seed)
+        obs = self.core.reset(seed=seed)
+        return obs, {"episode_id": self.core.episode_id, "step_id": 0}
+
+    def step(self, action: Any) -> tuple[NDArray[np.float64], SupportsFloat, bool, bool, dict[str, Any]]:
+        out = self.core.step(np.asarray(action, dtype=np.float64).reshape(self.core.action_dim))
+        info = {**out.info, "episode_id": self.core.episode_id, "step_id": self.core.step_id}
+        return out.observation, out.reward, out.terminated, out.truncated, info
+
+    def close(self) -> None:
+        self.core.close()
+
+
+def build_correspondence(config: TrainConfig) -> tuple[Any, ExpertTrajectories, list[str]]:
+    """The correspondence model of the two robots, the expert's trajectories and the learner joint
+    order the model expects, from ``config`` (``expert_robot``, ``learner_robot``, ``expert_bag``,
+    ``tau``).
+
+    :raises ExpertDataError: no or unreadable demonstration, or one missing the expert's joints.
+    """
+    from c4il_matcher.reward import CorrespondenceModel, MatchParams
+    from c4il_matcher.robots import load_robot
+
+    if not config.expert_bag:
+        raise ExpertDataError("no expert demonstration given (expert_bag)")
+    learner_graph = load_robot(config.learner_robot)
+    expert_graph = load_robot(config.expert_robot)
+    model = CorrespondenceModel.build(learner_graph, expert_graph, MatchParams(tau=config.tau))
+    expert = ExpertTrajectories.load(config.expert_bag, list(expert_graph.joint_names))
+    return model, expert, list(learner_graph.joint_names)
+
+
+def make_env_factory(config: TrainConfig) -> EnvFactory:
+    """The in-process training environments of ``config``: ``n_envs`` `SimCoreEnv`s in a
+    DummyVecEnv, each wrapped in `CorrespondenceRewardWrapper` when an expert is given (in ``env``
+    mode too: r_corr is then logged but not trained on).
+    """
+    config.validate()
+    mix = RewardMix(config.reward_mode, config.w_env, config.w_corr)
+
+    def build() -> DummyVecEnv:
+        corr = build_correspondence(config) if config.expert_bag else None
+
+        def one() -> gym.Env[Any, Any]:
+            env: gym.Env[Any, Any] = SimCoreEnv(config.env_id)
+            if corr is not None:
+                model, expert, joints = corr
+                env = CorrespondenceRewardWrapper(
+                    env, model, expert, mix, alignment=config.alignment, learner_joints=joints
+                )
+            return env
+
+        return DummyVecEnv([one for _ in range(config.n_envs)])
+
+    return build
+
+
+def make_eval_env_factory(config: TrainConfig) -> EvalEnvFactory:
+    """The evaluation environment: a plain `SimCoreEnv` (the environment's own reward)."""
+    return lambda: SimCoreEnv(config.env_id)
