@@ -1,0 +1,287 @@
+"""The correspondence distance and reward (thesis Eq. 3.6 - 3.8, METHOD.md section 4).
+
+    B_kl = d_R(T^learner_k(q_learner), T^expert_l(q_expert))
+    d_C  = tr(M* B^T) = sum_kl M*_kl B_kl
+    r    = exp(-d_C / tau)
+
+:class:`CorrespondenceModel` solves the correspondence once, at the reference configurations, and
+caches it; afterwards a reward needs the poses of the matched nodes only, from the two compiled
+kinematic chains (no networkx, no URDF library on the hot path).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from c4il_matcher.affinity import FactorisedAffinity, edge_affinity, node_affinity
+from c4il_matcher.errors import ConfigurationError, ParameterError
+from c4il_matcher.graph import EmbodimentGraph
+from c4il_matcher.kinematics import Configuration
+from c4il_matcher.matching import SOLVERS, Correspondence, SolverOptions, solve
+
+FloatArray = NDArray[np.float64]
+
+#: Fraction of the typical link length used as the affinity length scale (see :class:`MatchParams`).
+SIGMA_LENGTH_FRACTION = 0.5
+
+
+@dataclass(frozen=True)
+class MatchParams:
+    """Parameters of the correspondence and of the reward.
+
+    :param w_rot: weight of the rotation term of d_R, metres per radian (thesis: 1; 0 = positions only).
+    :param sigma_e: edge-affinity width of K^e, in m^2 (length^2 when ``scale_by_reach``). None: chosen
+        from the robots' scale as ``(0.5 * l)^2``, l the mean non-zero edge length of both graphs at
+        the reference pose. A length mismatch of half a typical link then weighs e^-1, so affinities
+        grade smoothly over the robot's own scale. The thesis' reference code used 0.001 (a 3 cm scale):
+        for 0.6 m pendulum links that makes every affinity nearly 0 or 1.
+    :param sigma_v: node-affinity width of K^v, same unit and same default rule as ``sigma_e``
+        (a node half a link away, or 0.5 rad off with ``w_rot`` 1, weighs e^-1 at 0.6 m links).
+    :param sigma_s: width of the structural term of K^v on (degree, depth); a difference of one
+        in either weighs exp(-1 / sigma_s). None disables the structural term.
+    :param tau: reward temperature, r = exp(-d_C / tau) (thesis: 1).
+    :param normalise: divide d_C by the number of pairs.
+    :param base_offset: (x, y, z) added to every expert position: where the expert's base sits in
+        the learner's base frame (both for matching and reward).
+    :param scale_by_reach: divide each robot's positions by its reach (largest node distance from
+        its root at the reference pose), so robots of different size compare by shape.
+    :param learner_reference: reference configuration of the learner (Mapping or array); None = zeros.
+    :param expert_reference: reference configuration of the expert; None = zeros.
+    :param solver: name of the matching solver (see :data:`c4il_matcher.matching.SOLVERS`).
+    :param max_iter: most solver iterations.
+    :param tol: solver convergence tolerance.
+    """
+
+    w_rot: float = 1.0
+    sigma_e: float | None = None
+    sigma_v: float | None = None
+    sigma_s: float | None = 2.0
+    tau: float = 1.0
+    normalise: bool = False
+    base_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    scale_by_reach: bool = False
+    learner_reference: Configuration | None = None
+    expert_reference: Configuration | None = None
+    solver: str = "spectral"
+    max_iter: int = 1000
+    tol: float = 1e-10
+
+    def validate(self) -> MatchParams:
+        """Check every field; returns self. Raises :class:`ParameterError` naming the bad one."""
+
+        def positive(name: str, value: float | None, allow_none: bool) -> None:
+            if value is None and allow_none:
+                return
+            if (
+                not isinstance(value, int | float)
+                or isinstance(value, bool)
+                or not math.isfinite(value)
+                or value <= 0
+            ):
+                raise ParameterError(
+                    f"{name} must be a finite number > 0{' or None' if allow_none else ''}; got {value!r}"
+                )
+
+        positive("sigma_e", self.sigma_e, True)
+        positive("sigma_v", self.sigma_v, True)
+        positive("sigma_s", self.sigma_s, True)
+        positive("tau", self.tau, False)
+        positive("tol", self.tol, False)
+        if not isinstance(self.w_rot, int | float) or not math.isfinite(self.w_rot) or self.w_rot < 0:
+            raise ParameterError(f"w_rot must be a finite number >= 0; got {self.w_rot!r}")
+        try:
+            offset = [float(v) for v in self.base_offset]
+        except (TypeError, ValueError):
+            raise ParameterError(
+                f"base_offset must be three numbers (x, y, z); got {self.base_offset!r}"
+            ) from None
+        if len(offset) != 3 or not all(math.isfinite(v) for v in offset):
+            raise ParameterError(
+                f"base_offset must be three finite numbers (x, y, z); got {self.base_offset!r}"
+            )
+        if self.solver not in SOLVERS:
+            raise ParameterError(f"unknown solver {self.solver!r}; expected one of {sorted(SOLVERS)}")
+        if not isinstance(self.max_iter, int) or self.max_iter < 1:
+            raise ParameterError(f"max_iter must be an integer >= 1; got {self.max_iter!r}")
+        return self
+
+
+@dataclass
+class _Side:
+    """Precomputed per-robot data of the hot path."""
+
+    graph: EmbodimentGraph
+    nodes: NDArray[np.intp]  # node index of each pair, (P,)
+    scale: float  # positions are multiplied by this
+    offset: FloatArray  # (3,) added to positions
+
+
+@dataclass
+class CorrespondenceModel:
+    """A cached correspondence between a learner and an expert, and the reward it defines.
+
+    Build with :meth:`build`. Configurations are arrays in each graph's ``joint_names`` order (or
+    Mappings joint name -> value with exactly those names).
+    """
+
+    learner: EmbodimentGraph
+    expert: EmbodimentGraph
+    params: MatchParams
+    correspondence: Correspondence
+    sigma_e: float
+    sigma_v: float
+    _l: _Side = field(repr=False)
+    _e: _Side = field(repr=False)
+
+    # ---------------------------------------------------------------- building
+    @classmethod
+    def build(
+        cls, learner: EmbodimentGraph, expert: EmbodimentGraph, params: MatchParams | None = None
+    ) -> CorrespondenceModel:
+        """Solve the correspondence at the reference configurations and cache it."""
+        p = (params or MatchParams()).validate()
+        started = time.perf_counter()
+        ql = learner.chain.as_array(
+            np.zeros(learner.chain.n_joints) if p.learner_reference is None else p.learner_reference,
+            where="learner reference configuration",
+        )
+        qe = expert.chain.as_array(
+            np.zeros(expert.chain.n_joints) if p.expert_reference is None else p.expert_reference,
+            where="expert reference configuration",
+        )
+        if ql.ndim != 1 or qe.ndim != 1:
+            raise ConfigurationError("reference configurations must be single configurations, not batches")
+        pl, pe = learner.poses(ql), expert.poses(qe)
+        sl = 1.0 / max(learner.reach(pl), 1e-9) if p.scale_by_reach else 1.0
+        se = 1.0 / max(expert.reach(pe), 1e-9) if p.scale_by_reach else 1.0
+        offset = np.asarray(p.base_offset, dtype=np.float64)
+        pl = _transform_positions(pl, sl, np.zeros(3))
+        pe = _transform_positions(pe, se, offset)
+        len_l, len_e = learner.edge_lengths(pl), expert.edge_lengths(pe)
+        sigma_e, sigma_v = _default_sigmas(p, len_l, len_e)
+
+        ke = edge_affinity(len_l, len_e, sigma_e)
+        kv = node_affinity(
+            pl, pe, sigma_v, p.w_rot, learner.features[:, :2], expert.features[:, :2], p.sigma_s
+        )
+        affinity = FactorisedAffinity.build(learner.incidence(), expert.incidence(), ke, kv)
+        corr = solve(
+            affinity,
+            learner.node_names,
+            expert.node_names,
+            p.solver,
+            SolverOptions(max_iter=p.max_iter, tol=p.tol),
+            started=started,
+        )
+        li = np.array([i for i, _ in corr.pairs], dtype=np.intp)
+        ei = np.array([a for _, a in corr.pairs], dtype=np.intp)
+        return cls(
+            learner=learner,
+            expert=expert,
+            params=p,
+            correspondence=corr,
+            sigma_e=sigma_e,
+            sigma_v=sigma_v,
+            _l=_Side(learner, li, sl, np.zeros(3)),
+            _e=_Side(expert, ei, se, offset),
+        )
+
+    # ---------------------------------------------------------------- distance and reward
+    def pair_distances_batch(self, q_learner: Configuration, q_expert: Configuration) -> FloatArray:
+        """B at the matched pairs, (B, P), for QL (B, n_l) and QE (B, n_e); one configuration broadcasts."""
+        ql = self.learner.chain.as_array(q_learner, where="learner configuration")
+        qe = self.expert.chain.as_array(q_expert, where="expert configuration")
+        ql2 = ql[None] if ql.ndim == 1 else ql
+        qe2 = qe[None] if qe.ndim == 1 else qe
+        if ql2.shape[0] != qe2.shape[0] and 1 not in (ql2.shape[0], qe2.shape[0]):
+            raise ConfigurationError(
+                f"learner batch of {ql2.shape[0]} and expert batch of {qe2.shape[0]} configurations differ; "
+                "expected equal sizes (or one single configuration)"
+            )
+        return self._pair_distances(ql2, qe2)
+
+    def _pair_distances(self, ql: FloatArray, qe: FloatArray) -> FloatArray:
+        tl = self.learner.chain.poses_unchecked(ql, self._l.nodes)
+        te = self.expert.chain.poses_unchecked(qe, self._e.nodes)
+        dp = tl[..., :3, 3] * self._l.scale - (te[..., :3, 3] * self._e.scale + self._e.offset)
+        d = np.sqrt(np.einsum("...i,...i->...", dp, dp))
+        w = self.params.w_rot
+        if w != 0.0:
+            r = np.swapaxes(tl[..., :3, :3], -1, -2) @ te[..., :3, :3]
+            cos = 0.5 * (r[..., 0, 0] + r[..., 1, 1] + r[..., 2, 2] - 1.0)
+            sx = r[..., 2, 1] - r[..., 1, 2]
+            sy = r[..., 0, 2] - r[..., 2, 0]
+            sz = r[..., 1, 0] - r[..., 0, 1]
+            sin = 0.5 * np.sqrt(sx * sx + sy * sy + sz * sz)
+            d = d + w * np.arctan2(sin, cos)
+        return d
+
+    def distance_batch(self, q_learner: Configuration, q_expert: Configuration) -> FloatArray:
+        """d_C for batches of configurations: (B, n_l) and (B, n_e) -> (B,)."""
+        d = self.pair_distances_batch(q_learner, q_expert).sum(axis=-1)
+        return d / len(self.correspondence.pairs) if self.params.normalise else d
+
+    def reward_batch(self, q_learner: Configuration, q_expert: Configuration) -> FloatArray:
+        """r = exp(-d_C / tau) for batches -> (B,), in (0, 1]."""
+        return np.exp(-self.distance_batch(q_learner, q_expert) / self.params.tau)
+
+    def distance(self, q_learner: Configuration, q_expert: Configuration) -> float:
+        """d_C = tr(M* B^T) for one learner and one expert configuration."""
+        ql = self.learner.chain.as_array(q_learner, where="learner configuration")
+        qe = self.expert.chain.as_array(q_expert, where="expert configuration")
+        if ql.ndim != 1 or qe.ndim != 1:
+            raise ConfigurationError(
+                f"distance() takes single configurations (shapes ({self.learner.chain.n_joints},) and "
+                f"({self.expert.chain.n_joints},)); got {ql.shape} and {qe.shape}: use distance_batch()"
+            )
+        d = float(self._pair_distances(ql[None], qe[None]).sum())
+        return d / len(self.correspondence.pairs) if self.params.normalise else d
+
+    def reward(self, q_learner: Configuration, q_expert: Configuration) -> float:
+        """r = exp(-d_C / tau) in (0, 1] for one pair of configurations."""
+        return math.exp(-self.distance(q_learner, q_expert) / self.params.tau)
+
+    def distance_matrix(self, q_learner: Configuration, q_expert: Configuration) -> FloatArray:
+        """The full B (n_l, n_e) of Eq. 3.6 for one pair of configurations (for inspection and tests)."""
+        from c4il_matcher.se3 import pairwise_d_r
+
+        pl = _transform_positions(self.learner.poses(q_learner), self._l.scale, self._l.offset)
+        pe = _transform_positions(self.expert.poses(q_expert), self._e.scale, self._e.offset)
+        if pl.ndim != 3 or pe.ndim != 3:
+            raise ConfigurationError("distance_matrix() takes single configurations")
+        return pairwise_d_r(pl, pe, self.params.w_rot)
+
+
+def _transform_positions(poses: FloatArray, scale: float, offset: FloatArray) -> FloatArray:
+    out = np.array(poses, dtype=np.float64, copy=True)
+    out[..., :3, 3] = out[..., :3, 3] * scale + offset
+    return out
+
+
+def _default_sigmas(p: MatchParams, len_l: FloatArray, len_e: FloatArray) -> tuple[float, float]:
+    lengths = np.concatenate([len_l, len_e])
+    lengths = lengths[lengths > 1e-9]
+    scale = float(lengths.mean()) if lengths.size else 1.0
+    auto = (SIGMA_LENGTH_FRACTION * scale) ** 2
+    return (p.sigma_e if p.sigma_e is not None else auto, p.sigma_v if p.sigma_v is not None else auto)
+
+
+def model_for(
+    learner: EmbodimentGraph | str, expert: EmbodimentGraph | str, params: MatchParams | None = None
+) -> CorrespondenceModel:
+    """Convenience: build a model from graphs or robot specs (built-in names, URDF or MJCF paths)."""
+    from c4il_matcher.robots import load_robot
+
+    gl = learner if isinstance(learner, EmbodimentGraph) else load_robot(learner)
+    ge = expert if isinstance(expert, EmbodimentGraph) else load_robot(expert)
+    return CorrespondenceModel.build(gl, ge, params)
+
+
+__all__ = ["CorrespondenceModel", "MatchParams", "model_for"]
+_ = Sequence, Mapping  # typing names re-exported for readers of the signatures
