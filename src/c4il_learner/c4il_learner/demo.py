@@ -1,0 +1,273 @@
+"""`c4il demo`: the whole node graph, the double pendulum learning from the single pendulum.
+
+Starts, as separate processes (the graph of ARCHITECTURE.md):
+
+- ``bag_player``: the shipped expert demonstration (InvertedPendulum-v5), in lock-step with the
+  learner (expert sample t for learner step t);
+- ``sim_node`` in ``/learner``: InvertedDoublePendulum-v5 in lock-step mode;
+- ``matcher_node``: the correspondence of the two embodiment graphs and the reward of every
+  learner step;
+- ``learner_node``: PPO with the combined reward (0.5 r_env + 0.5 r_corr).
+
+When the learner has finished (or on Ctrl-C) every process is stopped, and the run folder holds
+the learner's outputs, the nodes' logs, ``summary.md`` / ``summary.json`` (environment return
+before and after, time balanced, steps per second) and ``learning_curves.png``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import time
+from datetime import datetime
+from pathlib import Path
+from typing import Any
+
+from c4il_learner.errors import LearnerError
+from c4il_learner.graph_launch import Graph, GraphError, executable, isolated_ros_env, launched, ros_args
+
+REPO_ROOT = Path(__file__).resolve().parents[3]
+SHIPPED_BAG = "bags/inverted_pendulum_expert"
+LEARNER_ENV = "InvertedDoublePendulum-v5"
+
+# Budgets: the full demo shows learning in about 10 minutes on 2 cores; --quick is a smoke test.
+FULL = {"timesteps": 100_000, "eval_every": 10_000, "eval_episodes": 5}
+QUICK = {"timesteps": 3_000, "eval_every": 1_500, "eval_episodes": 2}
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--quick", action="store_true", help="a smoke test of about a minute")
+    parser.add_argument("--timesteps", type=int, help=f"training steps (default {FULL['timesteps']:,})")
+    parser.add_argument("--reward", default="combined", choices=["env", "correspondence", "combined"])
+    parser.add_argument("--seed", type=int, default=0, help="seed of the learner and its simulator")
+    parser.add_argument("--bag", help=f"expert demonstration bag (default: the shipped {SHIPPED_BAG})")
+    parser.add_argument("--out", type=Path, help="run folder (default: runs/demo-<date>-<time>)")
+
+
+def _shipped_bag() -> Path:
+    for base in (Path.cwd(), REPO_ROOT):
+        if (base / SHIPPED_BAG).exists():
+            return base / SHIPPED_BAG
+    raise LearnerError(f"the shipped demonstration {SHIPPED_BAG} was not found; pass --bag PATH")
+
+
+def _say(text: str) -> None:
+    print(f"[demo] {text}", flush=True)
+
+
+def start_graph(
+    graph: Graph, *, bag: Path, out: Path, reward: str, seed: int, budget: dict[str, int]
+) -> dict[str, Any]:
+    """Start the four nodes; returns the learner's process (the one whose end ends the demo)."""
+    nodes = {
+        "bag_player": [
+            executable("bag_player"),
+            *ros_args(params={"bag": str(bag), "mode": "lockstep"}),
+        ],
+        "sim_node": [
+            executable("sim_node"),
+            *ros_args("/learner", {"env_id": LEARNER_ENV, "mode": "lockstep", "seed": seed}),
+        ],
+        "matcher_node": [
+            executable("matcher_node"),
+            *ros_args(
+                params={
+                    "learner_robot": "inverted_double_pendulum",
+                    "expert_robot": "inverted_pendulum",
+                    "alignment": "time",
+                }
+            ),
+        ],
+        "learner_node": [
+            executable("learner_node"),
+            *ros_args(
+                params={
+                    "reward_mode": reward,
+                    "total_timesteps": budget["timesteps"],
+                    "seed": seed,
+                    "out_dir": str(out / "learner"),
+                    "eval_every": budget["eval_every"],
+                    "eval_episodes": budget["eval_episodes"],
+                    "checkpoint_every": max(budget["timesteps"] // 5, 1000),
+                    "progress_every": max(budget["timesteps"] // 20, 500),
+                }
+            ),
+        ],
+    }
+    started = {}
+    for name, argv in nodes.items():
+        node = graph.start(name, argv)
+        _say(f"started {name:<13} pid {node.process.pid:<7} log {node.log_path}")
+        started[name] = node
+    return started
+
+
+def follow(graph: Graph, learner: Any, poll: float = 0.5) -> int:
+    """Echo the learner's progress lines until it exits; fail if another node dies first."""
+    offset = 0
+    while True:
+        text = learner.log_path.read_text(errors="replace") if learner.log_path.exists() else ""
+        for line in text[offset:].splitlines():
+            if "[train]" in line or "[eval]" in line or "ERROR" in line or "error" in line:
+                print("  " + line.split("]: ", 1)[-1], flush=True)
+        offset = len(text)
+        if not learner.alive():
+            return int(learner.process.returncode)
+        graph.check_alive(except_for=["learner_node"])
+        time.sleep(poll)
+
+
+def _read_csv(path: Path) -> list[dict[str, str]]:
+    if not path.exists():
+        return []
+    with path.open(newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def untrained_return(out: Path, seed: int, episodes: int) -> dict[str, float]:
+    """Environment return of the run's initial policy: PPO built as `train` builds it, untrained."""
+    import gymnasium as gym
+    from stable_baselines3 import PPO
+
+    from c4il_learner.training import TrainConfig, evaluate
+
+    config = TrainConfig.from_dict(json.loads((out / "learner" / "config.json").read_text()))
+    env = gym.make(LEARNER_ENV)
+    model = PPO("MlpPolicy", env, seed=seed, policy_kwargs={"net_arch": list(config.net_arch)}, device="cpu")
+
+    def predict(obs: Any) -> Any:
+        action, _ = model.predict(obs, deterministic=True)
+        return action
+
+    record = evaluate(predict, env, episodes, config.eval_seed, 0)
+    return {"mean_return": record.mean_return, "mean_time_balanced_s": record.mean_time_balanced_s}
+
+
+def plot_learning_curves(out: Path) -> Path:
+    """Training returns per episode (environment, correspondence, combined) and evaluations."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    episodes = _read_csv(out / "learner" / "episodes.csv")
+    evals = _read_csv(out / "learner" / "evaluations.csv")
+    fig, (ax_train, ax_eval) = plt.subplots(1, 2, figsize=(12, 4.5))
+    steps = [int(r["step"]) for r in episodes]
+    for key, label in (
+        ("env_return", "environment"),
+        ("corr_return", "correspondence"),
+        ("train_return", "combined"),
+    ):
+        values = [float(r[key]) if r.get(key) not in (None, "") else math.nan for r in episodes]
+        if any(math.isfinite(v) for v in values):
+            ax_train.plot(steps, values, ".", alpha=0.3, markersize=3)
+            window = max(1, len(values) // 30)
+            smooth = [
+                sum(values[max(0, i - window) : i + 1]) / len(values[max(0, i - window) : i + 1])
+                for i in range(len(values))
+            ]
+            ax_train.plot(steps, smooth, label=f"{label} return", color=ax_train.lines[-1].get_color())
+    ax_train.set(title="training episodes (raw returns, kept apart)", xlabel="training step", ylabel="return")
+    ax_train.legend()
+    if evals:
+        x = [int(r["step"]) for r in evals]
+        mean = [float(r["mean_return"]) for r in evals]
+        std = [float(r["std_return"]) for r in evals]
+        ax_eval.plot(x, mean, "o-", label="environment return (deterministic)")
+        ax_eval.fill_between(
+            x,
+            [m - s for m, s in zip(mean, std, strict=True)],
+            [m + s for m, s in zip(mean, std, strict=True)],
+            alpha=0.2,
+        )
+    ax_eval.set(title="evaluation on the environment's own return", xlabel="training step", ylabel="return")
+    ax_eval.legend()
+    fig.suptitle("InvertedDoublePendulum-v5 learner, InvertedPendulum-v5 expert, through the ROS graph")
+    fig.tight_layout()
+    path = out / "learning_curves.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def write_summary(out: Path, before: dict[str, float], wall_s: float, reward: str) -> dict[str, Any]:
+    result = json.loads((out / "learner" / "summary.json").read_text())
+    final = result.get("final_evaluation") or {}
+    summary = {
+        "reward_mode": reward,
+        "timesteps": result["num_timesteps"],
+        "return_before": before["mean_return"],
+        "return_after": final.get("mean_return"),
+        "time_balanced_before_s": before["mean_time_balanced_s"],
+        "time_balanced_after_s": final.get("mean_time_balanced_s"),
+        "best_evaluation_return": result.get("best_mean_return"),
+        "training_steps_per_s": result["train_steps_per_s"],
+        "wall_time_s": wall_s,
+    }
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    lines = [
+        "# C4IL demo: the double pendulum learns from the single pendulum, through the ROS graph",
+        "",
+        f"Reward: {reward}; {summary['timesteps']:,} training steps; wall time {wall_s:.0f} s.",
+        "",
+        "| | before training | after training |",
+        "| --- | --- | --- |",
+        f"| environment return (deterministic) | {before['mean_return']:.1f} "
+        f"| {final.get('mean_return', math.nan):.1f} |",
+        f"| time balanced (s) | {before['mean_time_balanced_s']:.2f} "
+        f"| {final.get('mean_time_balanced_s', math.nan):.2f} |",
+        "",
+        f"Training steps per second through the graph: {summary['training_steps_per_s']:.0f}.",
+        "",
+        "![learning curves](learning_curves.png)",
+        "",
+    ]
+    (out / "summary.md").write_text("\n".join(lines))
+    return summary
+
+
+def run(args: argparse.Namespace) -> int:
+    budget = dict(QUICK if args.quick else FULL)
+    if args.timesteps is not None:
+        if args.timesteps <= 0:
+            raise SystemExit("c4il demo: --timesteps must be > 0")
+        budget["timesteps"] = args.timesteps
+        budget["eval_every"] = min(budget["eval_every"], args.timesteps)
+    bag = Path(args.bag) if args.bag else _shipped_bag()
+    out = args.out or Path("runs") / datetime.now().strftime("demo-%Y%m%d-%H%M%S")
+    out = out.resolve()
+    out.mkdir(parents=True, exist_ok=True)
+    env = isolated_ros_env()
+    _say(f"run folder {out}")
+    _say(f"ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']} (discovery: {env['ROS_AUTOMATIC_DISCOVERY_RANGE']})")
+    _say(f"expert {bag}; learner {LEARNER_ENV}; reward {args.reward}; {budget['timesteps']:,} steps")
+    started = time.monotonic()
+    try:
+        with launched(out / "logs", env) as graph:
+            nodes = start_graph(graph, bag=bag, out=out, reward=args.reward, seed=args.seed, budget=budget)
+            status = follow(graph, nodes["learner_node"])
+            if status != 0:
+                raise GraphError(
+                    f"learner_node exited with status {status}; last lines of "
+                    f"{nodes['learner_node'].log_path}:\n{nodes['learner_node'].log_tail()}"
+                )
+        _say("every process of the graph has stopped")
+    except GraphError as error:
+        _say(f"failed: {error}")
+        return 1
+    except KeyboardInterrupt:
+        _say("interrupted; every process of the graph has stopped (run it again with --out to resume)")
+        return 130
+    wall = time.monotonic() - started
+    before = untrained_return(out, args.seed, budget["eval_episodes"])
+    summary = write_summary(out, before, wall, args.reward)
+    plot = plot_learning_curves(out)
+    _say(
+        f"environment return {summary['return_before']:.1f} before -> {summary['return_after']:.1f} after; "
+        f"balanced {summary['time_balanced_after_s']:.2f} s; {summary['training_steps_per_s']:.0f} steps/s"
+    )
+    _say(f"results: {out / 'summary.md'}, {plot}")
+    return 0
