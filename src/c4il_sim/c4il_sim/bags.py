@@ -445,8 +445,9 @@ def _check_readable(path: Path) -> None:
     """Refuse what is not a complete bag, before rosbags sees it, with a useful reason."""
     if not path.exists():
         raise BagError(f"no bag at {path}: the path does not exist")
-    partial = path if path.name.endswith(PARTIAL_SUFFIX) else path.parent
-    if partial.name.endswith(PARTIAL_SUFFIX) and (partial / PARTIAL_MARKER).exists():
+    # The temporary folder itself, the bag folder in it, or the storage file in that.
+    candidates = (path, path.parent, path.parent.parent)
+    if any(p.name.endswith(PARTIAL_SUFFIX) and (p / PARTIAL_MARKER).exists() for p in candidates):
         raise BagError(
             f"{path} is a half-written recording (its recorder was interrupted or is still running); "
             "it is never a complete bag: record again"

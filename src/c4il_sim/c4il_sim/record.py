@@ -72,12 +72,14 @@ def run(args: argparse.Namespace) -> int:
     if not args.policy.is_file() and not args.policy.with_name(args.policy.name + ".zip").is_file():
         print(f"c4il record: --policy {args.policy} is not a file (expected an SB3 zip)", file=sys.stderr)
         return 2
-    signal.signal(signal.SIGTERM, _terminate)
+    previous = signal.signal(signal.SIGTERM, _terminate)
     try:
         return _record(args)
     except SimError as err:
         print(f"c4il record: {err}", file=sys.stderr)
         return 1
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def _record(args: argparse.Namespace) -> int:
