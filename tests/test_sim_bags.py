@@ -183,7 +183,7 @@ def test_reads_a_ros2_bag_record_style_bag(tmp_path: Path, storage: StoragePlugi
 
 def test_episode_tags_split_a_bag_without_metadata(tmp_path: Path) -> None:
     # What `ros2 bag play` of our bag re-recorded gives: the tags, no custom data.
-    tags = ["episode_3", "episode_3", "episode_4", "episode_4", "episode_4", "episode_3"]
+    tags = ["episode_3", "episode_3", "episode_4/sample_0", "episode_4/sample_1", "episode_4", "episode_3"]
     msgs = [_js(10**9 + i, ["j"], [float(i)], [0.0], tag) for i, tag in enumerate(tags)]
     bag = tmp_path / "replayed"
     _write_foreign(bag, StoragePlugin.MCAP, {"/expert/joint_states": msgs})

@@ -18,8 +18,9 @@ Layout of a bag written here (the *demonstration format*):
        frame id names no TF frame (joint states live in joint space), so it is free to carry the
        episode, and unlike custom metadata it survives `ros2 bag play` -> `ros2 bag record`, a
        single-topic recording, or a `recorder_node` recording of the bag player's output.
-  The reader uses (1) when it is present and consistent, else (2) (a new episode wherever the tag
-  changes), else it treats the whole topic as one episode.
+  The reader uses (1) when it is present and consistent, else (2) (a new episode wherever k
+  changes; ``episode_<k>/sample_<i>`` is accepted too), else it treats the whole topic as one
+  episode.
 - written to ``<out>.partial/<name>/`` (with a marker file ``RECORDING_IN_PROGRESS`` in
   ``<out>.partial/``) and renamed to ``<out>`` only after rosbags has closed the bag (the sqlite3
   writer commits and the MCAP writer writes its footer only at close): a recording that is
@@ -57,7 +58,8 @@ Storage = Literal["mcap", "sqlite3"]
 STORAGES: tuple[Storage, ...] = ("mcap", "sqlite3")
 
 _PLUGINS = {"mcap": StoragePlugin.MCAP, "sqlite3": StoragePlugin.SQLITE3}
-_EPISODE_TAG = re.compile(r"^episode_(\d+)$")
+# ``episode_<k>``, optionally with the sample index (``episode_<k>/sample_<i>``) as others write it.
+_EPISODE_TAG = re.compile(r"^episode_(\d+)(?:[/:.]sample_\d+)?$")
 _TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 _JointState = _TYPESTORE.types[JOINT_STATE_TYPE]
 _Header = _TYPESTORE.types["std_msgs/msg/Header"]
@@ -570,13 +572,15 @@ def _episode_slices(
                     return "metadata", slices
         except (ValueError, TypeError, KeyError):
             pass  # unusable metadata: fall back to the tags, which every message carries
-    if tags and all(_EPISODE_TAG.match(t) for t in tags):
+    matches = [_EPISODE_TAG.match(t) for t in tags]
+    if matches and all(m is not None for m in matches):
+        numbers = [int(m.group(1)) for m in matches if m is not None]
         slices = []
         start = 0
         for i in range(1, count + 1):
-            if i == count or tags[i] != tags[start]:
-                index = int(tags[start].split("_")[1])
-                slices.append((start, i - start, {"index": index}))
+            # A new episode wherever the number changes (a replay that loops repeats numbers).
+            if i == count or numbers[i] != numbers[start]:
+                slices.append((start, i - start, {"index": numbers[start]}))
                 start = i
         return "frame_id", slices
     return "single", [(0, count, {"index": 1})]
