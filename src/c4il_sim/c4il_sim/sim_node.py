@@ -51,7 +51,7 @@ from builtin_interfaces.msg import Time
 from c4il_msgs.msg import Action, StepResult
 from c4il_msgs.srv import Reset
 from numpy.typing import NDArray
-from rcl_interfaces.msg import (  # type: ignore[import-untyped]
+from rcl_interfaces.msg import (
     FloatingPointRange,
     IntegerRange,
     ParameterDescriptor,
