@@ -10,12 +10,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from ros_procs import ros_client, start_node, wait_for
 from stable_baselines3.common.env_checker import check_env
 
 from c4il_learner.rewards import INFO_R_ENV, RewardMix
 from c4il_learner.ros_env import LinkConfig, RosEnv, RosTimeoutError, RosVecEnv
 from c4il_sim.env_core import SimCore
+from ros_procs import ros_client, start_node, wait_for
 
 pytestmark = pytest.mark.ros
 
