@@ -25,7 +25,7 @@ from collections.abc import Sequence
 
 import rclpy
 from c4il_msgs.msg import StepResult
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor  # type: ignore[import-untyped]
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
