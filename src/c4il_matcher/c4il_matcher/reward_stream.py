@@ -1,0 +1,575 @@
+"""The per-sample logic of ``matcher_node``, ROS-free: joint states in, correspondence rewards out.
+
+A :class:`RewardStream` takes the three inputs of the matcher as plain values (a stamp in
+nanoseconds, joint names, positions, a frame id, step ids) and returns the rewards that became
+complete. The node only converts messages; everything that can go wrong with a sample is decided
+here and counted, so it is unit-tested without rclpy.
+
+- :class:`JointSelector` takes a robot's joints by name out of a joint-state sample: any order,
+  extra joints ignored, a missing joint or a non-finite position of a needed joint makes the sample
+  skipped (:class:`SampleError` with a ``reason``); velocities and efforts are never read, so NaN
+  there is harmless.
+- Expert alignment (METHOD.md section 5), one class each:
+
+  * :class:`TimeAlignment` (``time``): the expert sample whose stamp is identical to the learner
+    state's. ``bag_player`` in lock-step stamps expert sample t of an episode with the stamp of the
+    learner's step t, so the index mapping (step t -> sample t) lives in the player and the matcher
+    pairs by stamp; samples wait in a bounded buffer until their learner state comes.
+  * :class:`NearestAlignment` (``nearest``): the expert sample closest to the learner state in
+    correspondence distance, among the last ``capacity`` samples received (time-free; one batched
+    distance per learner state).
+  * :class:`LatestAlignment` (``latest``): the most recent expert sample (a live expert, a robot).
+
+- Pairing: with ``use_steps`` the learner's JointState and its StepResult (identical stamps) are
+  joined so that the reward carries the step's ``episode_id`` / ``step_id``; a reward is emitted as
+  soon as every piece for its stamp is there. Pieces that wait are bounded: at most
+  ``max_pending`` stamps, none older than ``stale_after_ns`` behind the newest learner stamp; what
+  falls out is dropped and counted by what it was missing.
+
+Counters (``counts[role]``, roles ``expert``, ``learner``, ``learner_step``, ``reward``) hold
+``received``, ``skipped`` and ``skipped.<reason>``, ``published`` and ``dropped.<reason>``.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from array import array
+from collections import Counter, OrderedDict, deque
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from c4il_matcher.errors import MatcherError, ParameterError
+from c4il_matcher.reward import CorrespondenceModel
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.intp]
+
+ALIGNMENTS = ("time", "nearest", "latest")
+ROLES = ("expert", "learner", "learner_step", "reward")
+
+# Reasons a sample is skipped (the keys of ``skipped.<reason>``).
+MISSING_JOINT = "missing_joint"
+MISSING_POSITION = "missing_position"
+NON_FINITE_POSITION = "non_finite_position"
+DUPLICATE_JOINT = "duplicate_joint"
+DUPLICATE_STAMP = "duplicate_stamp"
+NON_FINITE_REWARD = "non_finite_reward"
+
+_EPISODE_TAG = re.compile(r"^episode_(\d+)(?:[/:.]sample_(\d+))?$")
+# Name lists seen per topic are few (usually one); the cache only guards against a publisher that
+# changes its list with every message.
+_SELECTOR_CACHE = 64
+
+
+class SampleError(MatcherError, ValueError):
+    """A joint-state sample cannot be used; ``reason`` is one of the skip reasons above."""
+
+    def __init__(self, reason: str, message: str) -> None:
+        super().__init__(message)
+        self.reason = reason
+
+
+class Scorer(Protocol):
+    """What the stream needs of a correspondence model (c4il_matcher.reward.CorrespondenceModel).
+
+    Configurations are in each graph's joint order: ``q_l`` (n_l,), ``q_e`` (n_e,), ``Q_e`` (N, n_e).
+    """
+
+    def distance(self, q_l: FloatArray, q_e: FloatArray) -> float:
+        """d_C between one learner and one expert configuration."""
+        ...
+
+    def distances(self, q_l: FloatArray, q_e: FloatArray) -> FloatArray:
+        """d_C of one learner configuration against N expert ones, shape (N,)."""
+        ...
+
+    def reward_of(self, distance: float) -> float:
+        """r = exp(-d_C / tau)."""
+        ...
+
+
+class ModelScorer:
+    """:class:`Scorer` over a :class:`~c4il_matcher.reward.CorrespondenceModel`.
+
+    The reward is ``exp(-d / tau)`` of the distance the stream already has, the same expression as
+    ``CorrespondenceModel.reward``, so the forward kinematics runs once per reward.
+    """
+
+    def __init__(self, model: CorrespondenceModel) -> None:
+        self.model = model
+        self.tau = float(model.params.tau)
+
+    def distance(self, q_l: FloatArray, q_e: FloatArray) -> float:
+        return self.model.distance(q_l, q_e)
+
+    def distances(self, q_l: FloatArray, q_e: FloatArray) -> FloatArray:
+        return self.model.distance_batch(q_l, q_e)
+
+    def reward_of(self, distance: float) -> float:
+        return math.exp(-distance / self.tau)
+
+
+@dataclass(frozen=True)
+class ExpertSample:
+    """One expert joint-state sample, in the expert graph's joint order.
+
+    :param stamp_ns: header stamp in nanoseconds.
+    :param q: positions, shape (n_e,).
+    :param episode: expert episode (from a ``episode_<k>`` frame id; 0 when not tagged).
+    :param index: sample index inside that episode (from the tag when it says, else counted).
+    :param arrival: 0-based count of expert samples received before this one.
+    """
+
+    stamp_ns: int
+    q: FloatArray
+    episode: int
+    index: int
+    arrival: int
+
+
+@dataclass(frozen=True)
+class RewardOut:
+    """A reward ready to publish (the fields of c4il_msgs/CorrespondenceReward)."""
+
+    stamp_ns: int
+    episode_id: int
+    step_id: int
+    reward: float
+    distance: float
+    expert_episode: int
+    expert_sample: int
+
+
+class JointSelector:
+    """Takes a robot's joints, by name, out of joint-state samples.
+
+    :param joint_names: the robot's joint names in graph order (n,).
+    :param topic: the topic the samples come from (named in error messages).
+    """
+
+    def __init__(self, joint_names: Sequence[str], topic: str) -> None:
+        self.joint_names = list(joint_names)
+        self.topic = topic
+        self._cache: dict[tuple[str, ...], IntArray | SampleError] = {}
+
+    def _index(self, names: tuple[str, ...]) -> IntArray | SampleError:
+        position = {}
+        for i, name in enumerate(names):
+            if name in position:
+                # Two values for one joint: which one is meant cannot be decided.
+                return SampleError(
+                    DUPLICATE_JOINT, f"joint {name!r} appears twice in JointState on {self.topic}"
+                )
+            position[name] = i
+        missing = [n for n in self.joint_names if n not in position]
+        if missing:
+            return SampleError(
+                MISSING_JOINT,
+                f"joint(s) {missing} missing from JointState on {self.topic}; got {list(names)}, "
+                f"need {self.joint_names}",
+            )
+        return np.array([position[n] for n in self.joint_names], dtype=np.intp)
+
+    def select(self, names: Sequence[str], positions: Sequence[float]) -> FloatArray:
+        """The positions of the robot's joints, shape (n,), in graph order.
+
+        :param names: the sample's joint names (any order, extra names allowed).
+        :param positions: the sample's positions, aligned with ``names``.
+        :raises SampleError: a needed joint is missing, has no position or a non-finite one.
+        """
+        key = tuple(names)
+        index = self._cache.get(key)
+        if index is None:
+            if len(self._cache) >= _SELECTOR_CACHE:
+                self._cache.clear()
+            index = self._cache[key] = self._index(key)
+        if isinstance(index, SampleError):
+            raise index
+        # rclpy gives an array('d'): frombuffer reads it without a copy.
+        if isinstance(positions, array) and positions.typecode == "d":
+            pos = np.frombuffer(positions, dtype=np.float64)
+        else:
+            pos = np.asarray(positions, dtype=np.float64).reshape(-1)
+        if index.size and int(index.max()) >= pos.shape[0]:
+            raise SampleError(
+                MISSING_POSITION,
+                f"JointState on {self.topic} has {pos.shape[0]} position(s) for {len(key)} name(s); "
+                f"need the positions of {self.joint_names}",
+            )
+        q = pos[index]
+        if not np.isfinite(q).all():
+            bad = [n for n, v in zip(self.joint_names, q.tolist(), strict=True) if not math.isfinite(v)]
+            raise SampleError(
+                NON_FINITE_POSITION, f"non-finite position of joint(s) {bad} in JointState on {self.topic}"
+            )
+        return q
+
+
+def parse_episode_tag(frame_id: str) -> tuple[int, int | None] | None:
+    """(episode, sample index or None) from a frame id ``episode_<k>`` (or ``episode_<k>/sample_<i>``).
+
+    Demonstration bags tag every JointState with its episode (c4il_sim.bags); other sources give
+    None.
+    """
+    m = _EPISODE_TAG.match(frame_id)
+    if m is None:
+        return None
+    return int(m.group(1)), (int(m.group(2)) if m.group(2) is not None else None)
+
+
+class TimeAlignment:
+    """The expert sample with the learner state's stamp; samples wait (bounded) for their learner.
+
+    :param capacity: at most this many unmatched expert samples are kept (oldest dropped first).
+    """
+
+    name = "time"
+
+    def __init__(self, capacity: int) -> None:
+        self.capacity = capacity
+        self._by_stamp: OrderedDict[int, ExpertSample] = OrderedDict()
+        self.dropped = 0
+
+    def add(self, sample: ExpertSample) -> None:
+        self._by_stamp[sample.stamp_ns] = sample
+        while len(self._by_stamp) > self.capacity:
+            self._by_stamp.popitem(last=False)
+            self.dropped += 1
+
+    def match(self, stamp_ns: int, q_l: FloatArray, scorer: Scorer) -> ExpertSample | None:
+        return self._by_stamp.pop(stamp_ns, None)
+
+    def prune(self, before_ns: int) -> int:
+        """Drop samples stamped before ``before_ns``; returns how many."""
+        n = 0
+        while self._by_stamp:
+            stamp = next(iter(self._by_stamp))
+            if stamp >= before_ns:
+                break
+            del self._by_stamp[stamp]
+            n += 1
+        self.dropped += n
+        return n
+
+    def __len__(self) -> int:
+        return len(self._by_stamp)
+
+
+class NearestAlignment:
+    """The closest expert sample (correspondence distance) among the last ``capacity`` received.
+
+    :param capacity: size of the ring buffer of expert samples.
+    :param n_joints: the expert's number of joints (columns of the buffer).
+    """
+
+    name = "nearest"
+
+    def __init__(self, capacity: int, n_joints: int) -> None:
+        self.capacity = capacity
+        self._q = np.zeros((capacity, n_joints))
+        self._samples: list[ExpertSample | None] = [None] * capacity
+        self._next = 0
+        self._size = 0
+        self.dropped = 0
+
+    def add(self, sample: ExpertSample) -> None:
+        self._q[self._next] = sample.q
+        self._samples[self._next] = sample
+        self._next = (self._next + 1) % self.capacity
+        self._size = min(self._size + 1, self.capacity)
+
+    def match(self, stamp_ns: int, q_l: FloatArray, scorer: Scorer) -> ExpertSample | None:
+        if self._size == 0:
+            return None
+        # The buffer's first _size rows are filled (ring order does not matter for a minimum).
+        d = scorer.distances(q_l, self._q[: self._size])
+        best = int(np.argmin(d))
+        return self._samples[best]
+
+    def prune(self, before_ns: int) -> int:
+        return 0
+
+    def __len__(self) -> int:
+        return self._size
+
+
+class LatestAlignment:
+    """The most recent expert sample."""
+
+    name = "latest"
+
+    def __init__(self) -> None:
+        self._last: ExpertSample | None = None
+        self.dropped = 0
+
+    def add(self, sample: ExpertSample) -> None:
+        self._last = sample
+
+    def match(self, stamp_ns: int, q_l: FloatArray, scorer: Scorer) -> ExpertSample | None:
+        return self._last
+
+    def prune(self, before_ns: int) -> int:
+        return 0
+
+    def __len__(self) -> int:
+        return 0 if self._last is None else 1
+
+
+Alignment = TimeAlignment | NearestAlignment | LatestAlignment
+
+
+@dataclass(frozen=True)
+class StreamConfig:
+    """How a :class:`RewardStream` pairs its inputs.
+
+    :param alignment: one of :data:`ALIGNMENTS`.
+    :param use_steps: pair each learner JointState with the learner StepResult of the same stamp
+        (False for a robot that publishes joint states only: ids 0).
+    :param max_pending: learner stamps waiting for a missing piece, at most (also the size of the
+        ``time`` expert buffer).
+    :param stale_after_ns: a waiting piece stamped this far behind the newest learner stamp is
+        dropped.
+    :param nearest_capacity: expert samples kept for ``nearest``.
+    :param expert_topic: named in error messages.
+    :param learner_topic: named in error messages.
+    """
+
+    alignment: str = "time"
+    use_steps: bool = True
+    max_pending: int = 1000
+    stale_after_ns: int = 10_000_000_000
+    nearest_capacity: int = 10_000
+    expert_topic: str = "/expert/joint_states"
+    learner_topic: str = "/learner/joint_states"
+
+    def validate(self) -> None:
+        """:raises ParameterError: an unknown alignment or a non-positive bound."""
+        if self.alignment not in ALIGNMENTS:
+            raise ParameterError(f"alignment must be one of {', '.join(ALIGNMENTS)}; got {self.alignment!r}")
+        for name in ("max_pending", "stale_after_ns", "nearest_capacity"):
+            if getattr(self, name) < 1:
+                raise ParameterError(f"{name} must be >= 1, got {getattr(self, name)}")
+
+
+class _Pending:
+    __slots__ = ("ids", "q")
+
+    def __init__(self) -> None:
+        self.q: FloatArray | None = None
+        self.ids: tuple[int, int] | None = None
+
+
+class RewardStream:
+    """Joins learner states, learner steps and expert samples into rewards.
+
+    :param learner_joints: the learner graph's joint names (n_l,).
+    :param expert_joints: the expert graph's joint names (n_e,).
+    :param scorer: the correspondence model (replace it with :meth:`set_scorer` after a re-solve).
+    :param config: pairing and alignment settings.
+    """
+
+    def __init__(
+        self,
+        learner_joints: Sequence[str],
+        expert_joints: Sequence[str],
+        scorer: Scorer,
+        config: StreamConfig | None = None,
+    ) -> None:
+        self.config = config = config or StreamConfig()
+        config.validate()
+        self.scorer = scorer
+        self.learner = JointSelector(learner_joints, config.learner_topic)
+        self.expert = JointSelector(expert_joints, config.expert_topic)
+        self.alignment: Alignment
+        if config.alignment == "time":
+            self.alignment = TimeAlignment(config.max_pending)
+        elif config.alignment == "nearest":
+            self.alignment = NearestAlignment(config.nearest_capacity, len(self.expert.joint_names))
+        else:
+            self.alignment = LatestAlignment()
+        self.counts: dict[str, Counter[str]] = {role: Counter() for role in ROLES}
+        # Stamps matter only where pieces are joined by stamp; a robot with latest/nearest may
+        # send stamp 0 forever and must still get a reward for every sample.
+        self._by_stamp = config.use_steps or config.alignment == "time"
+        self._pending: OrderedDict[int, _Pending] = OrderedDict()
+        self._done: deque[int] = deque(maxlen=config.max_pending)
+        self._done_set: set[int] = set()
+        self._newest_ns = -(2**63)
+        self._expert_arrivals = 0
+        self._expert_episode: int | None = None
+        self._expert_index = -1
+
+    # -- inputs ------------------------------------------------------------------------------
+
+    def set_scorer(self, scorer: Scorer) -> None:
+        """Use a new correspondence model from the next reward on (after a re-solve)."""
+        self.scorer = scorer
+
+    def _skip(self, role: str, err: SampleError) -> SampleError:
+        self.counts[role]["skipped"] += 1
+        self.counts[role]["skipped." + err.reason] += 1
+        return err
+
+    def on_expert(
+        self, stamp_ns: int, names: Sequence[str], positions: Sequence[float], frame_id: str = ""
+    ) -> list[RewardOut]:
+        """An expert JointState; returns the rewards it completes (in stamp order).
+
+        :raises SampleError: the sample is skipped (already counted).
+        """
+        self.counts["expert"]["received"] += 1
+        try:
+            q = self.expert.select(names, positions)
+        except SampleError as err:
+            raise self._skip("expert", err) from None
+        tag = parse_episode_tag(frame_id)
+        episode = tag[0] if tag is not None else 0
+        if tag is not None and tag[1] is not None:
+            index = tag[1]
+        elif episode == self._expert_episode:
+            index = self._expert_index + 1
+        else:
+            index = 0
+        self._expert_episode, self._expert_index = episode, index
+        sample = ExpertSample(int(stamp_ns), q.copy(), episode, index, self._expert_arrivals)
+        self._expert_arrivals += 1
+        self.counts["expert"]["used"] += 1
+        self.alignment.add(sample)
+        if not self._pending:
+            return []
+        if isinstance(self.alignment, TimeAlignment):
+            entry = self._pending.get(sample.stamp_ns)
+            out = [] if entry is None else self._try_complete(sample.stamp_ns, entry)
+        else:
+            # Learner states that came before the first expert sample get it now.
+            out = []
+            for stamp, entry in list(self._pending.items()):
+                out.extend(self._try_complete(stamp, entry))
+        return out
+
+    def on_learner_state(
+        self, stamp_ns: int, names: Sequence[str], positions: Sequence[float]
+    ) -> list[RewardOut]:
+        """A learner JointState; returns the rewards it completes.
+
+        :raises SampleError: the sample is skipped (already counted).
+        """
+        counts = self.counts["learner"]
+        counts["received"] += 1
+        try:
+            q = self.learner.select(names, positions)
+        except SampleError as err:
+            raise self._skip("learner", err) from None
+        stamp_ns = int(stamp_ns)
+        if not self._by_stamp:
+            entry = _Pending()
+            entry.q = q
+            entry.ids = (0, 0)
+            out = self._try_complete(stamp_ns, entry)
+            if not out and len(self.alignment) == 0:
+                self._drop(entry)
+            return out
+        entry = self._entry(stamp_ns, "learner")
+        entry.q = q.copy()
+        return self._try_complete(stamp_ns, entry)
+
+    def on_learner_step(self, stamp_ns: int, episode_id: int, step_id: int) -> list[RewardOut]:
+        """A learner StepResult; returns the rewards it completes."""
+        self.counts["learner_step"]["received"] += 1
+        if not self.config.use_steps:
+            return []
+        stamp_ns = int(stamp_ns)
+        entry = self._entry(stamp_ns, "learner_step")
+        entry.ids = (int(episode_id), int(step_id))
+        return self._try_complete(stamp_ns, entry)
+
+    # -- pairing -----------------------------------------------------------------------------
+
+    def _entry(self, stamp_ns: int, role: str) -> _Pending:
+        if stamp_ns in self._done_set:
+            raise self._skip(
+                role, SampleError(DUPLICATE_STAMP, f"a second {role} message stamped {stamp_ns} ns")
+            )
+        entry = self._pending.get(stamp_ns)
+        if entry is None:
+            entry = self._pending[stamp_ns] = _Pending()
+            if stamp_ns > self._newest_ns:
+                self._newest_ns = stamp_ns
+            self._prune()
+        return entry
+
+    def _drop(self, entry: _Pending) -> None:
+        if entry.q is None:
+            what = "no_state"
+        elif self.config.use_steps and entry.ids is None:
+            what = "no_step"
+        else:
+            what = "no_expert"
+        self.counts["reward"]["dropped"] += 1
+        self.counts["reward"]["dropped." + what] += 1
+
+    def _prune(self) -> None:
+        pending = self._pending
+        while len(pending) > self.config.max_pending:
+            _, entry = pending.popitem(last=False)
+            self._drop(entry)
+        horizon = self._newest_ns - self.config.stale_after_ns
+        for stamp in [s for s in pending if s < horizon]:
+            self._drop(pending.pop(stamp))
+        n = self.alignment.prune(horizon)
+        if n:
+            self.counts["expert"]["dropped"] += n
+            self.counts["expert"]["dropped.unmatched"] += n
+
+    def _try_complete(self, stamp_ns: int, entry: _Pending) -> list[RewardOut]:
+        if entry.q is None or entry.ids is None:
+            return []
+        sample = self.alignment.match(stamp_ns, entry.q, self.scorer)
+        if sample is None:
+            return []
+        if self._by_stamp:
+            self._pending.pop(stamp_ns, None)
+            if len(self._done) == self._done.maxlen:
+                self._done_set.discard(self._done[0])
+            self._done.append(stamp_ns)
+            self._done_set.add(stamp_ns)
+        distance = float(self.scorer.distance(entry.q, sample.q))
+        reward = float(self.scorer.reward_of(distance)) if math.isfinite(distance) else math.nan
+        if not (math.isfinite(distance) and math.isfinite(reward)):
+            self._skip(
+                "learner",
+                SampleError(
+                    NON_FINITE_REWARD, f"non-finite distance {distance} for the state stamped {stamp_ns}"
+                ),
+            )
+            return []
+        self.counts["reward"]["published"] += 1
+        expert_index = sample.arrival if isinstance(self.alignment, LatestAlignment) else sample.index
+        return [
+            RewardOut(
+                stamp_ns=stamp_ns,
+                episode_id=entry.ids[0],
+                step_id=entry.ids[1],
+                reward=reward,
+                distance=distance,
+                expert_episode=sample.episode,
+                expert_sample=expert_index,
+            )
+        ]
+
+    # -- state -------------------------------------------------------------------------------
+
+    @property
+    def n_pending(self) -> int:
+        """Learner stamps waiting for a piece."""
+        return len(self._pending)
+
+    @property
+    def n_expert_buffered(self) -> int:
+        """Expert samples held by the alignment."""
+        return len(self.alignment)
