@@ -15,6 +15,7 @@ import pytest
 from c4il_msgs.msg import Action, StepResult
 from c4il_msgs.srv import Reset
 from rclpy.parameter import Parameter
+from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
@@ -238,7 +239,12 @@ def test_realtime_steps_by_itself_resets_and_stops_cleanly(with_policy: bool, un
         params["policy"] = str(untrained_policy)
     with start_node("sim_node", ns="/rt", params=params) as proc, ros_client("rt_probe") as client:
         p = Probe(client, proc, "/rt")
+        sensor: list[JointState] = []  # a best-effort (sensor-data) subscriber matches too
+        sensor_sub = client.node.create_subscription(
+            JointState, "/rt/joint_states", sensor.append, qos_profile_sensor_data
+        )
         p.wait_connected()
+        client.wait_matched(sensor_sub, "joint_states with sensor-data QoS", proc=proc)
         p.send(0, 0, [0.5])  # ids are not checked in realtime; rejected only when a policy drives
         client.spin_until(lambda: len({m.episode_id for m in p.steps}) >= 3, 30.0, "three episodes", proc)
         by_episode: dict[int, list[int]] = {}
@@ -252,6 +258,7 @@ def test_realtime_steps_by_itself_resets_and_stops_cleanly(with_policy: bool, un
             assert ids == list(range(len(ids))) and ids[0] == 0
             last = next(m for m in p.steps if m.episode_id == ep and m.step_id == ids[-1])
             assert last.terminated or last.truncated
+        client.spin_until(lambda: len(sensor) >= 5, 10.0, "joint states on the sensor-data subscriber", proc)
         status = p.latest_status(lambda s: s["actions_received"] >= 1, "the action to be counted")
         if with_policy:
             assert status["rejected"] == {"policy_driven": 1}

@@ -57,6 +57,7 @@ from rcl_interfaces.msg import (
     ParameterDescriptor,
     SetParametersResult,
 )
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -284,6 +285,8 @@ class SimNode(Node):
     def _publish_step(
         self, observation: NDArray[np.float64], reward: float, terminated: bool, truncated: bool
     ) -> None:
+        if not self.context.ok():  # shutting down (signal): nothing can be published any more
+            return
         stamp = self._stamp()
         core = self.core
         js = self._joint_msg
@@ -363,8 +366,12 @@ class SimNode(Node):
                 "episode_over", f"episode {core.episode_id} ended at step {core.step_id}; call reset"
             )
             return
+        try:
+            self._apply(action)
+        except SimError as exc:  # checked above already; kept so that no message can stop the node
+            self._reject("invalid", str(exc))
+            return
         self.counts["actions_accepted"] += 1
-        self._apply(action)
 
     def _tick(self) -> None:
         core = self.core
@@ -417,10 +424,14 @@ class SimNode(Node):
         self._status_pub.publish(String(data=json.dumps(self.status(), sort_keys=True)))
 
     def close(self) -> None:
-        """Log the final counters, release the environment and destroy the node."""
-        self.get_logger().info(f"stopping: {json.dumps(self.status(), sort_keys=True)}")
+        """Release the environment, destroy the node, then log the final counters."""
+        summary = json.dumps(self.status(), sort_keys=True)
+        logger_name = self.get_logger().name
         self.core.close()
         self.destroy_node()
+        # Logged after destroy_node: on a signal the context is already shut down, and the node's
+        # logger would fail to publish the line to /rosout.
+        rclpy.logging.get_logger(logger_name).info(f"stopped: {summary}")
 
 
 def main(args: Sequence[str] | None = None) -> int:
@@ -433,6 +444,10 @@ def main(args: Sequence[str] | None = None) -> int:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RCLError:
+        # A signal shut the context down while a callback was publishing: a normal stop.
+        if node is None or node.context.ok():
+            raise
     except SimError as exc:
         rclpy.logging.get_logger("sim_node").fatal(f"cannot start: {exc}")
         code = 2
