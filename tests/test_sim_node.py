@@ -15,6 +15,7 @@ import pytest
 from c4il_msgs.msg import Action, StepResult
 from c4il_msgs.srv import Reset
 from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -264,6 +265,17 @@ def test_realtime_steps_by_itself_resets_and_stops_cleanly(with_policy: bool, un
             assert status["rejected"] == {"policy_driven": 1}
         else:
             assert status["actions_accepted"] == 1 and status["rejected"] == {}
+        if not with_policy:  # parameters: realtime_factor may change, within its range; env_id is read-only
+            params_client = AsyncParameterClient(client.node, "/rt/sim_node")
+            client.spin_until(params_client.services_are_ready, 20.0, "parameter services", proc)
+            for parameter, ok in (
+                (Parameter("realtime_factor", value=30.0), True),
+                (Parameter("realtime_factor", value=500.0), False),
+                (Parameter("env_id", value="Ant-v5"), False),
+            ):
+                future = params_client.set_parameters([parameter])
+                client.spin_until(future.done, 20.0, f"setting {parameter.name}", proc)
+                assert future.result().results[0].successful is ok, (parameter.name, parameter.value)
         sig = signal.SIGTERM if with_policy else signal.SIGINT
         assert proc.stop(sig) == 0, proc.output()
     assert "Traceback" not in proc.output()
