@@ -12,6 +12,9 @@ import time
 from pathlib import Path
 
 import pytest
+from c4il_msgs.srv import Reset
+
+from ros_procs import ros_client, start_node
 
 ROOT = Path(__file__).resolve().parents[1]
 VENV = Path(sys.prefix)
@@ -75,11 +78,17 @@ def test_colcon_build_installs_every_executable_where_ros2_run_finds_it(tmp_path
         assert path.parent.parent.parent == prefix, f"{name} resolved outside the colcon prefix: {path}"
         assert path.is_file() and os.access(path, os.X_OK), f"{name}: {path} is not an executable file"
 
-    # Start one resolved executable and see it answer, running the colcon-installed code.
-    c4il = next(p for p in paths if p.name == "c4il")
-    answer = subprocess.run([str(c4il), "--help"], env=user_env, capture_output=True, text=True, timeout=60)
-    assert answer.returncode == 0, answer.stderr
-    assert "usage: c4il" in answer.stdout
+    # Start one resolved executable, running the colcon-installed code, and see it answer over DDS.
+    sim_node = next(p for p in paths if p.name == "sim_node")
+    with (
+        start_node(
+            str(sim_node), ns="/colcon", params={"env_id": "InvertedPendulum-v5"}, env=user_env
+        ) as proc,
+        ros_client("colcon_probe") as client,
+    ):
+        reset = client.node.create_client(Reset, "/colcon/reset")
+        response = client.call(reset, Reset.Request(seed=3), proc=proc)
+        assert response.success and len(response.observation) == 4
     code = "import c4il_sim, c4il_msgs; print(c4il_sim.__file__, c4il_msgs.__file__)"
     where = subprocess.run(
         [str(VENV / "bin" / "python"), "-c", code], env=user_env, capture_output=True, text=True, timeout=60
