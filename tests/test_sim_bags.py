@@ -5,6 +5,8 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -323,3 +325,10 @@ def test_shipped_demonstration() -> None:
     assert json.loads(demo.custom_data["c4il.joint_names"]) == ["slider", "hinge"]
     size = sum(p.stat().st_size for p in SHIPPED.rglob("*"))
     assert size < 5 * 2**20 and SHIPPED_POLICY.stat().st_size < 5 * 2**20
+
+
+def test_bags_module_is_ros_free() -> None:
+    code = "import sys, c4il_sim.bags, c4il_sim.playback, c4il_sim.recorder; print('rclpy' in sys.modules)"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "False"
