@@ -163,12 +163,21 @@ class ExpertTrajectories:
         e = episode % len(self.episodes)
         return e, min(max(step, 0), len(self.episodes[e]) - 1)
 
-    def all_samples(self) -> tuple[FloatArray, NDArray[np.intp]]:
-        """Every sample stacked, (N, n), and for each its (episode, sample) index, (N, 2)."""
+    def all_samples(self, resolution: float = 0.0) -> tuple[FloatArray, NDArray[np.intp]]:
+        """Every sample stacked, (N, n), and for each its (episode, sample) index, (N, 2).
+
+        :param resolution: > 0 keeps one sample (the first) per cell of a grid of this size in
+            joint space (radians / metres), so that near-duplicate states of a demonstration that
+            hovers around one pose are compared once.
+        """
         stacked = np.concatenate(self.episodes, axis=0)
         index = np.concatenate(
             [np.stack([np.full(len(e), i), np.arange(len(e))], axis=1) for i, e in enumerate(self.episodes)]
         ).astype(np.intp)
+        if resolution > 0:
+            _, first = np.unique(np.round(stacked / resolution), axis=0, return_index=True)
+            keep = np.sort(first)
+            stacked, index = stacked[keep], index[keep]
         return stacked, index
 
 
@@ -213,7 +222,12 @@ class CorrespondenceRewardWrapper(gym.Wrapper[Any, Any, Any, Any]):
     - ``time``: step t (t = 1 after the first action, as ``StepResult.step_id``) of the learner's
       k-th episode (k = 0, 1, ... counted by this wrapper) is compared with sample t of expert
       episode k mod E, clamped to that episode's last sample (sample 0 is the expert's reset state).
+      A reset with an explicit seed restarts the count at k = 0.
     - ``nearest``: the expert sample (over all episodes) with the highest reward for this q_L.
+      Candidates are the expert's distinct states at ``nearest_resolution`` (default 1e-3 rad or
+      m: the shipped demonstration's 5,005 samples reduce to 78, which makes the search about as
+      cheap as a time-aligned step; a joint offset below the resolution changes d_C by less than
+      about 1e-3 times the robot's reach).
 
     :param env: the learner environment (Gymnasium API).
     :param model: the correspondence model; its reward takes q_L in ``learner_joints`` order and
@@ -222,6 +236,7 @@ class CorrespondenceRewardWrapper(gym.Wrapper[Any, Any, Any, Any]):
     :param mix: the reward mode and weights.
     :param alignment: ``time`` or ``nearest``.
     :param learner_joints: the learner robot's joint names, the order ``model`` expects.
+    :param nearest_resolution: grid size of the ``nearest`` candidates (0: every sample).
     :param joint_reader: returns q_L in ``learner_joints`` order; default: the env's own
         ``joint_positions()``/``joint_names`` when it has them (`c4il_learner.sim_env.SimCoreEnv`),
         else read from the MuJoCo model by name.
@@ -236,6 +251,7 @@ class CorrespondenceRewardWrapper(gym.Wrapper[Any, Any, Any, Any]):
         *,
         alignment: str = "time",
         learner_joints: Sequence[str],
+        nearest_resolution: float = 1e-3,
         joint_reader: JointReader | None = None,
     ) -> None:
         super().__init__(env)
@@ -250,13 +266,16 @@ class CorrespondenceRewardWrapper(gym.Wrapper[Any, Any, Any, Any]):
         self.episode = -1  # index of the current learner episode (0 after the first reset)
         self.step_in_episode = 0
         if alignment == "nearest":
-            self._all, self._all_index = expert.all_samples()
+            self._all, self._all_index = expert.all_samples(nearest_resolution)
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[Any, dict[str, Any]]:
         obs, info = self.env.reset(seed=seed, options=options)
-        self.episode += 1
+        # A seeded reset starts a new sequence: the expert cycle restarts at episode 0, so that
+        # reset(seed=s) followed by the same actions gives the same rewards (Gymnasium's
+        # determinism contract). SB3 seeds only the first reset, so training still cycles.
+        self.episode = 0 if seed is not None else self.episode + 1
         self.step_in_episode = 0
         return obs, info
 

@@ -81,8 +81,8 @@ def config_from_args(args: argparse.Namespace) -> Any:
 
     :raises LearnerError: unreadable ``--config`` or invalid values.
     """
+    from c4il_learner.config import TrainConfig
     from c4il_learner.errors import ConfigError
-    from c4il_learner.training import TrainConfig
 
     values: dict[str, Any] = {}
     if args.config is not None:

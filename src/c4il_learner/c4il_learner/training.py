@@ -46,12 +46,23 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.logger import configure
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecMonitor, VecNormalize
 
-from c4il_learner.errors import ConfigError, ResumeError
-from c4il_learner.rewards import ALIGNMENTS, INFO_R_CORR, INFO_R_ENV, REWARD_MODES
+from c4il_learner.config import IDENTITY_FIELDS, SOLVED_RETURN, TrainConfig
+from c4il_learner.errors import ResumeError
+from c4il_learner.rewards import INFO_R_CORR, INFO_R_ENV
 
-# Environment return a double pendulum episode needs to count as "balanced" in the thesis' sense
-# (a full 1000-step episode earns about 9,350); the experiment reports the steps to reach it.
-SOLVED_RETURN = 9000.0
+__all__ = [
+    "EPISODES_HEADER",
+    "EVALUATIONS_HEADER",
+    "SOLVED_RETURN",
+    "EnvFactory",
+    "EvalEnvFactory",
+    "EvalRecord",
+    "TrainConfig",
+    "TrainResult",
+    "evaluate",
+    "read_evaluations",
+    "train",
+]
 
 EPISODES_HEADER = (
     "episode",
@@ -76,164 +87,6 @@ EVALUATIONS_HEADER = (
     "episodes",
     "wall_s",
 )
-
-# Settings that define what is learned: a resumed run must match them. Budget, evaluation and
-# logging settings may change between a run and its resumption (e.g. to extend the budget).
-_IDENTITY_FIELDS = (
-    "env_id",
-    "reward_mode",
-    "w_env",
-    "w_corr",
-    "alignment",
-    "tau",
-    "seed",
-    "n_envs",
-    "learning_rate",
-    "n_steps",
-    "batch_size",
-    "n_epochs",
-    "gamma",
-    "gae_lambda",
-    "clip_range",
-    "ent_coef",
-    "vf_coef",
-    "max_grad_norm",
-    "net_arch",
-    "normalize",
-)
-
-
-@dataclass
-class TrainConfig:
-    """Everything one training run needs. Defaults learn InvertedDoublePendulum-v5 in 2e5-3e5 steps.
-
-    PPO defaults: the rl-zoo's tuned InvertedDoublePendulum set (short rollouts, small gamma and
-    GAE lambda, wide clip range, normalised observations and rewards), which learns the double
-    pendulum several times faster than the thesis' set (n_steps 2048, gamma 0.99, GAE 0.95, clip
-    0.2) on our budgets; the network keeps the thesis' single hidden layer of 128 units. See the
-    note in the package README for the measurements behind this choice.
-    """
-
-    env_id: str = "InvertedDoublePendulum-v5"
-    """Gymnasium id of the learner environment (the in-process factory builds it)."""
-    reward_mode: str = "env"
-    """Training reward: ``env`` (vanilla RL), ``correspondence`` (r_corr only) or ``combined``."""
-    w_env: float = 0.5
-    """Weight of the environment reward in ``combined`` mode (thesis: 0.5, on the raw reward)."""
-    w_corr: float = 0.5
-    """Weight of the correspondence reward in ``combined`` mode (thesis: 0.5, on r_corr in (0,1])."""
-    expert_bag: str | None = None
-    """rosbag2 folder of the expert demonstration (needed unless ``reward_mode`` is ``env``; with
-    ``env`` it is optional and only adds the correspondence return to the logs)."""
-    expert_robot: str = "inverted_pendulum"
-    """Expert embodiment for c4il_matcher's ``load_robot`` (a shipped name or a file path)."""
-    learner_robot: str = "inverted_double_pendulum"
-    """Learner embodiment for c4il_matcher's ``load_robot``."""
-    alignment: str = "time"
-    """Which expert sample a learner step is compared with: ``time`` (sample t of the current
-    expert episode) or ``nearest`` (the expert sample with the highest reward)."""
-    tau: float = 1.0
-    """Temperature of r = exp(-d_C / tau) (thesis: 1)."""
-    total_timesteps: int = 300_000
-    """Training budget in environment steps (all environments together)."""
-    seed: int = 0
-    """Seed of the policy, PPO's sampling and the training environments."""
-    out_dir: str = "runs/train"
-    """Output folder (created; an unfinished run found there is resumed)."""
-    n_envs: int = 1
-    """Number of training environments (the in-process factory's DummyVecEnv size)."""
-    learning_rate: float = 1.55e-4
-    """Adam step size (rl-zoo 1.55e-4; thesis 3e-4)."""
-    n_steps: int = 128
-    """Rollout length per environment between updates (rl-zoo 128; SB3 default 2048)."""
-    batch_size: int = 128
-    """Minibatch size (rl-zoo states 512, which SB3 caps to the 128-step rollout; thesis 64)."""
-    n_epochs: int = 10
-    """Passes over each rollout (rl-zoo and thesis: 10)."""
-    gamma: float = 0.98
-    """Discount factor (rl-zoo 0.98; thesis 0.99)."""
-    gae_lambda: float = 0.8
-    """GAE lambda (rl-zoo 0.8; thesis 0.95)."""
-    clip_range: float = 0.4
-    """PPO clip range (rl-zoo 0.4; thesis 0.2)."""
-    ent_coef: float = 1.05e-6
-    """Entropy bonus coefficient (rl-zoo 1.05e-6; thesis 0)."""
-    vf_coef: float = 0.7
-    """Value loss coefficient (rl-zoo 0.696; thesis 0.5)."""
-    max_grad_norm: float = 0.5
-    """Gradient clipping norm (rl-zoo and SB3 default: 0.5)."""
-    net_arch: tuple[int, ...] = (128,)
-    """Hidden layers of the policy and the value networks (thesis: one layer of 128)."""
-    normalize: bool = True
-    """Normalise observations and training rewards with running statistics (VecNormalize), as
-    rl-zoo does; this also puts the three reward modes on a comparable scale for PPO."""
-    eval_every: int = 10_000
-    """Evaluate every this many training steps (and once at the end)."""
-    eval_episodes: int = 5
-    """Deterministic evaluation episodes per evaluation."""
-    eval_seed: int = 1_000_000
-    """Seed of the first evaluation episode (episode i uses eval_seed + i); kept apart from the
-    training seeds so that no mode is tuned on the evaluation episodes."""
-    checkpoint_every: int = 20_000
-    """Write a checkpoint every this many steps (at the next rollout boundary)."""
-    progress_every: int = 5_000
-    """Print a progress line every this many steps (0: quiet)."""
-    device: str = "cpu"
-    """Torch device; the small MLPs of this task run fastest on one CPU thread."""
-
-    def validate(self) -> None:
-        """Raise `ConfigError` naming the first invalid setting."""
-        if self.reward_mode not in REWARD_MODES:
-            raise ConfigError(f"reward_mode {self.reward_mode!r} is not one of {list(REWARD_MODES)}")
-        if self.alignment not in ALIGNMENTS:
-            raise ConfigError(f"alignment {self.alignment!r} is not one of {list(ALIGNMENTS)}")
-        if self.reward_mode != "env" and not self.expert_bag:
-            raise ConfigError(
-                f"reward_mode {self.reward_mode!r} needs an expert demonstration (expert_bag); got none"
-            )
-        positive = {
-            "total_timesteps": self.total_timesteps,
-            "n_envs": self.n_envs,
-            "n_steps": self.n_steps,
-            "batch_size": self.batch_size,
-            "n_epochs": self.n_epochs,
-            "eval_every": self.eval_every,
-            "checkpoint_every": self.checkpoint_every,
-        }
-        for name, count in positive.items():
-            if count <= 0:
-                raise ConfigError(f"{name} must be > 0; got {count}")
-        if self.eval_episodes < 0 or self.progress_every < 0:
-            raise ConfigError("eval_episodes and progress_every must be >= 0")
-        for name, value in (("w_env", self.w_env), ("w_corr", self.w_corr), ("tau", self.tau)):
-            if not math.isfinite(value):
-                raise ConfigError(f"{name} must be finite; got {value}")
-        if self.tau <= 0:
-            raise ConfigError(f"tau must be > 0; got {self.tau}")
-        if not 0 < self.gamma <= 1 or not 0 <= self.gae_lambda <= 1:
-            raise ConfigError(
-                f"gamma in (0, 1] and gae_lambda in [0, 1] expected; got {self.gamma}, {self.gae_lambda}"
-            )
-        if not self.net_arch or any(n <= 0 for n in self.net_arch):
-            raise ConfigError(f"net_arch must list positive layer sizes; got {self.net_arch}")
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready settings (net_arch as a list)."""
-        data = dataclasses.asdict(self)
-        data["net_arch"] = list(self.net_arch)
-        return data
-
-    @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> TrainConfig:
-        """Inverse of `to_dict`; unknown keys are an error (a typo must not pass silently)."""
-        names = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(data) - names)
-        if unknown:
-            raise ConfigError(f"unknown training settings {unknown}; known: {sorted(names)}")
-        values = dict(data)
-        if "net_arch" in values:
-            values["net_arch"] = tuple(int(n) for n in values["net_arch"])
-        return cls(**values)
 
 
 @dataclass(frozen=True)
@@ -413,7 +266,7 @@ def evaluate(
 
 def _check_resumable(saved: dict[str, Any], config: TrainConfig, where: Path) -> None:
     now = config.to_dict()
-    differ = [k for k in _IDENTITY_FIELDS if saved.get(k) != now.get(k)]
+    differ = [k for k in IDENTITY_FIELDS if saved.get(k) != now.get(k)]
     if differ:
         detail = ", ".join(f"{k}: saved {saved.get(k)!r}, now {now.get(k)!r}" for k in differ)
         raise ResumeError(
