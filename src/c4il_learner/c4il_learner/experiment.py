@@ -1,0 +1,725 @@
+"""`c4il experiment`: the thesis' experiment (three rewards, several seeds), its table and figures.
+
+    c4il experiment ip2idp --seeds 6 --timesteps 300000 --workers 2 --out runs/ip2idp
+    c4il experiment report --out runs/ip2idp        # table and plots again, from the runs there
+    c4il experiment figures --out runs/ip2idp       # the correspondence figures 3.2, 4.3, 4.4
+
+``ip2idp`` trains the double pendulum learner (InvertedDoublePendulum-v5) from the single
+pendulum's demonstration with each reward mode and seed, all with the same settings and budget.
+Each (mode, seed) run is its own process (`c4il train`), up to ``--workers`` at a time; a run
+already finished is skipped and an interrupted one resumes from its checkpoint, so the same command
+finishes an interrupted experiment. Every run is evaluated on the environment's own return and the
+time balanced, in deterministic episodes (see `c4il_learner.training`), the one yardstick for all
+modes.
+
+Outputs in ``--out``: ``runs/<mode>_s<seed>/`` (each run's folder), ``results.json`` (every
+evaluation of every run, per-mode statistics), ``results.md`` (the tables) and the plots
+(``training_reward_<mode>.png`` and ``..._rescaled.png``: figures 4.5 - 4.10;
+``evaluation_return.png`` and ``time_balanced.png``: all modes on one axis).
+
+How a run is executed is a hook: `run_experiment` takes a ``runner`` (`RunFn`), a blocking
+function that runs one `RunSpec` into ``spec.out_dir`` the way `c4il_learner.training.train` does
+(same files). `SubprocessRunner` (the default) runs ``c4il train``; a runner that trains through
+the ROS node graph plugs in the same way.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import os
+import platform
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from c4il_learner.config import SOLVED_RETURN, TrainConfig
+from c4il_learner.errors import ConfigError, ExperimentError, LearnerError
+from c4il_learner.rewards import REWARD_MODES
+
+DEFAULT_EXPERT_BAG = "bags/inverted_pendulum_expert"
+MODE_LABELS = {"env": "vanilla RL (env)", "correspondence": "correspondence only", "combined": "combined"}
+MODE_COLORS = {"env": "tab:blue", "correspondence": "tab:orange", "combined": "tab:green"}
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One run of an experiment.
+
+    :param mode: reward mode.
+    :param seed: seed.
+    :param out_dir: the run's output folder (what `c4il_learner.training.train` writes).
+    :param config: every training setting of the run, as `TrainConfig.to_dict` gives them
+        (``out_dir``, ``reward_mode`` and ``seed`` included).
+    """
+
+    mode: str
+    seed: int
+    out_dir: Path
+    config: dict[str, Any]
+
+    @property
+    def name(self) -> str:
+        return f"{self.mode}_s{self.seed}"
+
+    @property
+    def log_path(self) -> Path:
+        return self.out_dir / "train.log"
+
+
+RunFn = Callable[[RunSpec], int]
+"""Runs one `RunSpec` to the end (resuming what ``spec.out_dir`` holds); returns 0 on success."""
+
+
+class SubprocessRunner:
+    """Runs each `RunSpec` as ``python -m c4il_learner.cli train --config ...`` in its own process,
+    output to ``spec.log_path``. `stop` terminates the processes still running."""
+
+    name = "in-process"
+
+    def __init__(self) -> None:
+        self._procs: set[subprocess.Popen[bytes]] = set()
+        self._lock = threading.Lock()
+        self._stopped = False
+
+    def __call__(self, spec: RunSpec) -> int:
+        spec.out_dir.mkdir(parents=True, exist_ok=True)
+        request = spec.out_dir / "requested_config.json"
+        request.write_text(json.dumps(spec.config, indent=2) + "\n")
+        cmd = [sys.executable, "-m", "c4il_learner.cli", "train", "--config", str(request)]
+        env = {**os.environ, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+        with spec.log_path.open("ab") as log:
+            log.write(f"\n# {time.strftime('%Y-%m-%d %H:%M:%S')} {' '.join(cmd[1:])}\n".encode())
+            log.flush()
+            with self._lock:
+                if self._stopped:
+                    return 130
+                proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=env)
+                self._procs.add(proc)
+            try:
+                return proc.wait()
+            finally:
+                with self._lock:
+                    self._procs.discard(proc)
+
+    def stop(self) -> None:
+        """Terminate every running process (each resumes from its checkpoint next time)."""
+        with self._lock:
+            self._stopped = True
+            procs = list(self._procs)
+        for proc in procs:
+            proc.terminate()
+        for proc in procs:
+            try:
+                proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+
+
+@dataclass
+class ExperimentSettings:
+    """What `run_experiment` runs.
+
+    :param out_dir: the experiment folder.
+    :param modes: reward modes, each trained with every seed.
+    :param seeds: the seeds.
+    :param base_config: `TrainConfig` fields shared by every run (``reward_mode``, ``seed`` and
+        ``out_dir`` are set per run).
+    :param workers: runs at a time.
+    :param progress_interval_s: seconds between progress lines.
+    """
+
+    out_dir: Path
+    modes: tuple[str, ...] = REWARD_MODES
+    seeds: tuple[int, ...] = (0, 1, 2, 3, 4, 5)
+    base_config: dict[str, Any] = field(default_factory=dict)
+    workers: int = 2
+    progress_interval_s: float = 30.0
+
+    def specs(self) -> list[RunSpec]:
+        """One `RunSpec` per (mode, seed), modes outermost."""
+        specs = []
+        for mode in self.modes:
+            for seed in self.seeds:
+                out = self.out_dir / "runs" / f"{mode}_s{seed}"
+                config = TrainConfig.from_dict(
+                    {**self.base_config, "reward_mode": mode, "seed": seed, "out_dir": str(out)}
+                )
+                config.validate()
+                specs.append(RunSpec(mode=mode, seed=seed, out_dir=out, config=config.to_dict()))
+        return specs
+
+
+def is_finished(spec: RunSpec) -> bool:
+    """True when ``spec.out_dir`` holds a finished run with at least the requested budget."""
+    summary = spec.out_dir / "summary.json"
+    if not summary.exists():
+        return False
+    try:
+        data = json.loads(summary.read_text())
+    except ValueError:
+        return False
+    return int(data.get("num_timesteps", 0)) >= int(spec.config["total_timesteps"])
+
+
+def _last_progress(spec: RunSpec) -> str:
+    """The run's latest step count, from the last progress line of its log."""
+    try:
+        with spec.log_path.open("rb") as f:
+            f.seek(0, os.SEEK_END)
+            f.seek(max(0, f.tell() - 4096))
+            lines = f.read().decode(errors="replace").splitlines()
+    except OSError:
+        return "starting"
+    for line in reversed(lines):
+        if line.startswith("[train] step") or line.startswith("[eval]"):
+            parts = line.split()
+            return f"step {parts[2]}"
+    return "starting"
+
+
+def run_experiment(
+    settings: ExperimentSettings,
+    runner: RunFn | None = None,
+    log: Callable[[str], None] = print,
+) -> dict[str, Any]:
+    """Run every (mode, seed) not finished yet, then write ``results.json``, ``results.md`` and the
+    plots. Returns the results (what ``results.json`` holds).
+
+    :param runner: runs one run (default: `SubprocessRunner`, one ``c4il train`` process each).
+    :raises ExperimentError: some runs failed (the others and the report are still written).
+    """
+    if settings.workers < 1:
+        raise ConfigError(f"workers must be >= 1; got {settings.workers}")
+    specs = settings.specs()
+    settings.out_dir.mkdir(parents=True, exist_ok=True)
+    (settings.out_dir / "experiment.json").write_text(
+        json.dumps(
+            {
+                "modes": list(settings.modes),
+                "seeds": list(settings.seeds),
+                "base_config": settings.base_config,
+                "workers": settings.workers,
+            },
+            indent=2,
+        )
+        + "\n"
+    )
+    run_one = runner or SubprocessRunner()
+    runner_name = str(getattr(run_one, "name", type(run_one).__name__))
+    pending = [s for s in specs if not is_finished(s)]
+    done_before = len(specs) - len(pending)
+    log(
+        f"[experiment] {len(specs)} runs ({len(settings.modes)} modes x {len(settings.seeds)} seeds), "
+        f"{done_before} finished already, {len(pending)} to run, {settings.workers} at a time; "
+        f"results in {settings.out_dir}"
+    )
+    status: dict[str, str] = {}
+    failures: list[str] = []
+    lock = threading.Lock()
+    started = time.perf_counter()
+
+    def work(spec: RunSpec) -> None:
+        with lock:
+            status[spec.name] = "running"
+        log(f"[experiment] start {spec.name} (log: {spec.log_path})")
+        t0 = time.perf_counter()
+        try:
+            rc = run_one(spec)
+        except Exception as exc:  # a runner bug must not take the other runs down
+            log(f"[experiment] {spec.name}: runner error: {exc!r}")
+            rc = 1
+        with lock:
+            status[spec.name] = "done" if rc == 0 else f"failed ({rc})"
+            if rc != 0:
+                failures.append(f"{spec.name} (exit {rc}, log {spec.log_path})")
+            n_done = sum(1 for v in status.values() if v == "done")
+        log(
+            f"[experiment] {'finished' if rc == 0 else 'FAILED'} {spec.name} in "
+            f"{time.perf_counter() - t0:.0f} s ({done_before + n_done}/{len(specs)} done)"
+        )
+
+    stop = threading.Event()
+
+    def report_progress() -> None:
+        while not stop.wait(settings.progress_interval_s):
+            with lock:
+                running = [n for n, v in status.items() if v == "running"]
+            by_name = {s.name: s for s in specs}
+            parts = [f"{n} {_last_progress(by_name[n])}" for n in running]
+            log(f"[experiment] {time.perf_counter() - started:.0f} s: running " + ", ".join(parts))
+
+    ticker = threading.Thread(target=report_progress, daemon=True)
+    ticker.start()
+    pool = ThreadPoolExecutor(max_workers=settings.workers)
+    try:
+        for future in [pool.submit(work, spec) for spec in pending]:
+            future.result()
+    except KeyboardInterrupt:
+        log("[experiment] interrupted: stopping the runs (they resume from their checkpoints next time)")
+        stopper = getattr(run_one, "stop", None)
+        if callable(stopper):
+            stopper()
+        raise
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+        stop.set()
+    results = write_report(settings.out_dir, settings.modes, settings.seeds, runner=runner_name, log=log)
+    if failures:
+        raise ExperimentError("runs failed: " + "; ".join(failures))
+    return results
+
+
+# --------------------------------------------------------------------------------------------
+# Reading the runs
+
+
+def _read_episodes(path: Path) -> dict[str, np.ndarray]:
+    """Columns step, env_return, corr_return, train_return, length of an ``episodes.csv``."""
+    cols: dict[str, list[float]] = {
+        k: [] for k in ("step", "env_return", "corr_return", "train_return", "length")
+    }
+    if path.exists():
+        with path.open(newline="") as f:
+            for row in csv.DictReader(f):
+                if None in row.values():
+                    continue
+                for k in cols:
+                    cols[k].append(float(row[k]) if row[k] != "" else math.nan)
+    return {k: np.asarray(v, dtype=float) for k, v in cols.items()}
+
+
+def _binned(steps: np.ndarray, values: np.ndarray, edges: np.ndarray) -> np.ndarray:
+    """Mean of ``values`` per step bin; empty bins hold the previous bin's value (NaN before any)."""
+    out = np.full(len(edges) - 1, np.nan)
+    if len(steps):
+        which = np.clip(np.searchsorted(edges, steps, side="right") - 1, 0, len(edges) - 2)
+        for b in range(len(out)):
+            sel = values[which == b]
+            sel = sel[np.isfinite(sel)]
+            if sel.size:
+                out[b] = sel.mean()
+            elif b > 0:
+                out[b] = out[b - 1]
+    return out
+
+
+def _stats(values: Sequence[float]) -> dict[str, float | None]:
+    v = np.asarray([x for x in values if x is not None and math.isfinite(x)], dtype=float)
+    if not v.size:
+        return {"mean": None, "std": None, "min": None, "max": None, "n": 0}
+    return {
+        "mean": float(v.mean()),
+        "std": float(v.std()),
+        "min": float(v.min()),
+        "max": float(v.max()),
+        "n": int(v.size),
+    }
+
+
+def collect(
+    out_dir: Path, modes: Sequence[str], seeds: Sequence[int], runner: str = "in-process"
+) -> dict[str, Any]:
+    """Everything the report needs, from the run folders under ``out_dir/runs``."""
+    from c4il_learner.training import read_evaluations
+
+    runs: list[dict[str, Any]] = []
+    per_mode: dict[str, dict[str, Any]] = {}
+    for mode in modes:
+        mode_runs: list[dict[str, Any]] = []
+        for seed in seeds:
+            folder = out_dir / "runs" / f"{mode}_s{seed}"
+            summary_path = folder / "summary.json"
+            summary = json.loads(summary_path.read_text()) if summary_path.exists() else None
+            evals = read_evaluations(folder / "evaluations.csv")
+            run: dict[str, Any] = {
+                "mode": mode,
+                "seed": seed,
+                "folder": str(folder.relative_to(out_dir)),
+                "finished": summary is not None,
+                "runner": runner,
+                "evaluations": [e.__dict__ for e in evals],
+                "summary": None
+                if summary is None
+                else {k: v for k, v in summary.items() if k not in ("config", "out_dir")},
+            }
+            runs.append(run)
+            mode_runs.append(run)
+        finished = [r for r in mode_runs if r["finished"] and r["evaluations"]]
+        finals = [r["evaluations"][-1] for r in finished]
+        reach = [
+            next((e["step"] for e in r["evaluations"] if e["mean_return"] >= SOLVED_RETURN), None)
+            for r in finished
+        ]
+        reached = [s for s in reach if s is not None]
+        per_mode[mode] = {
+            "runs": len(mode_runs),
+            "finished": len(finished),
+            "final_return": _stats([e["mean_return"] for e in finals]),
+            "best_return": _stats([max(e["mean_return"] for e in r["evaluations"]) for r in finished]),
+            "final_time_balanced_s": _stats([e["mean_time_balanced_s"] for e in finals]),
+            "steps_to_solved": {
+                "per_seed": reach,
+                "reached": len(reached),
+                "median": float(np.median(reached)) if reached else None,
+            },
+            "seeds_full_episode": sum(
+                1 for e in finals if e["full_episodes"] == e["episodes"] and e["episodes"] > 0
+            ),
+            "wall_time_s": _stats([r["summary"]["wall_time_s"] for r in finished]),
+            "train_steps_per_s": _stats([r["summary"]["train_steps_per_s"] for r in finished]),
+        }
+    return {
+        "solved_return": SOLVED_RETURN,
+        "modes": list(modes),
+        "seeds": list(seeds),
+        "per_mode": per_mode,
+        "runs": runs,
+    }
+
+
+def _machine() -> str:
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    system = f"{platform.system()} {platform.release()}, Python {platform.python_version()}"
+    return f"{cpu}, {os.cpu_count()} logical CPUs, {system}"
+
+
+def _pm(stats: dict[str, Any], digits: int = 0, unit: str = "") -> str:
+    if stats["mean"] is None:
+        return "n/a"
+    return f"{stats['mean']:,.{digits}f} ± {stats['std']:,.{digits}f}{unit}"
+
+
+def render_markdown(results: dict[str, Any], settings: dict[str, Any] | None = None) -> str:
+    """``results.md``: a summary table with a row per mode, then one table per mode (a row per seed)."""
+    lines = ["# Double pendulum learner from the single pendulum's demonstration (ip2idp)", ""]
+    if settings:
+        base = settings.get("base_config", {})
+        lines += [
+            f"Budget {base.get('total_timesteps', 'default')} steps per run, seeds {settings.get('seeds')}, "
+            f"evaluation every {base.get('eval_every', 'default')} steps over "
+            f"{base.get('eval_episodes', 'default')} deterministic episodes on the environment's own return.",
+            "",
+        ]
+    lines += [
+        f"Machine: {_machine()}.",
+        "",
+        "Final return: the last evaluation's mean environment return, mean ± std over seeds. "
+        f"Steps to {SOLVED_RETURN:,.0f}: the first evaluation whose mean return reached it (median over the "
+        "seeds that reached it; how many did). Time balanced: seconds the pendulum stayed up in the last "
+        "evaluation (50 s is the full 1000-step episode). Full-episode seeds: seeds whose every final "
+        "evaluation episode ran the full episode. Wall time: per run, mean ± std.",
+        "",
+        "| mode | runs | final return | best return | steps to 9,000 | time balanced | full-episode seeds "
+        "| wall time |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for mode in results["modes"]:
+        m = results["per_mode"][mode]
+        sts = m["steps_to_solved"]
+        steps = (
+            f"{sts['median']:,.0f} ({sts['reached']}/{m['finished']})"
+            if sts["median"] is not None
+            else f"never (0/{m['finished']})"
+        )
+        lines.append(
+            f"| {MODE_LABELS.get(mode, mode)} | {m['finished']}/{m['runs']} | {_pm(m['final_return'])} | "
+            f"{_pm(m['best_return'])} | {steps} | {_pm(m['final_time_balanced_s'], 1, ' s')} | "
+            f"{m['seeds_full_episode']}/{m['finished']} | {_pm(m['wall_time_s'], 0, ' s')} |"
+        )
+    for mode in results["modes"]:
+        lines += ["", f"## {MODE_LABELS.get(mode, mode)}", ""]
+        lines += [
+            "| seed | final return | best return | steps to 9,000 | time balanced | full episodes | steps/s |"
+        ]
+        lines += ["| --- | --- | --- | --- | --- | --- | --- |"]
+        for run in (r for r in results["runs"] if r["mode"] == mode):
+            if not run["evaluations"]:
+                lines.append(f"| {run['seed']} | not run | | | | | |")
+                continue
+            final = run["evaluations"][-1]
+            best = max(e["mean_return"] for e in run["evaluations"])
+            reach = next((e["step"] for e in run["evaluations"] if e["mean_return"] >= SOLVED_RETURN), None)
+            rate = run["summary"]["train_steps_per_s"] if run["summary"] else None
+            lines.append(
+                f"| {run['seed']} | {final['mean_return']:,.0f}{'' if run['finished'] else ' (unfinished)'} "
+                "| "
+                f"{best:,.0f} | {'never' if reach is None else f'{reach:,}'} | "
+                f"{final['mean_time_balanced_s']:.1f} s | {final['full_episodes']}/{final['episodes']} | "
+                f"{'n/a' if rate is None else f'{rate:,.0f}'} |"
+            )
+    lines += [
+        "",
+        "Figures: `training_reward_<mode>.png` (mean training return per episode over seeds, ± std: thesis "
+        "figures 4.5, 4.7, 4.9), `training_reward_<mode>_rescaled.png` (the same curve min-max rescaled to "
+        "[0, 1]: figures 4.6, 4.8, 4.10), `evaluation_return.png` and `time_balanced.png` (every mode on the "
+        "environment's own yardstick).",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------------------------
+# Plots
+
+
+def _curves(out_dir: Path, mode: str, seeds: Sequence[int], edges: np.ndarray) -> np.ndarray:
+    """(n_seeds_with_data, n_bins) binned training return of ``mode``."""
+    rows = []
+    for seed in seeds:
+        ep = _read_episodes(out_dir / "runs" / f"{mode}_s{seed}" / "episodes.csv")
+        if ep["step"].size:
+            rows.append(_binned(ep["step"], ep["train_return"], edges))
+    return np.asarray(rows, dtype=float).reshape(len(rows), len(edges) - 1)
+
+
+def write_plots(out_dir: Path, results: dict[str, Any], n_bins: int = 60) -> list[Path]:
+    """The figures (PNG, matplotlib's Agg backend); returns their paths."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    modes, seeds = results["modes"], results["seeds"]
+    max_step = max(
+        [e["step"] for r in results["runs"] for e in r["evaluations"]] or [1],
+    )
+    edges = np.linspace(0, max_step, n_bins + 1)
+    centers = 0.5 * (edges[:-1] + edges[1:])
+    written = []
+    for mode in modes:
+        curves = _curves(out_dir, mode, seeds, edges)
+        for rescaled in (False, True):
+            fig, ax = plt.subplots(figsize=(7, 4))
+            if curves.shape[0]:
+                with np.errstate(all="ignore"):
+                    import warnings
+
+                    with warnings.catch_warnings():
+                        warnings.simplefilter("ignore", RuntimeWarning)
+                        mean = np.nanmean(curves, axis=0)
+                        std = np.nanstd(curves, axis=0)
+                lo, hi = mean - std, mean + std
+                if rescaled:
+                    finite = mean[np.isfinite(mean)]
+                    a, b = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 1.0)
+                    span = b - a if b > a else 1.0
+                    mean, lo, hi = (mean - a) / span, (lo - a) / span, (hi - a) / span
+                ax.plot(
+                    centers, mean, color=MODE_COLORS.get(mode), label=f"mean over {curves.shape[0]} seeds"
+                )
+                ax.fill_between(
+                    centers, lo, hi, color=MODE_COLORS.get(mode), alpha=0.25, label="± std over seeds"
+                )
+                ax.legend(loc="best")
+            ax.set_xlabel("training steps")
+            ax.set_ylabel("training return per episode" + (" (rescaled to [0, 1])" if rescaled else ""))
+            ax.set_title(
+                f"{MODE_LABELS.get(mode, mode)}: mean training reward" + (", rescaled" if rescaled else "")
+            )
+            ax.grid(alpha=0.3)
+            fig.tight_layout()
+            path = out_dir / f"training_reward_{mode}{'_rescaled' if rescaled else ''}.png"
+            fig.savefig(path, dpi=100)
+            plt.close(fig)
+            written.append(path)
+    for key, ylabel, fname, line in (
+        ("mean_return", "evaluation return (environment reward)", "evaluation_return.png", SOLVED_RETURN),
+        ("mean_time_balanced_s", "time balanced (s)", "time_balanced.png", None),
+    ):
+        fig, ax = plt.subplots(figsize=(7, 4))
+        for mode in modes:
+            series = [r["evaluations"] for r in results["runs"] if r["mode"] == mode and r["evaluations"]]
+            if not series:
+                continue
+            steps = sorted({e["step"] for s in series for e in s})
+            table = np.full((len(series), len(steps)), np.nan)
+            for i, s in enumerate(series):
+                for e in s:
+                    table[i, steps.index(e["step"])] = e[key]
+            import warnings
+
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)
+                mean, std = np.nanmean(table, axis=0), np.nanstd(table, axis=0)
+            ax.plot(
+                steps,
+                mean,
+                color=MODE_COLORS.get(mode),
+                label=f"{MODE_LABELS.get(mode, mode)} ({len(series)} seeds)",
+            )
+            ax.fill_between(steps, mean - std, mean + std, color=MODE_COLORS.get(mode), alpha=0.2)
+        if line is not None:
+            ax.axhline(line, color="grey", linestyle="--", linewidth=1, label=f"{line:,.0f}")
+        ax.set_xlabel("training steps")
+        ax.set_ylabel(ylabel)
+        ax.set_title("deterministic evaluation, mean ± std over seeds")
+        ax.grid(alpha=0.3)
+        ax.legend(loc="best")
+        fig.tight_layout()
+        path = out_dir / fname
+        fig.savefig(path, dpi=100)
+        plt.close(fig)
+        written.append(path)
+    return written
+
+
+def write_report(
+    out_dir: Path,
+    modes: Sequence[str],
+    seeds: Sequence[int],
+    runner: str = "in-process",
+    log: Callable[[str], None] = print,
+) -> dict[str, Any]:
+    """Write ``results.json``, ``results.md`` and the plots from the runs in ``out_dir``."""
+    results = collect(out_dir, modes, seeds, runner=runner)
+    settings_path = out_dir / "experiment.json"
+    settings = json.loads(settings_path.read_text()) if settings_path.exists() else None
+    results["settings"] = settings
+    (out_dir / "results.json").write_text(json.dumps(results, indent=1) + "\n")
+    (out_dir / "results.md").write_text(render_markdown(results, settings))
+    plots = write_plots(out_dir, results)
+    log(f"[experiment] wrote {out_dir / 'results.md'}, {out_dir / 'results.json'} and {len(plots)} plots")
+    for mode in modes:
+        m = results["per_mode"][mode]
+        log(
+            f"[experiment] {mode:>14s}: final return {_pm(m['final_return'])}, time balanced "
+            f"{_pm(m['final_time_balanced_s'], 1, ' s')}, "
+            f"full-episode seeds {m['seeds_full_episode']}/{m['finished']}"
+        )
+    return results
+
+
+# --------------------------------------------------------------------------------------------
+# Command line
+
+
+def _int_list(text: str) -> tuple[int, ...]:
+    try:
+        return tuple(int(x) for x in text.split(",") if x.strip())
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated integers, got {text!r}") from None
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    """Add the subcommands of `c4il experiment` to ``parser``."""
+    sub = parser.add_subparsers(dest="experiment", metavar="EXPERIMENT", required=True)
+    ip = sub.add_parser("ip2idp", help="single pendulum expert -> double pendulum learner, three rewards")
+    ip.add_argument("--seeds", type=int, default=6, help="number of seeds, 0..N-1 (default 6)")
+    ip.add_argument(
+        "--seed-list", type=_int_list, default=None, help="explicit seeds, e.g. 0,1,2 (overrides --seeds)"
+    )
+    ip.add_argument("--timesteps", type=int, default=300_000, help="training budget per run (default 300000)")
+    ip.add_argument(
+        "--modes", default=",".join(REWARD_MODES), help="reward modes (default env,correspondence,combined)"
+    )
+    ip.add_argument("--workers", type=int, default=2, help="runs in parallel (default 2)")
+    ip.add_argument(
+        "--out", type=Path, default=Path("runs/ip2idp"), help="experiment folder (default runs/ip2idp)"
+    )
+    ip.add_argument(
+        "--expert-bag",
+        default=DEFAULT_EXPERT_BAG,
+        help=f"expert demonstration (default {DEFAULT_EXPERT_BAG})",
+    )
+    ip.add_argument(
+        "--eval-every", type=int, default=None, help="evaluation interval in steps (default 10000)"
+    )
+    ip.add_argument("--eval-episodes", type=int, default=None, help="episodes per evaluation (default 5)")
+    ip.add_argument(
+        "--config", type=Path, default=None, help="JSON file of TrainConfig fields shared by all runs"
+    )
+    ip.add_argument("--progress-interval", type=float, default=30.0, help="seconds between progress lines")
+    rep = sub.add_parser("report", help="write the table and plots again from the runs in --out")
+    rep.add_argument("--out", type=Path, default=Path("runs/ip2idp"), help="experiment folder")
+    fig = sub.add_parser("figures", help="regenerate the correspondence figures 3.2, 4.3, 4.4 into --out")
+    fig.add_argument("--out", type=Path, default=Path("runs/ip2idp"), help="folder for the figures")
+
+
+def _settings_from_args(args: argparse.Namespace) -> ExperimentSettings:
+    modes = tuple(m.strip() for m in str(args.modes).split(",") if m.strip())
+    bad = [m for m in modes if m not in REWARD_MODES]
+    if bad or not modes:
+        raise ConfigError(
+            f"--modes {args.modes!r}: expected a comma-separated subset of {list(REWARD_MODES)}"
+        )
+    seeds = args.seed_list if args.seed_list is not None else tuple(range(args.seeds))
+    if not seeds or any(s < 0 for s in seeds):
+        raise ConfigError(f"need at least one non-negative seed; got {list(seeds)}")
+    base: dict[str, Any] = {}
+    if args.config is not None:
+        try:
+            base = json.loads(Path(args.config).read_text())
+        except (OSError, ValueError) as exc:
+            raise ConfigError(f"cannot read --config {args.config}: {exc}") from exc
+    base.update(
+        {
+            "total_timesteps": args.timesteps,
+            "expert_bag": args.expert_bag,
+            "progress_every": base.get("progress_every", 10_000),
+        }
+    )
+    if args.eval_every is not None:
+        base["eval_every"] = args.eval_every
+    if args.eval_episodes is not None:
+        base["eval_episodes"] = args.eval_episodes
+    if not Path(args.expert_bag).exists():
+        raise ConfigError(f"expert demonstration {args.expert_bag} not found; give one with --expert-bag")
+    return ExperimentSettings(
+        out_dir=args.out,
+        modes=modes,
+        seeds=tuple(seeds),
+        base_config=base,
+        workers=args.workers,
+        progress_interval_s=args.progress_interval,
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the chosen experiment subcommand; 0 on success, 2 for bad settings, 1 for failed runs."""
+
+    def log(line: str) -> None:
+        print(line, flush=True)
+
+    try:
+        if args.experiment == "ip2idp":
+            run_experiment(_settings_from_args(args), log=log)
+        elif args.experiment == "report":
+            settings = (
+                json.loads((args.out / "experiment.json").read_text())
+                if (args.out / "experiment.json").exists()
+                else None
+            )
+            if settings is None:
+                raise ConfigError(f"{args.out} holds no experiment (no experiment.json)")
+            write_report(args.out, settings["modes"], settings["seeds"], log=log)
+        elif args.experiment == "figures":
+            from c4il_learner.figures import write_correspondence_figures
+
+            for path in write_correspondence_figures(args.out):
+                log(f"[figures] wrote {path}")
+    except ExperimentError as exc:
+        print(f"c4il experiment: {exc}", file=sys.stderr)
+        return 1
+    except LearnerError as exc:
+        print(f"c4il experiment: error: {exc}", file=sys.stderr)
+        return 2
+    return 0
