@@ -1,0 +1,128 @@
+"""`c4il experiment ip2idp` with a tiny budget: every file, a table row per mode, valid PNGs, and an
+interrupted experiment finishing only the runs that were missing."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from c4il_learner.errors import ConfigError
+from c4il_learner.experiment import ExperimentSettings, RunSpec, SubprocessRunner, is_finished, run_experiment
+
+BAG = Path(__file__).resolve().parents[1] / "bags" / "inverted_pendulum_expert"
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+TINY = {
+    "total_timesteps": 768,
+    "n_steps": 64,
+    "batch_size": 64,
+    "n_epochs": 2,
+    "eval_every": 256,
+    "eval_episodes": 1,
+    "checkpoint_every": 256,
+    "progress_every": 0,
+    "expert_bag": str(BAG),
+}
+
+
+class RecordingRunner(SubprocessRunner):
+    """The real subprocess runner, remembering which runs it was asked to do."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.ran: list[str] = []
+
+    def __call__(self, spec: RunSpec) -> int:
+        self.ran.append(spec.name)
+        return super().__call__(spec)
+
+
+def _settings(out: Path, modes: tuple[str, ...]) -> ExperimentSettings:
+    return ExperimentSettings(out_dir=out, modes=modes, seeds=(0, 1), base_config=dict(TINY), workers=2)
+
+
+def test_experiment_files_table_plots_and_resume(tmp_path: Path) -> None:
+    out = tmp_path / "exp"
+    # An experiment interrupted after its first runs: here, the vanilla runs were done.
+    first = RecordingRunner()
+    run_experiment(_settings(out, ("env",)), runner=first, log=lambda _l: None)
+    assert sorted(first.ran) == ["env_s0", "env_s1"]
+
+    lines: list[str] = []
+    runner = RecordingRunner()
+    results = run_experiment(
+        _settings(out, ("env", "correspondence", "combined")), runner=runner, log=lines.append
+    )
+    assert sorted(runner.ran) == ["combined_s0", "combined_s1", "correspondence_s0", "correspondence_s1"]
+    assert any("2 finished already, 4 to run" in line for line in lines)
+
+    for name in ("results.json", "results.md", "experiment.json"):
+        assert (out / name).is_file(), name
+    pngs = [
+        *(
+            f"training_reward_{m}{s}.png"
+            for m in ("env", "correspondence", "combined")
+            for s in ("", "_rescaled")
+        ),
+        "evaluation_return.png",
+        "time_balanced.png",
+    ]
+    for name in pngs:
+        data = (out / name).read_bytes()
+        assert data[:8] == PNG_MAGIC and len(data) > 5000, name
+
+    stored = json.loads((out / "results.json").read_text())
+    assert len(stored["runs"]) == 6 and all(r["finished"] for r in stored["runs"])
+    for run in stored["runs"]:
+        steps = [e["step"] for e in run["evaluations"]]
+        assert steps[0] == 256 and steps[-1] >= 768 and steps == sorted(steps)
+        config = json.loads((out / run["folder"] / "config.json").read_text())
+        assert (config["reward_mode"], config["seed"]) == (run["mode"], run["seed"])
+        assert config["total_timesteps"] == 768 and config["n_steps"] == 64  # same settings for every mode
+    assert results["per_mode"]["combined"]["finished"] == 2
+
+    table = (out / "results.md").read_text()
+    rows = [line for line in table.splitlines() if line.startswith("| ")]
+    for label in ("vanilla RL (env)", "correspondence only", "combined"):
+        assert sum(1 for r in rows if r.startswith(f"| {label} |")) == 1, label
+        assert f"## {label}" in table
+
+    # Everything finished: running it again starts nothing and rewrites the report.
+    idle = RecordingRunner()
+    run_experiment(_settings(out, ("env", "correspondence", "combined")), runner=idle, log=lambda _l: None)
+    assert idle.ran == []
+
+
+def test_unfinished_run_is_not_counted_as_finished(tmp_path: Path) -> None:
+    spec = _settings(tmp_path, ("env",)).specs()[0]
+    assert not is_finished(spec)
+    spec.out_dir.mkdir(parents=True)
+    (spec.out_dir / "summary.json").write_text(json.dumps({"num_timesteps": 100}))
+    assert not is_finished(spec)  # a smaller budget than asked for: resumed, not skipped
+    (spec.out_dir / "summary.json").write_text(json.dumps({"num_timesteps": 768}))
+    assert is_finished(spec)
+
+
+def test_bad_settings_are_refused(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match="reward_mode 'bc'"):
+        _settings(tmp_path, ("bc",)).specs()
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "c4il_learner.cli",
+            "experiment",
+            "ip2idp",
+            "--modes",
+            "env,vanilla",
+            "--out",
+            str(tmp_path),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert proc.returncode == 2 and "--modes 'env,vanilla'" in proc.stderr

@@ -1,0 +1,121 @@
+"""`c4il train` as a user runs it (a separate process): clear errors; and a run killed with SIGKILL
+after its first checkpoints, started again: it resumes (the step count continues, rows already
+written stay, none appears twice) and finishes with every output file."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+BAG = Path(__file__).resolve().parents[1] / "bags" / "inverted_pendulum_expert"
+TINY = ["--n-steps", "64", "--batch-size", "64", "--n-epochs", "2", "--eval-episodes", "1"]
+
+
+def _cmd(*args: str) -> list[str]:
+    return [sys.executable, "-m", "c4il_learner.cli", "train", *args]
+
+
+def _env() -> dict[str, str]:
+    return {**os.environ, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
+
+
+def _rows(path: Path) -> list[list[str]]:
+    with path.open(newline="") as f:
+        return list(csv.reader(f))
+
+
+def test_train_cli_reports_bad_settings(tmp_path: Path) -> None:
+    proc = subprocess.run(
+        _cmd("--reward", "combined", "--out", str(tmp_path / "x")), capture_output=True, text=True, timeout=60
+    )
+    assert proc.returncode == 2 and "needs an expert demonstration" in proc.stderr
+    proc = subprocess.run(
+        _cmd(
+            "--reward",
+            "combined",
+            "--expert-bag",
+            str(tmp_path / "missing"),
+            "--timesteps",
+            "64",
+            "--out",
+            str(tmp_path / "y"),
+        ),
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert proc.returncode == 2 and "cannot read the expert demonstration" in proc.stderr
+
+
+def test_resume_after_sigkill(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    args = [
+        "--env", "InvertedDoublePendulum-v5", "--reward", "correspondence", "--expert-bag", str(BAG),
+        "--timesteps", "3072", "--seed", "3", "--out", str(out), "--eval-every", "512",
+        "--checkpoint-every", "256", "--progress-every", "512", *TINY,
+    ]  # fmt: skip
+    proc = subprocess.Popen(_cmd(*args), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, env=_env())
+    latest = out / "checkpoints" / "latest.json"
+    deadline = time.monotonic() + 90
+    try:
+        while time.monotonic() < deadline and proc.poll() is None:
+            if latest.exists() and json.loads(latest.read_text())["num_timesteps"] >= 512:
+                break
+            time.sleep(0.02)
+        assert proc.poll() is None, "training ended before it could be killed"
+        proc.send_signal(signal.SIGKILL)
+    finally:
+        proc.kill()
+        proc.wait()
+    state = json.loads(latest.read_text())
+    before = _rows(out / "episodes.csv")
+    evals_before = _rows(out / "evaluations.csv")
+    assert not (out / "summary.json").exists()
+    assert len(before) - 1 >= state["episodes_rows"] > 0
+
+    again = subprocess.run(_cmd(*args), capture_output=True, text=True, timeout=120, env=_env())
+    assert again.returncode == 0, again.stdout + again.stderr
+    assert f"resuming from the checkpoint at step {state['num_timesteps']}" in again.stdout
+    assert "[train] step" in again.stdout and "[eval]" in again.stdout and f"results in {out}" in again.stdout
+
+    # every output of a finished run
+    for name in ("config.json", "episodes.csv", "evaluations.csv", "policy.zip", "policy_vecnormalize.pkl"):
+        assert (out / name).is_file(), name
+    assert any(p.name.startswith("events.out.tfevents") for p in (out / "tb").iterdir())
+    final_ckpt = json.loads(latest.read_text())
+    assert (out / "checkpoints" / final_ckpt["folder"] / "model.zip").is_file()
+    assert (out / "checkpoints" / final_ckpt["folder"] / "vecnormalize.pkl").is_file()
+    config = json.loads((out / "config.json").read_text())
+    assert (config["reward_mode"], config["seed"], config["n_steps"]) == ("correspondence", 3, 64)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["num_timesteps"] >= 3072
+    after = _rows(out / "episodes.csv")
+    kept = state["episodes_rows"]
+    assert after[: kept + 1] == before[: kept + 1]  # header and rows up to the checkpoint kept as they were
+    body = after[1:]
+    assert [int(r[0]) for r in body] == list(range(len(body)))  # episode numbers: no gap, no repeat
+    steps = [int(r[1]) for r in body]
+    assert steps == sorted(steps) and steps[-1] <= summary["num_timesteps"]
+    assert int(body[kept][1]) > state["num_timesteps"]  # the first new row comes after the checkpoint
+    evals = [int(r[0]) for r in _rows(out / "evaluations.csv")[1:]]
+    assert evals == sorted(set(evals)) and evals[-1] == summary["num_timesteps"]
+    assert [int(r[0]) for r in evals_before[1:] if int(r[0]) <= state["num_timesteps"]] == [
+        s for s in evals if s <= state["num_timesteps"]
+    ]
+    # the wall clock continues too: the run's total covers both sessions
+    assert summary["wall_time_s"] > float(body[kept - 1][-1])
+    # correspondence mode trains on r_corr: the training return is the correspondence return
+    header = after[0]
+    for row in body:
+        r = dict(zip(header, row, strict=True))
+        assert float(r["train_return"]) == pytest.approx(float(r["corr_return"]), rel=1e-5)
+        assert float(r["env_return"]) > float(r["corr_return"])  # r_env ~ 9 a step, r_corr <= 1
+    assert summary["final_evaluation"]["episodes"] == 1
