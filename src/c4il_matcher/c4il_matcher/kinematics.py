@@ -87,21 +87,22 @@ class KinematicChain:
                 kx = _skew(axis)
                 self._gen_a[i, :3, :3] = kx
                 self._gen_a2[i, :3, :3] = kx @ kx
-        self._origin_movable = self.origins[self.movable_nodes]
+        self._is_prismatic = [joints[k].type == "prismatic" for k in self.movable_nodes]
+        self._var_of: IntArray = np.full(n, -1, dtype=np.intp)
+        self._var_of[self.movable_nodes] = np.arange(nj)
+        self._closure_cache: dict[tuple[int, ...], list[int]] = {}
+        self.axes: FloatArray = np.stack([np.asarray(j.axis, dtype=np.float64) for j in joints])
 
         depth = np.zeros(n, dtype=np.intp)
         for k in range(n):
-            if self.parents[k] >= n or (self.parents[k] >= k and self.parents[k] != -1):
-                raise ValueError(f"node {self.node_names[k]!r}: parent must come before its child")
+            if self.parents[k] >= k or self.parents[k] < -1:
+                raise ValueError(f"node {self.node_names[k]!r}: its parent must come before it")
             depth[k] = 0 if self.parents[k] < 0 else depth[self.parents[k]] + 1
         self.depth: IntArray = depth
-        self._levels: list[tuple[IntArray, IntArray]] = []
-        for d in range(int(depth.max()) + 1 if n else 0):
-            idx = np.flatnonzero(depth == d).astype(np.intp)
-            # Root(s) read the base frame, stored in slot n of the working array.
-            par = np.where(self.parents[idx] < 0, n, self.parents[idx]).astype(np.intp)
-            self._levels.append((idx, par))
-        self._parent_slot: IntArray = np.where(self.parents < 0, n, self.parents).astype(np.intp)
+
+    def axis_of(self, k: int) -> FloatArray:
+        """Unit axis (3,) of node k's joint, in its joint frame."""
+        return self.axes[k]
 
     @property
     def n_nodes(self) -> int:
@@ -158,24 +159,65 @@ class KinematicChain:
         return arr
 
     # ---------------------------------------------------------------- forward kinematics
-    def _post_frames(self, q: FloatArray) -> FloatArray:
-        """Post-motion frames of every node for a validated batch q (B, n_joints) -> (B, n+1, 4, 4).
+    def _forward(self, q: FloatArray, needed: IntArray | None = None) -> FloatArray:
+        """Node poses for a validated batch q (B, n_joints) -> (n_nodes, B, 4, 4) (node-major).
 
-        Slot n is the base frame (identity), the parent of the root(s).
+        Node-major storage keeps each node's (B, 4, 4) block contiguous, so every product with a
+        constant matrix is one (4B, 4) x (4, k) BLAS call instead of B tiny matrix products:
+        ``T_k = T_post[parent] @ O_k`` and, with M(q) = I + sin(q) A + (1 - cos(q)) A2 + q P,
+        ``T_post[k] = T_k + sin(q) T_k A + (1 - cos(q)) T_k A2 + q T_k P``.
+
+        :param needed: nodes whose pose is wanted (all if None); their ancestors are computed too.
         """
         b = q.shape[0]
         n = self.n_nodes
-        om = np.broadcast_to(self.origins, (b, n, 4, 4)).copy()
-        if self.n_joints:
-            s = np.sin(q)[:, :, None, None]
-            c1 = 1.0 - np.cos(q)[:, :, None, None]
-            motion = np.eye(4) + s * self._gen_a + c1 * self._gen_a2 + q[:, :, None, None] * self._gen_p
-            om[:, self.movable_nodes] = self._origin_movable @ motion
-        post = np.empty((b, n + 1, 4, 4))
-        post[:, n] = np.eye(4)
-        for idx, par in self._levels:
-            post[:, idx] = post[:, par] @ om[:, idx]
-        return post
+        todo = self._closure(needed)
+        pre = np.empty((n, b, 4, 4))
+        post = np.empty((n, b, 4, 4))
+        s = np.sin(q).T
+        c1 = 1.0 - np.cos(q).T
+        qt = q.T
+        tmp = np.empty((b, 4, 4))
+        for k in todo:
+            p = self.parents[k]
+            if p < 0:
+                pre[k] = self.origins[k]
+            else:
+                np.matmul(post[p].reshape(4 * b, 4), self.origins[k], out=pre[k].reshape(4 * b, 4))
+            i = self._var_of[k]
+            if i < 0:
+                post[k] = pre[k]
+                continue
+            flat = pre[k].reshape(4 * b, 4)
+            if self._is_prismatic[i]:
+                # only the translation moves: t += q * (T A_p), one (4B, 4) x (4, 4) product
+                np.matmul(flat, self._gen_p[i], out=tmp.reshape(4 * b, 4))
+                np.multiply(qt[i][:, None, None], tmp, out=tmp)
+                np.add(pre[k], tmp, out=post[k])
+            else:
+                np.matmul(flat, self._gen_a[i], out=tmp.reshape(4 * b, 4))
+                np.multiply(s[i][:, None, None], tmp, out=tmp)
+                np.add(pre[k], tmp, out=post[k])
+                np.matmul(flat, self._gen_a2[i], out=tmp.reshape(4 * b, 4))
+                np.multiply(c1[i][:, None, None], tmp, out=tmp)
+                np.add(post[k], tmp, out=post[k])
+        return pre
+
+    def _closure(self, needed: IntArray | None) -> list[int]:
+        """Nodes to compute, parents first: ``needed`` and all their ancestors."""
+        if needed is None:
+            return list(range(self.n_nodes))
+        key = tuple(int(k) for k in needed)
+        hit = self._closure_cache.get(key)
+        if hit is None:
+            mark = np.zeros(self.n_nodes, dtype=bool)
+            for k in key:
+                while k >= 0 and not mark[k]:
+                    mark[k] = True
+                    k = int(self.parents[k])
+            hit = [int(k) for k in np.flatnonzero(mark)]
+            self._closure_cache[key] = hit
+        return hit
 
     def poses(self, q: Configuration) -> FloatArray:
         """Node poses (joint frames in the base frame).
@@ -185,17 +227,116 @@ class KinematicChain:
         """
         arr = self.as_array(q)
         single = arr.ndim == 1
-        batch = arr[None] if single else arr
-        post = self._post_frames(batch)
-        out = post[:, self._parent_slot] @ self.origins
-        return out[0] if single else out
+        pre = self._forward(arr[None] if single else arr)
+        return pre[:, 0].copy() if single else np.ascontiguousarray(pre.transpose(1, 0, 2, 3))
 
     def poses_unchecked(self, q: FloatArray, nodes: IntArray | None = None) -> FloatArray:
-        """Poses for an already validated batch (B, n_joints) -> (B, len(nodes), 4, 4).
+        """Poses of ``nodes`` for a validated batch (B, n_joints) -> (len(nodes), B, 4, 4), node-major.
 
-        The hot path of the reward: no validation, and only the requested nodes are composed.
+        No validation, and only the requested nodes and their ancestors are composed.
         """
-        post = self._post_frames(q)
-        if nodes is None:
-            return post[:, self._parent_slot] @ self.origins
-        return post[:, self._parent_slot[nodes]] @ self.origins[nodes]
+        pre = self._forward(q, nodes)
+        return pre if nodes is None else pre[nodes]
+
+
+# -------------------------------------------------------------------- MuJoCo-compiled hot path
+def _matrix_to_quat(r: FloatArray) -> FloatArray:
+    """(3, 3) rotation matrix -> (w, x, y, z) unit quaternion (Shepperd's method, stable for every angle)."""
+    tr = float(np.trace(r))
+    if tr > 0:
+        s = 2.0 * np.sqrt(tr + 1.0)
+        q = [0.25 * s, (r[2, 1] - r[1, 2]) / s, (r[0, 2] - r[2, 0]) / s, (r[1, 0] - r[0, 1]) / s]
+    else:
+        i = int(np.argmax(np.diag(r)))
+        j, k = (i + 1) % 3, (i + 2) % 3
+        s = 2.0 * np.sqrt(1.0 + r[i, i] - r[j, j] - r[k, k])
+        q = [0.0, 0.0, 0.0, 0.0]
+        q[0] = (r[k, j] - r[j, k]) / s
+        q[1 + i] = 0.25 * s
+        q[1 + j] = (r[j, i] + r[i, j]) / s
+        q[1 + k] = (r[k, i] + r[i, k]) / s
+    out = np.array(q)
+    return out / np.linalg.norm(out)
+
+
+def _fmt(v: ArrayLike) -> str:
+    return " ".join(repr(float(x)) for x in np.asarray(v, dtype=np.float64).ravel())
+
+
+class MujocoKinematics:
+    """Several kinematic chains compiled into one MuJoCo model, for single-configuration calls.
+
+    Each node k becomes a body (pose ``origin_k`` in its parent's body, one hinge or slide joint at
+    its origin) and a site on the parent body at ``origin_k``: the site frame is then exactly the
+    node pose of :class:`KinematicChain` (the joint frame as mounted on the parent link), and one
+    ``mj_kinematics`` call (well under a microsecond for small robots) updates every robot at once.
+
+    :param chains: the chains, each with a ``scale`` for its translations and an ``offset`` (3,)
+        for its root (so scaled and offset positions come straight out of MuJoCo).
+    """
+
+    def __init__(self, chains: Sequence[tuple[KinematicChain, float, ArrayLike]]) -> None:
+        import mujoco
+
+        parts = ['<mujoco model="c4il_pair"><compiler angle="radian"/><worldbody>']
+        self.site_offsets: list[int] = []
+        self.qpos_slices: list[slice] = []
+        qscale: list[float] = []
+        site = 0
+        qadr = 0
+        for c, (chain, scale, offset) in enumerate(chains):
+            self.site_offsets.append(site)
+            self.qpos_slices.append(slice(qadr, qadr + chain.n_joints))
+            qadr += chain.n_joints
+            site += chain.n_nodes
+            children: dict[int, list[int]] = {}
+            for k in range(chain.n_nodes):
+                children.setdefault(int(chain.parents[k]), []).append(k)
+            off = np.asarray(offset, dtype=np.float64)
+            parts.append(f'<body name="c{c}" pos="{_fmt(off)}">')
+            parts.append(self._subtree(chain, c, -1, children, scale))
+            parts.append("</body>")
+            qscale.extend(scale if chain.types[k] == "prismatic" else 1.0 for k in chain.movable_nodes)
+        parts.append("</worldbody></mujoco>")
+        self.model = mujoco.MjModel.from_xml_string("".join(parts))
+        self.data = mujoco.MjData(self.model)
+        # sites were emitted parent-first; map (chain, node) -> site id by name
+        self.site_ids: list[NDArray[np.intp]] = [
+            np.array(
+                [
+                    mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, f"c{c}s{k}")
+                    for k in range(ch.n_nodes)
+                ],
+                dtype=np.intp,
+            )
+            for c, (ch, _s, _o) in enumerate(chains)
+        ]
+        self.qscale: FloatArray = np.array(qscale)
+        self.needs_qscale = bool(np.any(self.qscale != 1.0))
+        self._kinematics = mujoco.mj_kinematics
+
+    @staticmethod
+    def _subtree(
+        chain: KinematicChain, c: int, parent: int, children: dict[int, list[int]], scale: float
+    ) -> str:
+        out = []
+        for k in children.get(parent, []):
+            o = chain.origins[k]
+            pos, quat = o[:3, 3] * scale, _matrix_to_quat(o[:3, :3])
+            out.append(f'<site name="c{c}s{k}" pos="{_fmt(pos)}" quat="{_fmt(quat)}"/>')
+            out.append(f'<body name="c{c}b{k}" pos="{_fmt(pos)}" quat="{_fmt(quat)}">')
+            out.append('<inertial pos="0 0 0" mass="1" diaginertia="1 1 1"/>')
+            jtype = chain.types[k]
+            if jtype in MOVABLE_TYPES:
+                kind = "slide" if jtype == "prismatic" else "hinge"
+                axis = chain.axis_of(k)
+                out.append(f'<joint name="c{c}j{k}" type="{kind}" axis="{_fmt(axis)}" limited="false"/>')
+            out.append(MujocoKinematics._subtree(chain, c, k, children, scale))
+            out.append("</body>")
+        return "".join(out)
+
+    def update(self, qpos: FloatArray) -> None:
+        """Set the stacked configuration of every chain (n_total,) and run forward kinematics."""
+        d = self.data
+        d.qpos[:] = qpos * self.qscale if self.needs_qscale else qpos
+        self._kinematics(self.model, d)

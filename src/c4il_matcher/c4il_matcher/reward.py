@@ -22,7 +22,7 @@ from numpy.typing import NDArray
 from c4il_matcher.affinity import FactorisedAffinity, edge_affinity, node_affinity
 from c4il_matcher.errors import ConfigurationError, ParameterError
 from c4il_matcher.graph import EmbodimentGraph
-from c4il_matcher.kinematics import Configuration
+from c4il_matcher.kinematics import Configuration, KinematicChain, MujocoKinematics
 from c4il_matcher.matching import SOLVERS, Correspondence, SolverOptions, solve
 
 FloatArray = NDArray[np.float64]
@@ -138,6 +138,7 @@ class CorrespondenceModel:
     sigma_v: float
     _l: _Side = field(repr=False)
     _e: _Side = field(repr=False)
+    _fast: _FastPath = field(repr=False)
 
     # ---------------------------------------------------------------- building
     @classmethod
@@ -181,6 +182,8 @@ class CorrespondenceModel:
         )
         li = np.array([i for i, _ in corr.pairs], dtype=np.intp)
         ei = np.array([a for _, a in corr.pairs], dtype=np.intp)
+        side_l = _Side(learner, li, sl, np.zeros(3))
+        side_e = _Side(expert, ei, se, offset)
         return cls(
             learner=learner,
             expert=expert,
@@ -188,8 +191,9 @@ class CorrespondenceModel:
             correspondence=corr,
             sigma_e=sigma_e,
             sigma_v=sigma_v,
-            _l=_Side(learner, li, sl, np.zeros(3)),
-            _e=_Side(expert, ei, se, offset),
+            _l=side_l,
+            _e=side_e,
+            _fast=_FastPath(side_l, side_e, p.w_rot),
         )
 
     # ---------------------------------------------------------------- distance and reward
@@ -207,20 +211,19 @@ class CorrespondenceModel:
         return self._pair_distances(ql2, qe2)
 
     def _pair_distances(self, ql: FloatArray, qe: FloatArray) -> FloatArray:
-        tl = self.learner.chain.poses_unchecked(ql, self._l.nodes)
+        """B at the pairs for validated batches (B, n_l), (B, n_e) (one may have B = 1) -> (B, P)."""
+        tl = self.learner.chain.poses_unchecked(ql, self._l.nodes)  # (P, B, 4, 4)
         te = self.expert.chain.poses_unchecked(qe, self._e.nodes)
         dp = tl[..., :3, 3] * self._l.scale - (te[..., :3, 3] * self._e.scale + self._e.offset)
-        d = np.sqrt(np.einsum("...i,...i->...", dp, dp))
+        d = np.sqrt((dp * dp) @ _ONES3)
         w = self.params.w_rot
         if w != 0.0:
-            r = np.swapaxes(tl[..., :3, :3], -1, -2) @ te[..., :3, :3]
-            cos = 0.5 * (r[..., 0, 0] + r[..., 1, 1] + r[..., 2, 2] - 1.0)
-            sx = r[..., 2, 1] - r[..., 1, 2]
-            sy = r[..., 0, 2] - r[..., 2, 0]
-            sz = r[..., 1, 0] - r[..., 0, 1]
-            sin = 0.5 * np.sqrt(sx * sx + sy * sy + sz * sz)
-            d = d + w * np.arctan2(sin, cos)
-        return d
+            ia, ib, form = _ROTATION_TERMS
+            ra = tl[..., :3, :3].reshape(*tl.shape[:2], 9)
+            rb = te[..., :3, :3].reshape(*te.shape[:2], 9)
+            o = (ra[..., ia] * rb[..., ib]) @ form
+            d = d + w * np.arctan2(np.sqrt((o * o) @ _VEE_MASK), o[..., 0] - 1.0)
+        return d.T
 
     def distance_batch(self, q_learner: Configuration, q_expert: Configuration) -> FloatArray:
         """d_C for batches of configurations: (B, n_l) and (B, n_e) -> (B,)."""
@@ -232,15 +235,14 @@ class CorrespondenceModel:
         return np.exp(-self.distance_batch(q_learner, q_expert) / self.params.tau)
 
     def distance(self, q_learner: Configuration, q_expert: Configuration) -> float:
-        """d_C = tr(M* B^T) for one learner and one expert configuration."""
-        ql = self.learner.chain.as_array(q_learner, where="learner configuration")
-        qe = self.expert.chain.as_array(q_expert, where="expert configuration")
-        if ql.ndim != 1 or qe.ndim != 1:
-            raise ConfigurationError(
-                f"distance() takes single configurations (shapes ({self.learner.chain.n_joints},) and "
-                f"({self.expert.chain.n_joints},)); got {ql.shape} and {qe.shape}: use distance_batch()"
-            )
-        d = float(self._pair_distances(ql[None], qe[None]).sum())
+        """d_C = tr(M* B^T) for one learner and one expert configuration.
+
+        The per-step hot path: both robots' forward kinematics in one ``mj_kinematics`` call, then a
+        handful of numpy operations on the matched pairs.
+        """
+        ql = _single(self.learner.chain, q_learner, "learner configuration")
+        qe = _single(self.expert.chain, q_expert, "expert configuration")
+        d = self._fast.distance(ql, qe)
         return d / len(self.correspondence.pairs) if self.params.normalise else d
 
     def reward(self, q_learner: Configuration, q_expert: Configuration) -> float:
@@ -256,6 +258,112 @@ class CorrespondenceModel:
         if pl.ndim != 3 or pe.ndim != 3:
             raise ConfigurationError("distance_matrix() takes single configurations")
         return pairwise_d_r(pl, pe, self.params.w_rot)
+
+
+def _single(chain: KinematicChain, q: Configuration, where: str) -> FloatArray:
+    """A validated single configuration (n_joints,), with a fast path for float arrays of the right shape."""
+    # A sum is finite exactly when every term is (or it overflows: then the full check decides).
+    if (
+        type(q) is np.ndarray
+        and q.dtype == np.float64
+        and q.shape == (chain.n_joints,)
+        and math.isfinite(sum(q.tolist()))
+    ):
+        return q
+    arr = chain.as_array(q, where=where)
+    if arr.ndim != 1:
+        raise ConfigurationError(
+            f"{where}: distance() and reward() take one configuration of shape ({chain.n_joints},); "
+            f"got shape {arr.shape}: use distance_batch() / reward_batch() for batches"
+        )
+    return arr
+
+
+def _rotation_terms() -> tuple[NDArray[np.intp], NDArray[np.intp], FloatArray]:
+    """The 27 products of two flat rotations a, b (9,) that give tr(A^T B) and vee(A^T B - B^T A).
+
+    Returns index arrays ia, ib (27,) and S (27, 4) with (a[ia] * b[ib]) @ S = [tr, vx, vy, vz].
+    (A^T B)_uv = sum_k A[k, u] B[k, v], so tr = sum_ku A[k, u] B[k, u] and e.g.
+    vx = (A^T B)_21 - (A^T B)_12.
+    """
+    ia: list[int] = []
+    ib: list[int] = []
+    rows: list[list[float]] = []
+    for k in range(3):
+        for u in range(3):
+            ia.append(3 * k + u)
+            ib.append(3 * k + u)
+            rows.append([1.0, 0.0, 0.0, 0.0])
+    for out, (u, v) in enumerate(((2, 1), (0, 2), (1, 0)), start=1):
+        for k in range(3):
+            for sign, (x, y) in ((1.0, (u, v)), (-1.0, (v, u))):
+                ia.append(3 * k + x)
+                ib.append(3 * k + y)
+                row = [0.0, 0.0, 0.0, 0.0]
+                row[out] = sign
+                rows.append(row)
+    return np.array(ia, dtype=np.intp), np.array(ib, dtype=np.intp), np.array(rows)
+
+
+_ONES3 = np.ones(3)
+_VEE_MASK = np.array([0.0, 1.0, 1.0, 1.0])
+
+
+_ROTATION_TERMS = _rotation_terms()
+
+
+class _FastPath:
+    """d_C for one configuration pair through a shared MuJoCo model of both robots.
+
+    Every array it touches is a view into MuJoCo's memory or precomputed, so a call is one
+    ``mj_kinematics`` and about a dozen small numpy operations (``take`` on flat views, one product
+    and one matrix product for the rotation terms).
+    """
+
+    def __init__(self, learner: _Side, expert: _Side, w_rot: float) -> None:
+        self.mj = MujocoKinematics(
+            [
+                (learner.graph.chain, learner.scale, learner.offset),
+                (expert.graph.chain, expert.scale, expert.offset),
+            ]
+        )
+        data = self.mj.data
+        sites_l = self.mj.site_ids[0][learner.nodes]
+        sites_e = self.mj.site_ids[1][expert.nodes]
+        self.slice_l, self.slice_e = self.mj.qpos_slices
+        self.qpos = data.qpos  # a view: writing it writes MuJoCo's qpos
+        self.xpos = data.site_xpos.ravel()
+        self.xmat = data.site_xmat.ravel()
+        for view, source in ((self.xpos, data.site_xpos), (self.xmat, data.site_xmat)):
+            if not np.shares_memory(view, source):  # pragma: no cover - MuJoCo arrays are contiguous
+                raise RuntimeError("MuJoCo site arrays are not contiguous")
+        xyz = np.arange(3)
+        self.pos_l = sites_l[:, None] * 3 + xyz
+        self.pos_e = sites_e[:, None] * 3 + xyz
+        ia, ib, self.form = _rotation_terms()
+        self.rot_l = sites_l[:, None] * 9 + ia
+        self.rot_e = sites_e[:, None] * 9 + ib
+        self.w_rot = w_rot
+        self.qscale = self.mj.qscale if self.mj.needs_qscale else None
+        self.model = self.mj.model
+        self.data = data
+        self.kinematics = self.mj._kinematics
+
+    def distance(self, ql: FloatArray, qe: FloatArray) -> float:
+        qpos = self.qpos
+        qpos[self.slice_l] = ql
+        qpos[self.slice_e] = qe
+        if self.qscale is not None:
+            np.multiply(qpos, self.qscale, out=qpos)
+        self.kinematics(self.model, self.data)
+        dp = self.xpos.take(self.pos_l) - self.xpos.take(self.pos_e)
+        total = sum(np.sqrt((dp * dp) @ _ONES3).tolist())
+        if self.w_rot != 0.0:
+            o = (self.xmat.take(self.rot_l) * self.xmat.take(self.rot_e)) @ self.form
+            # angle = atan2(sin, cos) with sin = ||vee|| / 2, cos = (tr - 1) / 2; the 1/2 cancels
+            sin = np.sqrt((o * o) @ _VEE_MASK)
+            total += self.w_rot * sum(np.arctan2(sin, o[:, 0] - 1.0).tolist())
+        return total
 
 
 def _transform_positions(poses: FloatArray, scale: float, offset: FloatArray) -> FloatArray:
