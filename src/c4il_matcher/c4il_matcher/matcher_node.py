@@ -1,0 +1,702 @@
+"""``matcher_node``: correspondence rewards on a topic, from bags, simulators or a real robot.
+
+Run: ``ros2 run c4il_matcher matcher_node --ros-args -p alignment:=time`` (or ``.venv/bin/matcher_node``).
+
+A thin rclpy adapter: messages become plain values for :class:`c4il_matcher.reward_stream.RewardStream`
+(pairing, alignment, skipping and counting) and :class:`c4il_matcher.reward.CorrespondenceModel`
+(the correspondence and the reward); this module wires topics, parameters and diagnostics.
+
+Topics (parameters; absolute defaults, so ``-r /learner/joint_states:=/robot/joint_states`` works
+as well as ``-p learner_topic:=...``):
+
+- subscribes ``expert_topic`` (``/expert/joint_states``) and ``learner_topic``
+  (``/learner/joint_states``), sensor_msgs/JointState; and ``learner_step_topic``
+  (``/learner/step_result``, c4il_msgs/StepResult; ``''`` for a robot without steps: the reward then
+  carries ids 0 and the JointState's stamp).
+- publishes ``reward_topic`` (``/correspondence/reward``, c4il_msgs/CorrespondenceReward, reliable)
+  for each learner state, stamped with that state's stamp and carrying its step's ids;
+  ``matching_topic`` (``/correspondence/matching``, c4il_msgs/Correspondence, reliable + transient
+  local: a late subscriber gets it) after every solve; ``/diagnostics``
+  (diagnostic_msgs/DiagnosticArray) every ``status_period`` s with received / skipped / published
+  counts per topic and the last solve; and a one-line log every ``log_period`` s.
+- with ``learner_robot:=''`` (or ``expert_robot:=''``) it takes the URDF from the robot's
+  ``robot_description`` topic (std_msgs/String, reliable + transient local, as robot_state_publisher
+  publishes it); if none arrives within ``description_timeout`` s the node exits (status 2) with an
+  error naming the topic.
+
+QoS of the joint states (``joint_state_qos``):
+
+- ``reliable`` (default): RELIABLE, keep last 100. Lock-step training must not lose a state (a lost
+  learner state is a step without a reward, which stalls a learner waiting for it). Matches every
+  reliable publisher: our sim_node and bag_player, robot_state_publisher-style drivers.
+- ``sensor_data``: BEST_EFFORT (rclpy's sensor-data profile). Needed for publishers that offer only
+  best effort (many robot drivers): a reliable subscription does not match them (the node logs an
+  incompatible-QoS warning naming this parameter). A best-effort subscription also receives from
+  reliable publishers, but may drop under load.
+
+The StepResult subscription is always reliable (it only ever comes from a simulator).
+
+Alignment (``alignment``; METHOD.md section 5): ``time`` pairs the learner state with the expert
+sample of the identical stamp (bag_player in lock-step stamps expert sample t with learner step
+t's stamp); ``nearest`` takes the closest of the last ``nearest_buffer`` expert samples;
+``latest`` the most recent expert sample (a live expert or a real robot).
+
+Matching parameters (``w_rot``, ``sigma_e``, ``sigma_v``, ``sigma_s``, ``tau``, ``normalise``,
+``base_offset``, ``scale_by_reach``, ``learner_reference``, ``expert_reference``, ``solver``) are
+validated at start and on every change; a change that is accepted re-solves the correspondence and
+republishes it.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections import Counter
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import rclpy
+import rclpy.exceptions
+import rclpy.logging
+from builtin_interfaces.msg import Time
+from c4il_msgs.msg import Correspondence, CorrespondenceReward, NodePair, StepResult
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
+from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+    qos_profile_sensor_data,
+)
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+
+from c4il_matcher.errors import MatcherError, ParameterError
+from c4il_matcher.graph import EmbodimentGraph
+from c4il_matcher.matching import SOLVERS
+from c4il_matcher.reward import CorrespondenceModel, MatchParams
+from c4il_matcher.reward_stream import (
+    ALIGNMENTS,
+    ModelScorer,
+    RewardOut,
+    RewardStream,
+    SampleError,
+    StreamConfig,
+)
+from c4il_matcher.robots import load_robot, load_robot_from_urdf_string
+
+__all__ = ["JOINT_STATE_QOS", "MatcherNode", "MatcherNodeConfig", "MatcherStartError", "main"]
+
+#: Values of the ``joint_state_qos`` parameter.
+JOINT_STATE_QOS = ("reliable", "sensor_data")
+
+RELIABLE_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=100,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+LATCHED_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+SIDES = ("learner", "expert")
+# Parameters that define the correspondence or the reward: a change re-solves.
+MATCH_PARAMETERS = (
+    "w_rot",
+    "sigma_e",
+    "sigma_v",
+    "sigma_s",
+    "tau",
+    "normalise",
+    "base_offset",
+    "scale_by_reach",
+    "learner_reference",
+    "expert_reference",
+    "solver",
+)
+
+
+class MatcherStartError(MatcherError):
+    """The node cannot start (bad parameter, bad robot description, no description in time)."""
+
+
+@dataclass(frozen=True)
+class MatcherNodeConfig:
+    """The node's read-only parameters, validated."""
+
+    learner_robot: str
+    """Built-in robot name or URDF/MJCF path; '' = take learner_description_topic."""
+    expert_robot: str
+    """Built-in robot name or URDF/MJCF path; '' = take expert_description_topic."""
+    learner_description_topic: str
+    expert_description_topic: str
+    description_timeout: float
+    """Seconds to wait for a robot_description before failing."""
+    learner_topic: str
+    expert_topic: str
+    learner_step_topic: str
+    """'' = no step results (a real robot): ids 0."""
+    reward_topic: str
+    matching_topic: str
+    joint_state_qos: str
+    """One of JOINT_STATE_QOS."""
+    stream: StreamConfig
+    status_period: float
+    log_period: float
+
+
+def _floats(lo: float, hi: float) -> dict[str, Any]:
+    return {"floating_point_range": [FloatingPointRange(from_value=lo, to_value=hi)]}
+
+
+def _ints(lo: int, hi: int) -> dict[str, Any]:
+    return {"integer_range": [IntegerRange(from_value=lo, to_value=hi)]}
+
+
+def _stamp_ns(stamp: Time) -> int:
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def _time(ns: int) -> Time:
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def _array(value: Any) -> list[float] | None:
+    """A DOUBLE_ARRAY parameter's value; None when not set (empty)."""
+    if value is None:
+        return None
+    values = [float(v) for v in value]
+    return values or None
+
+
+class MatcherNode(Node):
+    """The matcher node. Raises :class:`MatcherStartError` at construction for a bad configuration."""
+
+    def __init__(self, node_name: str = "matcher_node", **kwargs: Any) -> None:
+        super().__init__(node_name, **kwargs)
+        try:
+            self.config = self._declare_parameters()
+            self.params = self._match_params({})
+        except BaseException:
+            self.destroy_node()
+            raise
+        cfg = self.config
+        self.graphs: dict[str, EmbodimentGraph | None] = dict.fromkeys(SIDES)
+        self.model: CorrespondenceModel | None = None
+        self.stream: RewardStream | None = None
+        self._candidate: CorrespondenceModel | None = None
+        self._counts: dict[str, Counter[str]] = {}
+        self.errors: Counter[str] = Counter()
+        self._last: RewardOut | None = None
+        self._last_log_totals: tuple[int, ...] = ()
+        self._started = time.monotonic()
+        self._subscriptions_made = False
+
+        self._reward_msg = CorrespondenceReward()
+        self._reward_pub = self.create_publisher(CorrespondenceReward, cfg.reward_topic, RELIABLE_QOS)
+        self._matching_pub = self.create_publisher(Correspondence, cfg.matching_topic, LATCHED_QOS)
+        self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+
+        try:
+            for side in SIDES:
+                spec = cfg.learner_robot if side == "learner" else cfg.expert_robot
+                if spec:
+                    self.graphs[side] = self._load(side, spec)
+                else:
+                    topic = self._description_topic(side)
+                    self.create_subscription(
+                        String, topic, lambda msg, side=side: self._on_description(side, msg), LATCHED_QOS
+                    )
+                    self.get_logger().info(f"{side} robot: waiting for its URDF on {topic}")
+            if all(self.graphs.values()):
+                self._install()
+        except BaseException:
+            self.destroy_node()
+            raise
+        self._deadline = time.monotonic() + cfg.description_timeout
+        self._wait_timer = None if self.model is not None else self.create_timer(0.1, self._check_deadline)
+        self.create_timer(cfg.status_period, self._publish_diagnostics)
+        self.create_timer(cfg.log_period, self._log_line)
+        self.add_on_set_parameters_callback(self._check_parameters)
+        self.add_post_set_parameters_callback(self._apply_parameters)
+
+    # -- configuration -----------------------------------------------------------------------
+
+    def _declare_parameters(self) -> MatcherNodeConfig:
+        D = Parameter.Type.DOUBLE_ARRAY
+        ro, rw = True, False
+        one_of = "one of "
+        declared: list[tuple[str, Any, str, bool, dict[str, Any]]] = [
+            ("learner_robot", "inverted_double_pendulum",
+             "learner robot: built-in name, URDF or MJCF path; '' = its description topic", ro, {}),
+            ("expert_robot", "inverted_pendulum",
+             "expert robot: built-in name, URDF or MJCF path; '' = its description topic", ro, {}),
+            ("learner_description_topic", "/learner/robot_description",
+             "learner URDF (std_msgs/String, transient local) when learner_robot is ''", ro, {}),
+            ("expert_description_topic", "/expert/robot_description",
+             "expert URDF (std_msgs/String, transient local) when expert_robot is ''", ro, {}),
+            ("description_timeout", 10.0, "seconds to wait for a robot_description before failing", ro,
+             _floats(0.1, 3600.0)),
+            ("learner_topic", "/learner/joint_states", "learner sensor_msgs/JointState topic", ro, {}),
+            ("expert_topic", "/expert/joint_states", "expert sensor_msgs/JointState topic", ro, {}),
+            ("learner_step_topic", "/learner/step_result",
+             "learner c4il_msgs/StepResult, paired by stamp for the ids; '' = none (ids 0)", ro, {}),
+            ("reward_topic", "/correspondence/reward", "c4il_msgs/CorrespondenceReward output", ro, {}),
+            ("matching_topic", "/correspondence/matching", "c4il_msgs/Correspondence (latched)", ro, {}),
+            ("joint_state_qos", "reliable",
+             "reliable: lossless, matches reliable publishers; sensor_data: best effort, matches all", ro,
+             {"additional_constraints": one_of + ", ".join(JOINT_STATE_QOS)}),
+            ("alignment", "time",
+             "time: expert sample stamped like the learner state; nearest: closest; latest: most recent", ro,
+             {"additional_constraints": one_of + ", ".join(ALIGNMENTS)}),
+            ("max_pending", 1000, "learner stamps (and time-aligned expert samples) kept waiting", ro,
+             _ints(1, 1_000_000)),
+            ("stale_after", 10.0, "drop a waiting piece this many stamp seconds behind the newest learner",
+             ro, _floats(0.001, 86400.0)),
+            ("nearest_buffer", 10000, "expert samples searched by nearest alignment (the most recent)", ro,
+             _ints(1, 10_000_000)),
+            ("status_period", 1.0, "seconds between /diagnostics messages", ro, _floats(0.05, 3600.0)),
+            ("log_period", 5.0, "seconds between one-line progress logs", ro, _floats(0.1, 86400.0)),
+            # Matching and reward: may change at run time (re-solves).
+            ("w_rot", 1.0, "rotation weight of d_R, metres per radian (0 = positions only)", rw,
+             _floats(0.0, 1000.0)),
+            ("sigma_e", 0.0, "edge affinity width of K^e (length^2); 0 = from the robots' scale", rw,
+             _floats(0.0, 1e6)),
+            ("sigma_v", 0.0, "node affinity width of K^v (length^2); 0 = from the robots' scale", rw,
+             _floats(0.0, 1e6)),
+            ("sigma_s", 2.0, "width of the structural (degree, depth) term of K^v; 0 = none", rw,
+             _floats(0.0, 1e6)),
+            ("tau", 1.0, "reward temperature, r = exp(-d/tau)", rw, _floats(1e-9, 1e9)),
+            ("normalise", False, "divide d_C by the number of pairs", rw, {}),
+            ("scale_by_reach", False, "divide positions by each robot's reach (compare by shape)", rw, {}),
+            ("base_offset", [0.0, 0.0, 0.0], "[x, y, z] of the expert's base in the learner's base frame (m)",
+             rw, {}),
+            ("learner_reference", D, "learner reference configuration, joint order (unset = zeros)", rw, {}),
+            ("expert_reference", D, "expert reference configuration, joint order (unset = zeros)", rw, {}),
+            ("solver", "spectral", "graph matching solver", rw,
+             {"additional_constraints": one_of + ", ".join(sorted(SOLVERS))}),
+        ]  # fmt: skip
+        try:
+            for name, default, description, read_only, extra in declared:
+                descriptor = ParameterDescriptor(description=description, read_only=read_only, **extra)
+                self.declare_parameter(name, default, descriptor)
+        except rclpy.exceptions.ParameterException as exc:
+            raise MatcherStartError(f"bad parameter: {exc}") from None
+        except rclpy.exceptions.InvalidParameterTypeException as exc:
+            raise MatcherStartError(
+                f"bad parameter type: {exc} (write arrays of floats as [0.0, 1.0])"
+            ) from None
+
+        def get(name: str) -> Any:
+            return self.get_parameter(name).value
+
+        qos = str(get("joint_state_qos"))
+        if qos not in JOINT_STATE_QOS:
+            raise MatcherStartError(
+                f"joint_state_qos must be one of {', '.join(JOINT_STATE_QOS)}; got {qos!r}"
+            )
+        stream = StreamConfig(
+            alignment=str(get("alignment")),
+            use_steps=bool(get("learner_step_topic")),
+            max_pending=int(get("max_pending")),
+            stale_after_ns=int(float(get("stale_after")) * 1e9),
+            nearest_capacity=int(get("nearest_buffer")),
+            expert_topic=self.resolve_topic_name(str(get("expert_topic"))),
+            learner_topic=self.resolve_topic_name(str(get("learner_topic"))),
+        )
+        try:
+            stream.validate()
+        except MatcherError as exc:
+            raise MatcherStartError(str(exc)) from None
+        return MatcherNodeConfig(
+            learner_robot=str(get("learner_robot")),
+            expert_robot=str(get("expert_robot")),
+            learner_description_topic=str(get("learner_description_topic")),
+            expert_description_topic=str(get("expert_description_topic")),
+            description_timeout=float(get("description_timeout")),
+            learner_topic=str(get("learner_topic")),
+            expert_topic=str(get("expert_topic")),
+            learner_step_topic=str(get("learner_step_topic")),
+            reward_topic=str(get("reward_topic")),
+            matching_topic=str(get("matching_topic")),
+            joint_state_qos=qos,
+            stream=stream,
+            status_period=float(get("status_period")),
+            log_period=float(get("log_period")),
+        )
+
+    def _match_params(self, changed: dict[str, Any]) -> MatchParams:
+        """MatchParams from the current parameters overlaid with ``changed`` (validated)."""
+
+        def get(name: str) -> Any:
+            if name in changed:
+                return changed[name]
+            try:
+                return self.get_parameter(name).value
+            except rclpy.exceptions.ParameterUninitializedException:
+                return None  # an array declared without a default and not set
+
+        offset = _array(get("base_offset")) or [0.0, 0.0, 0.0]
+        if len(offset) != 3:
+            raise ParameterError(f"base_offset must be [x, y, z] (3 numbers); got {offset}")
+        params = MatchParams(
+            w_rot=float(get("w_rot")),
+            sigma_e=float(get("sigma_e")) or None,
+            sigma_v=float(get("sigma_v")) or None,
+            sigma_s=float(get("sigma_s")) or None,
+            tau=float(get("tau")),
+            normalise=bool(get("normalise")),
+            base_offset=(offset[0], offset[1], offset[2]),
+            scale_by_reach=bool(get("scale_by_reach")),
+            learner_reference=_array(get("learner_reference")),
+            expert_reference=_array(get("expert_reference")),
+            solver=str(get("solver")),
+        )
+        return params.validate()
+
+    def _check_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        # Ranges, types and read-only flags are enforced by rclpy before this runs. Here: the
+        # method's own validation, and a trial solve, so that an accepted change always works.
+        changed = {p.name: p.value for p in params if p.name in MATCH_PARAMETERS}
+        if not changed:
+            return SetParametersResult(successful=True)
+        try:
+            candidate = self._match_params(changed)
+            if all(self.graphs.values()):
+                self._candidate = self._build(candidate)
+        except MatcherError as exc:
+            self.get_logger().warning(f"parameter change rejected: {exc}")
+            return SetParametersResult(successful=False, reason=str(exc))
+        self.params = candidate
+        return SetParametersResult(successful=True)
+
+    def _apply_parameters(self, params: list[Parameter]) -> None:
+        if self._candidate is not None:
+            model, self._candidate = self._candidate, None
+            changed = ", ".join(f"{p.name}={p.value}" for p in params)
+            self.get_logger().info(f"matching parameters changed ({changed}): re-solved")
+            self._set_model(model)
+
+    # -- robots and the correspondence ---------------------------------------------------------
+
+    def _description_topic(self, side: str) -> str:
+        cfg = self.config
+        return cfg.learner_description_topic if side == "learner" else cfg.expert_description_topic
+
+    def _load(self, side: str, spec: str) -> EmbodimentGraph:
+        try:
+            graph = load_robot(spec)
+        except MatcherError as exc:
+            raise MatcherStartError(f"cannot load the {side} robot {spec!r}: {exc}") from None
+        self.get_logger().info(f"{side} robot {spec!r}: joints {graph.joint_names}, nodes {graph.node_names}")
+        return graph
+
+    def _on_description(self, side: str, msg: String) -> None:
+        topic = self._description_topic(side)
+        try:
+            graph = load_robot_from_urdf_string(msg.data, source=topic)
+        except MatcherError as exc:
+            self.errors[f"{side}_description"] += 1
+            self._description_error = f"the last URDF on {topic} was rejected: {exc}"
+            self.get_logger().error(f"cannot use the {side} URDF from {topic}: {exc}")
+            return
+        old = self.graphs[side]
+        self.graphs[side] = graph
+        self.get_logger().info(
+            f"{side} robot from {topic}: joints {graph.joint_names}, nodes {graph.node_names}"
+            + (" (replaces the previous description)" if old is not None else "")
+        )
+        if all(self.graphs.values()):
+            try:
+                self._install()
+            except MatcherError as exc:
+                self.graphs[side] = old
+                self.errors[f"{side}_description"] += 1
+                self.get_logger().error(f"cannot match with the {side} URDF from {topic}: {exc}")
+                return
+            if self._wait_timer is not None:
+                self.destroy_timer(self._wait_timer)
+                self._wait_timer = None
+
+    def _check_deadline(self) -> None:
+        if self.model is not None or time.monotonic() < self._deadline:
+            return
+        missing = [self._description_topic(s) for s in SIDES if self.graphs[s] is None]
+        detail = getattr(self, "_description_error", "")
+        raise MatcherStartError(
+            f"no usable robot_description on {', '.join(missing)} "
+            f"within {self.config.description_timeout:g} s "
+            f"(a std_msgs/String with URDF text, reliable + transient local, as robot_state_publisher "
+            f"publishes it); set learner_robot / expert_robot to a built-in name or a file instead"
+            + (f"; {detail}" if detail else "")
+        )
+
+    def _build(self, params: MatchParams) -> CorrespondenceModel:
+        learner, expert = self.graphs["learner"], self.graphs["expert"]
+        assert learner is not None and expert is not None
+        try:
+            return CorrespondenceModel.build(learner, expert, params)
+        except MatcherError as exc:
+            raise MatcherStartError(f"cannot match {learner.name!r} with {expert.name!r}: {exc}") from None
+
+    def _install(self) -> None:
+        """Solve with both graphs and (re)create the reward stream and the subscriptions."""
+        model = self._build(self.params)
+        learner, expert = model.learner, model.expert
+        stream = RewardStream(learner.joint_names, expert.joint_names, ModelScorer(model), self.config.stream)
+        if self.stream is not None:
+            # A new description: counters go on, waiting pieces of the old robots are gone.
+            stream.counts = self.stream.counts
+        self.stream = stream
+        self._set_model(model)
+        if not self._subscriptions_made:
+            self._make_subscriptions()
+
+    def _set_model(self, model: CorrespondenceModel) -> None:
+        self.model = model
+        if self.stream is not None:
+            self.stream.set_scorer(ModelScorer(model))
+        corr = model.correspondence
+        msg = Correspondence()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.learner_nodes = list(corr.learner_nodes)
+        msg.expert_nodes = list(corr.expert_nodes)
+        msg.pairs = [
+            NodePair(learner_index=i, expert_index=a, score=float(s))
+            for (i, a), s in zip(corr.pairs, corr.pair_scores, strict=True)
+        ]
+        msg.scores = [float(v) for v in corr.scores.reshape(-1)]
+        msg.solver = corr.solver
+        msg.solve_seconds = float(corr.solve_seconds)
+        self._matching_pub.publish(msg)
+        self.get_logger().info(
+            f"correspondence ({corr.solver}, {corr.solve_seconds * 1e3:.2f} ms): "
+            + ", ".join(f"{a}<->{b}" for a, b in corr.named_pairs())
+        )
+
+    def _make_subscriptions(self) -> None:
+        cfg = self.config
+        js_qos = RELIABLE_QOS if cfg.joint_state_qos == "reliable" else qos_profile_sensor_data
+        for topic, callback in ((cfg.expert_topic, self._on_expert), (cfg.learner_topic, self._on_learner)):
+            events = SubscriptionEventCallbacks(
+                incompatible_qos=lambda _ev, topic=topic: self._incompatible(topic)
+            )
+            self.create_subscription(JointState, topic, callback, js_qos, event_callbacks=events)
+        if cfg.learner_step_topic:
+            self.create_subscription(StepResult, cfg.learner_step_topic, self._on_step, RELIABLE_QOS)
+        self._subscriptions_made = True
+        self.get_logger().info(
+            f"alignment {cfg.stream.alignment}: learner {self.resolve_topic_name(cfg.learner_topic)}"
+            + (f" + {self.resolve_topic_name(cfg.learner_step_topic)}" if cfg.learner_step_topic else "")
+            + f", expert {self.resolve_topic_name(cfg.expert_topic)} ({cfg.joint_state_qos}) -> "
+            + self.resolve_topic_name(cfg.reward_topic)
+        )
+
+    def _incompatible(self, topic: str) -> None:
+        self.errors["incompatible_qos"] += 1
+        self.get_logger().warning(
+            f"a publisher on {topic} offers a QoS this reliable subscription cannot match (best effort?); "
+            "start the matcher with -p joint_state_qos:=sensor_data to receive it",
+            throttle_duration_sec=5.0,
+        )
+
+    # -- messages ----------------------------------------------------------------------------
+
+    def _publish(self, outs: list[RewardOut]) -> None:
+        msg = self._reward_msg
+        for out in outs:
+            msg.header.stamp = _time(out.stamp_ns)
+            msg.episode_id = out.episode_id
+            msg.step_id = out.step_id
+            msg.reward = out.reward
+            msg.distance = out.distance
+            msg.expert_episode = out.expert_episode
+            msg.expert_sample = out.expert_sample
+            self._reward_pub.publish(msg)
+            self._last = out
+
+    def _skipped(self, err: SampleError) -> None:
+        assert self.stream is not None
+        total = sum(c["skipped"] for c in self.stream.counts.values())
+        self.get_logger().warning(f"sample skipped ({err.reason}): {err} [{total} skipped so far]",
+                                  throttle_duration_sec=2.0)  # fmt: skip
+
+    def _failed(self, where: str, exc: Exception) -> None:
+        # A bug or a model error must not take the node down: count it and say what it was.
+        self.errors[where] += 1
+        self.get_logger().error(
+            f"{where} message failed: {type(exc).__name__}: {exc}", throttle_duration_sec=2.0
+        )
+
+    def _on_expert(self, msg: JointState) -> None:
+        assert self.stream is not None
+        try:
+            self._publish(self.stream.on_expert(_stamp_ns(msg.header.stamp), msg.name, msg.position,
+                                                msg.header.frame_id))  # fmt: skip
+        except SampleError as err:
+            self._skipped(err)
+        except Exception as exc:
+            self._failed("expert", exc)
+
+    def _on_learner(self, msg: JointState) -> None:
+        assert self.stream is not None
+        try:
+            self._publish(self.stream.on_learner_state(_stamp_ns(msg.header.stamp), msg.name, msg.position))
+        except SampleError as err:
+            self._skipped(err)
+        except Exception as exc:
+            self._failed("learner", exc)
+
+    def _on_step(self, msg: StepResult) -> None:
+        assert self.stream is not None
+        try:
+            self._publish(
+                self.stream.on_learner_step(_stamp_ns(msg.header.stamp), msg.episode_id, msg.step_id)
+            )
+        except SampleError as err:
+            self._skipped(err)
+        except Exception as exc:
+            self._failed("learner_step", exc)
+
+    # -- status ------------------------------------------------------------------------------
+
+    def counts(self) -> dict[str, dict[str, int]]:
+        """Per role (expert, learner, learner_step, reward): the stream's counters."""
+        if self.stream is None:
+            return {}
+        return {role: dict(c) for role, c in self.stream.counts.items()}
+
+    def _status(self, name: str, level: bytes, message: str, values: dict[str, Any]) -> DiagnosticStatus:
+        return DiagnosticStatus(
+            level=level,
+            name=f"{self.get_name()}: {name}",
+            message=message,
+            hardware_id=self.get_fully_qualified_name(),
+            values=[KeyValue(key=k, value=str(v)) for k, v in values.items()],
+        )
+
+    def _publish_diagnostics(self) -> None:
+        cfg = self.config
+        statuses = []
+        if self.model is None:
+            missing = [self._description_topic(s) for s in SIDES if self.graphs[s] is None]
+            waiting = "waiting for " + ", ".join(missing)
+            statuses.append(
+                self._status("correspondence", DiagnosticStatus.WARN, waiting, {"state": "waiting"})
+            )
+        else:
+            corr = self.model.correspondence
+            statuses.append(
+                self._status(
+                    "correspondence",
+                    DiagnosticStatus.OK,
+                    f"{len(corr.pairs)} pairs, solved in {corr.solve_seconds * 1e3:.2f} ms",
+                    {
+                        "state": "ready",
+                        "solver": corr.solver,
+                        "solve_seconds": f"{corr.solve_seconds:.6f}",
+                        "pairs": " ".join(f"{a}:{b}" for a, b in corr.named_pairs()),
+                        "alignment": cfg.stream.alignment,
+                        "errors": sum(self.errors.values()),
+                        **{f"errors.{k}": v for k, v in sorted(self.errors.items())},
+                    },
+                )
+            )
+        if self.stream is not None:
+            topics = {
+                "expert": cfg.stream.expert_topic,
+                "learner": cfg.stream.learner_topic,
+                "learner_step": self.resolve_topic_name(cfg.learner_step_topic)
+                if cfg.learner_step_topic
+                else "",
+                "reward": self.resolve_topic_name(cfg.reward_topic),
+            }
+            for role, topic in topics.items():
+                if not topic:
+                    continue
+                c = self.stream.counts[role]
+                values: dict[str, Any] = {"topic": topic, "received": c["received"], "skipped": c["skipped"],
+                                          "published": c["published"], "dropped": c["dropped"]}  # fmt: skip
+                values.update({k: v for k, v in sorted(c.items()) if "." in k or k == "used"})
+                if role == "reward":
+                    values["pending"] = self.stream.n_pending
+                    values["expert_buffered"] = self.stream.n_expert_buffered
+                    if self._last is not None:
+                        values["last_reward"] = f"{self._last.reward:.6g}"
+                        values["last_distance"] = f"{self._last.distance:.6g}"
+                level = DiagnosticStatus.WARN if c["skipped"] or c["dropped"] else DiagnosticStatus.OK
+                message = ", ".join(
+                    f"{k} {values[k]}" for k in ("received", "skipped", "published", "dropped")
+                )
+                statuses.append(self._status(f"{role} {topic}", level, message, values))
+        array = DiagnosticArray(status=statuses)
+        array.header.stamp = self.get_clock().now().to_msg()
+        self._diag_pub.publish(array)
+
+    def _log_line(self) -> None:
+        if self.stream is None:
+            return
+        c = self.stream.counts
+        published = c["reward"]["published"]
+        # Quiet while nothing moves; one line per period while samples flow.
+        totals = tuple(sum(counter.values()) for counter in c.values())
+        if totals == self._last_log_totals:
+            return
+        self._last_log_totals = totals
+        last = (
+            f", last r={self._last.reward:.4f} d={self._last.distance:.4f}" if self._last is not None else ""
+        )
+        self.get_logger().info(
+            f"rewards {published} (dropped {c['reward']['dropped']}, pending {self.stream.n_pending}); "
+            f"learner {c['learner']['received']} received / {c['learner']['skipped']} skipped; "
+            f"expert {c['expert']['received']} / {c['expert']['skipped']}; "
+            f"steps {c['learner_step']['received']}{last}"
+        )
+
+    def close(self) -> None:
+        """Log the final counters and destroy the node."""
+        line = f"stopping: {self.counts()}"
+        if self.context.ok():
+            self.get_logger().info(line)
+        else:
+            # After SIGINT the context is shut down and the rosout publisher with it.
+            print(f"[matcher_node] {line}", file=sys.stderr, flush=True)
+        self.destroy_node()
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    """Entry point of ``matcher_node``: 0 on a clean shutdown (SIGINT/SIGTERM), 2 when it cannot start."""
+    rclpy.init(args=list(args) if args is not None else None)
+    node: MatcherNode | None = None
+    code = 0
+    try:
+        node = MatcherNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except MatcherError as exc:
+        rclpy.logging.get_logger("matcher_node").fatal(f"cannot start: {exc}")
+        code = 2
+    finally:
+        if node is not None:
+            node.close()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())
