@@ -147,3 +147,16 @@ def test_a_vecenv_factory_is_used_as_it_is(tmp_path: Path) -> None:
     result = train(config, factory, log=None)
     assert len(built) == 1 and result.num_timesteps % (3 * 64) == 0
     assert not (tmp_path / "run" / "policy_vecnormalize.pkl").exists()
+
+
+def test_bad_expert_robot_is_a_clear_error_and_writes_nothing(tmp_path: Path) -> None:
+    config = TrainConfig(
+        out_dir=str(tmp_path / "run"),
+        reward_mode="combined",
+        expert_bag=str(BAG),
+        expert_robot="nosuch",
+        **TINY,
+    )
+    with pytest.raises(ConfigError, match="expert 'nosuch'"):
+        train(config, make_env_factory(config), log=None)
+    assert not (tmp_path / "run" / "config.json").exists()

@@ -75,15 +75,23 @@ def build_correspondence(config: TrainConfig) -> tuple[Any, ExpertTrajectories, 
     ``tau``).
 
     :raises ExpertDataError: no or unreadable demonstration, or one missing the expert's joints.
+    :raises ConfigError: a robot cannot be loaded or matched (c4il_matcher's message included).
     """
+    from c4il_matcher.errors import MatcherError
     from c4il_matcher.reward import CorrespondenceModel, MatchParams
     from c4il_matcher.robots import load_robot
 
     if not config.expert_bag:
         raise ExpertDataError("no expert demonstration given (expert_bag)")
-    learner_graph = load_robot(config.learner_robot)
-    expert_graph = load_robot(config.expert_robot)
-    model = CorrespondenceModel.build(learner_graph, expert_graph, MatchParams(tau=config.tau))
+    try:
+        learner_graph = load_robot(config.learner_robot)
+        expert_graph = load_robot(config.expert_robot)
+        model = CorrespondenceModel.build(learner_graph, expert_graph, MatchParams(tau=config.tau))
+    except MatcherError as exc:
+        raise ConfigError(
+            f"no correspondence between learner {config.learner_robot!r} and expert "
+            f"{config.expert_robot!r}: {exc}"
+        ) from exc
     expert = ExpertTrajectories.load(config.expert_bag, list(expert_graph.joint_names))
     return model, expert, list(learner_graph.joint_names)
 

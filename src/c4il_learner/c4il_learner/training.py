@@ -346,10 +346,10 @@ def train(
         if done.num_timesteps >= config.total_timesteps:
             say(f"[train] {out}: already finished ({done.num_timesteps} steps)")
             return done
-    _atomic_write_text(config_path, json.dumps(config.to_dict(), indent=2) + "\n")
-
     found = _latest_checkpoint(out)
+    # Built before anything is written: a bad expert or robot leaves the folder as it was.
     built = make_env()
+    _atomic_write_text(config_path, json.dumps(config.to_dict(), indent=2) + "\n")
     venv = built if isinstance(built, VecEnv) else DummyVecEnv([lambda: built])
     venv = VecMonitor(venv)
     policy_kwargs = {"net_arch": {"pi": list(config.net_arch), "vf": list(config.net_arch)}}
