@@ -31,6 +31,7 @@ import json
 import math
 import os
 import platform
+import signal
 import subprocess
 import sys
 import threading
@@ -230,7 +231,11 @@ def run_experiment(
     lock = threading.Lock()
     started = time.perf_counter()
 
+    cancelled = threading.Event()
+
     def work(spec: RunSpec) -> None:
+        if cancelled.is_set():
+            return
         with lock:
             status[spec.name] = "running"
         log(f"[experiment] start {spec.name} (log: {spec.log_path})")
@@ -240,6 +245,9 @@ def run_experiment(
         except Exception as exc:  # a runner bug must not take the other runs down
             log(f"[experiment] {spec.name}: runner error: {exc!r}")
             rc = 1
+        if cancelled.is_set():
+            log(f"[experiment] stopped {spec.name}")
+            return
         with lock:
             status[spec.name] = "done" if rc == 0 else f"failed ({rc})"
             if rc != 0:
@@ -268,6 +276,7 @@ def run_experiment(
             future.result()
     except KeyboardInterrupt:
         log("[experiment] interrupted: stopping the runs (they resume from their checkpoints next time)")
+        cancelled.set()
         stopper = getattr(run_one, "stop", None)
         if callable(stopper):
             stopper()
@@ -693,11 +702,18 @@ def _settings_from_args(args: argparse.Namespace) -> ExperimentSettings:
     )
 
 
+def _interrupt(signum: int, _frame: object) -> None:
+    # SIGTERM stops an experiment like Ctrl-C: its runs are stopped too, never left orphaned.
+    raise KeyboardInterrupt
+
+
 def run(args: argparse.Namespace) -> int:
     """Run the chosen experiment subcommand; 0 on success, 2 for bad settings, 1 for failed runs."""
 
     def log(line: str) -> None:
         print(line, flush=True)
+
+    signal.signal(signal.SIGTERM, _interrupt)
 
     try:
         if args.experiment == "ip2idp":
