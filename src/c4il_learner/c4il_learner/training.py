@@ -380,9 +380,11 @@ def train(
             **ppo_kwargs,
         )
         state = {"num_timesteps": 0, "episodes_rows": 0, "evaluations_rows": 0, "wall_s": 0.0, "train_s": 0.0}
-        for stale in ("episodes.csv", "evaluations.csv"):
+        # Leftovers of a session killed before its first checkpoint: that run starts over.
+        for stale in ("episodes.csv", "evaluations.csv", "summary.json"):
             (out / stale).unlink(missing_ok=True)
-        shutil.rmtree(out / "tb", ignore_errors=True)
+        for folder_name in ("tb", "checkpoints"):
+            shutil.rmtree(out / folder_name, ignore_errors=True)
     else:
         folder, state = found
         resumed_from = int(state["num_timesteps"])
@@ -565,12 +567,13 @@ class _RunCallback(BaseCallback):
         self.recent_env.append(env_ret)
         self.recent_train.append(train_ret)
         self.recent_len.append(int(length))
+        # Means over the episodes that ended since SB3's last dump (once per rollout).
         if not math.isnan(corr):
             self.recent_corr.append(corr)
-            self.logger.record("c4il/ep_corr_return", corr)
-        self.logger.record("c4il/ep_env_return", env_ret)
-        self.logger.record("c4il/ep_train_return", train_ret)
-        self.logger.record("c4il/ep_length", length)
+            self.logger.record_mean("c4il/ep_corr_return", corr)
+        self.logger.record_mean("c4il/ep_env_return", env_ret)
+        self.logger.record_mean("c4il/ep_train_return", train_ret)
+        self.logger.record_mean("c4il/ep_length", length)
         self.acc[i] = 0.0
         self.has_corr[i] = False
 
