@@ -713,20 +713,20 @@ def run(args: argparse.Namespace) -> int:
     def log(line: str) -> None:
         print(line, flush=True)
 
-    signal.signal(signal.SIGTERM, _interrupt)
-
     try:
         if args.experiment == "ip2idp":
-            run_experiment(_settings_from_args(args), log=log)
+            settings = _settings_from_args(args)
+            previous = signal.signal(signal.SIGTERM, _interrupt)
+            try:
+                run_experiment(settings, log=log)
+            finally:
+                signal.signal(signal.SIGTERM, previous)
         elif args.experiment == "report":
-            settings = (
-                json.loads((args.out / "experiment.json").read_text())
-                if (args.out / "experiment.json").exists()
-                else None
-            )
-            if settings is None:
+            stored = args.out / "experiment.json"
+            if not stored.exists():
                 raise ConfigError(f"{args.out} holds no experiment (no experiment.json)")
-            write_report(args.out, settings["modes"], settings["seeds"], log=log)
+            saved = json.loads(stored.read_text())
+            write_report(args.out, saved["modes"], saved["seeds"], log=log)
         elif args.experiment == "figures":
             from c4il_learner.figures import write_correspondence_figures
 
