@@ -13,8 +13,6 @@ coincide in space at the reference pose, such as a pendulum's slider and hinge.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 from numpy.typing import NDArray
 
@@ -56,34 +54,70 @@ def assemble_l(ke: FloatArray, kv: FloatArray, g1: FloatArray, g2: FloatArray) -
     return np.block([[ke, -ke_g2t], [-g1 @ ke, g1 @ ke_g2t + kv]])
 
 
-@dataclass(frozen=True)
 class FactorisedAffinity:
     """The affinity K in factorised form: never stores the (n1 n2)^2 matrix.
 
-    :param h1: H1 = [G1, I] (n1, m1 + n1).
-    :param h2: H2 = [G2, I] (n2, m2 + n2).
-    :param l: L (m1 + n1, m2 + n2).
+    :param g1: undirected incidence G1 (n1, m1).
+    :param g2: undirected incidence G2 (n2, m2).
+    :param ke: K^e (m1, m2).
+    :param kv: K^v (n1, n2).
     """
 
-    h1: FloatArray
-    h2: FloatArray
-    l: FloatArray  # noqa: E741 (the thesis' name)
+    def __init__(self, g1: FloatArray, g2: FloatArray, ke: FloatArray, kv: FloatArray) -> None:
+        n1, m1 = g1.shape
+        n2, m2 = g2.shape
+        if ke.shape != (m1, m2) or kv.shape != (n1, n2):
+            raise ValueError(f"K^e {ke.shape} / K^v {kv.shape} do not fit incidences {g1.shape}, {g2.shape}")
+        self.g1, self.g2, self.ke, self.kv = g1, g2, ke, kv
+        # the constant blocks of L the product needs
+        self._ke_g2t = ke @ g2.T
+        self._g1_ke = g1 @ ke
+        self._l22 = g1 @ ke @ g2.T + kv
 
     @classmethod
     def build(cls, g1: FloatArray, g2: FloatArray, ke: FloatArray, kv: FloatArray) -> FactorisedAffinity:
-        n1, n2 = g1.shape[0], g2.shape[0]
-        h1 = np.hstack([g1, np.eye(n1)])
-        h2 = np.hstack([g2, np.eye(n2)])
-        return cls(h1=h1, h2=h2, l=assemble_l(ke, kv, g1, g2))
+        """The factorised affinity of two graphs with incidences G1, G2 and affinities K^e, K^v."""
+        return cls(g1, g2, ke, kv)
 
     @property
     def shape(self) -> tuple[int, int]:
         """(n1, n2): the shape of an assignment matrix X."""
-        return self.h1.shape[0], self.h2.shape[0]
+        return self.g1.shape[0], self.g2.shape[0]
+
+    @property
+    def h1(self) -> FloatArray:
+        """H1 = [G1, I] (n1, m1 + n1)."""
+        return np.hstack([self.g1, np.eye(self.g1.shape[0])])
+
+    @property
+    def h2(self) -> FloatArray:
+        """H2 = [G2, I] (n2, m2 + n2)."""
+        return np.hstack([self.g2, np.eye(self.g2.shape[0])])
+
+    @property
+    def l(self) -> FloatArray:  # noqa: E743 (the thesis' name)
+        """L (m1 + n1, m2 + n2) of Eq. 3.4."""
+        return assemble_l(self.ke, self.kv, self.g1, self.g2)
 
     def matmat(self, x: FloatArray) -> FloatArray:
-        """K vec(X) reshaped to (n1, n2): H1 (L o (H1^T X H2)) H2^T, for X of shape (n1, n2)."""
-        return self.h1 @ (self.l * (self.h1.T @ x @ self.h2)) @ self.h2.T
+        """K vec(X) reshaped to (n1, n2): H1 (L o (H1^T X H2)) H2^T, for X of shape (n1, n2).
+
+        Evaluated block by block, H = [G, I] and L = [[L11, L12], [L21, L22]]:
+        H1^T X H2 = [[G1^T X G2, G1^T X], [X G2, X]], and the result is
+        G1 (L11 o (G1^T X G2) G2^T + L12 o (G1^T X)) + L21 o (X G2) G2^T + L22 o X,
+        with L11 = K^e, L12 = -K^e G2^T, L21 = -G1 K^e, L22 = G1 K^e G2^T + K^v. Six products of
+        n x m matrices, no (m + n)^2 intermediates.
+        """
+        g1, g2, ke = self.g1, self.g2, self.ke
+        gx = g1.T @ x  # (m1, n2)
+        xg = x @ g2  # (n1, m2)
+        inner = (ke * (gx @ g2)) @ g2.T - self._ke_g2t * gx  # L11 o . G2^T + L12 o .
+        return g1 @ inner - (self._g1_ke * xg) @ g2.T + self._l22 * x
+
+    def matmat_h(self, x: FloatArray) -> FloatArray:
+        """The same product written literally as H1 (L o (H1^T X H2)) H2^T (a cross-check for tests)."""
+        h1, h2 = self.h1, self.h2
+        return h1 @ (self.l * (h1.T @ x @ h2)) @ h2.T
 
     def matvec(self, v: FloatArray) -> FloatArray:
         """K v for a column-major vec v of length n1 n2."""

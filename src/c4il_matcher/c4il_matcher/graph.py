@@ -32,6 +32,7 @@ import io
 import os
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -74,6 +75,54 @@ def _pose(pos: Sequence[float], quat: Sequence[float]) -> FloatArray:
     t[:3, :3] = _quat_to_matrix(quat)
     t[:3, 3] = pos
     return t
+
+
+@dataclass(frozen=True)
+class GraphArrays:
+    """What the matcher sees of a graph: node names, poses, edges, structural features.
+
+    :param names: node names (n).
+    :param poses: (n, 4, 4) node poses l_v.
+    :param edges: (m, 2) node indices of the edges.
+    :param features: (n, f) structural features l_s (columns :data:`FEATURE_NAMES`).
+    """
+
+    names: list[str]
+    poses: FloatArray
+    edges: IntArray
+    features: FloatArray
+
+    @property
+    def n_nodes(self) -> int:
+        return len(self.names)
+
+    def incidence(self) -> FloatArray:
+        """Undirected node-edge incidence G (n, m): G[i, e] = G[j, e] = 1 for edge e = (i, j)."""
+        g = np.zeros((self.n_nodes, len(self.edges)))
+        if len(self.edges):
+            cols = np.arange(len(self.edges))
+            g[self.edges[:, 0], cols] = 1.0
+            g[self.edges[:, 1], cols] = 1.0
+        return g
+
+    def edge_lengths(self) -> FloatArray:
+        """l_e (m,): distance between the joint origins of each edge."""
+        if not len(self.edges):
+            return np.zeros(0)
+        p = self.poses[:, :3, 3]
+        return np.linalg.norm(p[self.edges[:, 0]] - p[self.edges[:, 1]], axis=-1)
+
+    def permuted(self, perm: Sequence[int] | NDArray[np.intp]) -> GraphArrays:
+        """The same graph with its nodes reordered: new node j is old node ``perm[j]``."""
+        order = np.asarray(perm, dtype=np.intp)
+        inverse = np.empty_like(order)
+        inverse[order] = np.arange(len(order))
+        return GraphArrays(
+            names=[self.names[k] for k in order],
+            poses=self.poses[order],
+            edges=inverse[self.edges] if len(self.edges) else self.edges,
+            features=self.features[order],
+        )
 
 
 class EmbodimentGraph:
@@ -150,6 +199,15 @@ class EmbodimentGraph:
             g[self.edges[:, 0], cols] = 1.0
             g[self.edges[:, 1], cols] = 1.0
         return g
+
+    def arrays(self, poses: FloatArray | None = None) -> GraphArrays:
+        """The matcher's view of this graph, with the given (n, 4, 4) poses (default: reference)."""
+        return GraphArrays(
+            names=list(self.node_names),
+            poses=self.reference_poses if poses is None else poses,
+            edges=self.edges,
+            features=self.features,
+        )
 
     def poses(self, q: Configuration | None = None) -> FloatArray:
         """l_v: node poses, (n, 4, 4) for one configuration or (B, n, 4, 4) for q of shape (B, n_joints).

@@ -36,7 +36,7 @@ class SolverOptions:
     """
 
     max_iter: int = 1000
-    tol: float = 1e-10
+    tol: float = 1e-8
 
 
 Solver = Callable[[FactorisedAffinity, SolverOptions], FloatArray]

@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 
 from c4il_matcher.affinity import FactorisedAffinity, edge_affinity, node_affinity
 from c4il_matcher.errors import ConfigurationError, ParameterError
-from c4il_matcher.graph import EmbodimentGraph
+from c4il_matcher.graph import EmbodimentGraph, GraphArrays
 from c4il_matcher.kinematics import Configuration, KinematicChain, MujocoKinematics
 from c4il_matcher.matching import SOLVERS, Correspondence, SolverOptions, solve
 
@@ -70,7 +70,7 @@ class MatchParams:
     expert_reference: Configuration | None = None
     solver: str = "spectral"
     max_iter: int = 1000
-    tol: float = 1e-10
+    tol: float = 1e-8
 
     def validate(self) -> MatchParams:
         """Check every field; returns self. Raises :class:`ParameterError` naming the bad one."""
@@ -164,22 +164,7 @@ class CorrespondenceModel:
         offset = np.asarray(p.base_offset, dtype=np.float64)
         pl = _transform_positions(pl, sl, np.zeros(3))
         pe = _transform_positions(pe, se, offset)
-        len_l, len_e = learner.edge_lengths(pl), expert.edge_lengths(pe)
-        sigma_e, sigma_v = _default_sigmas(p, len_l, len_e)
-
-        ke = edge_affinity(len_l, len_e, sigma_e)
-        kv = node_affinity(
-            pl, pe, sigma_v, p.w_rot, learner.features[:, :2], expert.features[:, :2], p.sigma_s
-        )
-        affinity = FactorisedAffinity.build(learner.incidence(), expert.incidence(), ke, kv)
-        corr = solve(
-            affinity,
-            learner.node_names,
-            expert.node_names,
-            p.solver,
-            SolverOptions(max_iter=p.max_iter, tol=p.tol),
-            started=started,
-        )
+        corr, sigma_e, sigma_v = correspond(learner.arrays(pl), expert.arrays(pe), p, started=started)
         li = np.array([i for i, _ in corr.pairs], dtype=np.intp)
         ei = np.array([a for _, a in corr.pairs], dtype=np.intp)
         side_l = _Side(learner, li, sl, np.zeros(3))
@@ -218,11 +203,12 @@ class CorrespondenceModel:
         d = np.sqrt((dp * dp) @ _ONES3)
         w = self.params.w_rot
         if w != 0.0:
-            ia, ib, form = _ROTATION_TERMS
-            ra = tl[..., :3, :3].reshape(*tl.shape[:2], 9)
-            rb = te[..., :3, :3].reshape(*te.shape[:2], 9)
-            o = (ra[..., ia] * rb[..., ib]) @ form
-            d = d + w * np.arctan2(np.sqrt((o * o) @ _VEE_MASK), o[..., 0] - 1.0)
+            r = np.swapaxes(tl[..., :3, :3], -1, -2) @ te[..., :3, :3]  # R_l^T R_e, (P, B, 3, 3)
+            cos2 = r[..., 0, 0] + r[..., 1, 1] + r[..., 2, 2] - 1.0
+            sx = r[..., 2, 1] - r[..., 1, 2]
+            sy = r[..., 0, 2] - r[..., 2, 0]
+            sz = r[..., 1, 0] - r[..., 0, 1]
+            d = d + w * np.arctan2(np.sqrt(sx * sx + sy * sy + sz * sz), cos2)
         return d.T
 
     def distance_batch(self, q_learner: Configuration, q_expert: Configuration) -> FloatArray:
@@ -309,9 +295,6 @@ _ONES3 = np.ones(3)
 _VEE_MASK = np.array([0.0, 1.0, 1.0, 1.0])
 
 
-_ROTATION_TERMS = _rotation_terms()
-
-
 class _FastPath:
     """d_C for one configuration pair through a shared MuJoCo model of both robots.
 
@@ -364,6 +347,41 @@ class _FastPath:
             sin = np.sqrt((o * o) @ _VEE_MASK)
             total += self.w_rot * sum(np.arctan2(sin, o[:, 0] - 1.0).tolist())
         return total
+
+
+def correspond(
+    learner: GraphArrays, expert: GraphArrays, params: MatchParams, started: float | None = None
+) -> tuple[Correspondence, float, float]:
+    """Affinities (Eq. 3.5), the factorised K (Eq. 3.4), the solver, Hungarian and the bidirectional rule.
+
+    :param learner: the learner graph's arrays (poses already scaled and offset as the params say).
+    :param expert: the expert graph's arrays.
+    :returns: the correspondence and the sigma_e, sigma_v used.
+    """
+    p = params.validate()
+    started = time.perf_counter() if started is None else started
+    len_l, len_e = learner.edge_lengths(), expert.edge_lengths()
+    sigma_e, sigma_v = _default_sigmas(p, len_l, len_e)
+    ke = edge_affinity(len_l, len_e, sigma_e)
+    kv = node_affinity(
+        learner.poses,
+        expert.poses,
+        sigma_v,
+        p.w_rot,
+        learner.features[:, :2],
+        expert.features[:, :2],
+        p.sigma_s,
+    )
+    affinity = FactorisedAffinity.build(learner.incidence(), expert.incidence(), ke, kv)
+    corr = solve(
+        affinity,
+        learner.names,
+        expert.names,
+        p.solver,
+        SolverOptions(max_iter=p.max_iter, tol=p.tol),
+        started=started,
+    )
+    return corr, sigma_e, sigma_v
 
 
 def _transform_positions(poses: FloatArray, scale: float, offset: FloatArray) -> FloatArray:

@@ -90,3 +90,44 @@ def load_robot(spec: str | os.PathLike[str]) -> EmbodimentGraph:
 def load_robot_from_urdf_string(xml: str, source: str = "robot_description") -> EmbodimentGraph:
     """Load a robot's embodiment graph from URDF text (for example a ``robot_description`` topic)."""
     return EmbodimentGraph.from_urdf_string(xml, source=source)
+
+
+def random_robot(
+    n_nodes: int, seed: int = 0, chain: bool = False, name: str | None = None
+) -> EmbodimentGraph:
+    """A random kinematic tree (or chain) with random geometry: for tests and benchmarks.
+
+    Joint origins are random translations (0.1 - 0.5 m) and rotations; joints are revolute about
+    random axes, with a prismatic root and fixed leaves now and then.
+
+    :param n_nodes: number of nodes (>= 1).
+    :param seed: random seed (the same seed gives the same robot).
+    :param chain: a serial chain instead of a random tree.
+    """
+    import numpy as np
+
+    from c4il_matcher.kinematics import JointSpec
+    from c4il_matcher.se3 import exp_so3
+
+    if n_nodes < 1:
+        raise RobotDescriptionError(f"a random robot needs at least one node; got {n_nodes}")
+    rng = np.random.default_rng(seed)
+    specs: list[JointSpec] = []
+    n_children = [0] * n_nodes
+    for k in range(n_nodes):
+        parent = -1 if k == 0 else (k - 1 if chain else int(rng.integers(0, k)))
+        origin = np.eye(4)
+        if k > 0:
+            direction = rng.normal(size=3)
+            origin[:3, 3] = direction / np.linalg.norm(direction) * rng.uniform(0.1, 0.5)
+            origin[:3, :3] = exp_so3(rng.normal(scale=0.5, size=3))
+            n_children[parent] += 1
+        axis = rng.normal(size=3)
+        kind = "prismatic" if k == 0 else "revolute"
+        specs.append(JointSpec(f"j{k}", kind, parent, origin, axis / np.linalg.norm(axis)))
+    # leaves become fixed end points, as tips are in real descriptions
+    specs = [
+        JointSpec(s.name, "fixed", s.parent, s.origin, s.axis) if k > 0 and n_children[k] == 0 else s
+        for k, s in enumerate(specs)
+    ]
+    return EmbodimentGraph(name or f"random_{'chain' if chain else 'tree'}_{n_nodes}_{seed}", specs)

@@ -1,0 +1,178 @@
+"""`c4il match LEARNER EXPERT`: solve and print the correspondence between two robots.
+
+LEARNER and EXPERT are built-in robot names, URDF paths or MJCF paths. Prints a table (learner
+node, expert node, score) and the distance and reward at the reference configurations; ``--json``
+prints one object instead; ``--plot FILE.png`` draws both skeletons with the matched joints joined.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from typing import Any
+
+import numpy as np
+
+
+def _sigma(text: str) -> float | None:
+    return None if text.lower() in ("auto", "none") else float(text)
+
+
+def _sigma_s(text: str) -> float | None:
+    return None if text.lower() in ("off", "none") else float(text)
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    from c4il_matcher.matching import SOLVERS
+    from c4il_matcher.robots import BUILTIN_ROBOTS
+
+    parser.add_argument(
+        "learner", help=f"learner robot: one of {', '.join(BUILTIN_ROBOTS)}, a URDF or an MJCF path"
+    )
+    parser.add_argument("expert", help="expert robot (same forms as LEARNER)")
+    parser.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
+    parser.add_argument(
+        "--plot", metavar="FILE.png", help="draw both skeletons and the correspondence to a PNG"
+    )
+    parser.add_argument(
+        "--learner-q",
+        metavar="Q",
+        help="learner reference configuration: 'name=value,...' or a JSON list/object (default zeros)",
+    )
+    parser.add_argument("--expert-q", metavar="Q", help="expert reference configuration (same forms)")
+    parser.add_argument("--w-rot", type=float, default=1.0, help="rotation weight of d_R, m/rad (default 1)")
+    parser.add_argument(
+        "--sigma-e", type=_sigma, default=None, help="K^e width, m^2, or 'auto' (default auto)"
+    )
+    parser.add_argument(
+        "--sigma-v", type=_sigma, default=None, help="K^v width, m^2, or 'auto' (default auto)"
+    )
+    parser.add_argument(
+        "--sigma-s", type=_sigma_s, default=2.0, help="structural width, or 'off' (default 2)"
+    )
+    parser.add_argument("--tau", type=float, default=1.0, help="reward temperature (default 1)")
+    parser.add_argument("--normalise", action="store_true", help="divide d_C by the number of pairs")
+    parser.add_argument(
+        "--scale-by-reach", action="store_true", help="compare shapes: divide positions by reach"
+    )
+    parser.add_argument(
+        "--base-offset",
+        type=float,
+        nargs=3,
+        metavar=("X", "Y", "Z"),
+        default=(0.0, 0.0, 0.0),
+        help="expert base position in the learner's base frame (default 0 0 0)",
+    )
+    parser.add_argument("--solver", choices=sorted(SOLVERS), default="spectral", help="matching solver")
+
+
+def parse_configuration(text: str | None, where: str) -> dict[str, float] | list[float] | None:
+    """'a=1,b=2', a JSON object or a JSON list -> a Mapping or a list (None stays None)."""
+    from c4il_matcher.errors import ConfigurationError
+
+    if text is None:
+        return None
+    text = text.strip()
+    if text.startswith(("[", "{")):
+        try:
+            value = json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise ConfigurationError(f"{where}: not valid JSON ({exc}); got {text!r}") from exc
+        if isinstance(value, dict):
+            return {str(k): float(v) for k, v in value.items()}
+        if isinstance(value, list):
+            return [float(v) for v in value]
+        raise ConfigurationError(f"{where}: expected a JSON list or object; got {text!r}")
+    out: dict[str, float] = {}
+    for item in filter(None, (s.strip() for s in text.split(","))):
+        name, sep, value = item.partition("=")
+        if not sep:
+            raise ConfigurationError(
+                f"{where}: expected 'name=value' items separated by commas; got {item!r}"
+            )
+        try:
+            out[name.strip()] = float(value)
+        except ValueError:
+            raise ConfigurationError(
+                f"{where}: value of {name.strip()!r} is not a number: {value!r}"
+            ) from None
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    from c4il_matcher.errors import MatcherError
+    from c4il_matcher.reward import CorrespondenceModel, MatchParams
+    from c4il_matcher.robots import load_robot
+
+    try:
+        learner = load_robot(args.learner)
+        expert = load_robot(args.expert)
+        params = MatchParams(
+            w_rot=args.w_rot,
+            sigma_e=args.sigma_e,
+            sigma_v=args.sigma_v,
+            sigma_s=args.sigma_s,
+            tau=args.tau,
+            normalise=args.normalise,
+            base_offset=tuple(args.base_offset),
+            scale_by_reach=args.scale_by_reach,
+            learner_reference=parse_configuration(args.learner_q, "--learner-q"),
+            expert_reference=parse_configuration(args.expert_q, "--expert-q"),
+            solver=args.solver,
+        )
+        model = CorrespondenceModel.build(learner, expert, params)
+        ql = learner.chain.as_array(
+            np.zeros(learner.chain.n_joints) if params.learner_reference is None else params.learner_reference
+        )
+        qe = expert.chain.as_array(
+            np.zeros(expert.chain.n_joints) if params.expert_reference is None else params.expert_reference
+        )
+        distance = model.distance(ql, qe)
+        reward = math.exp(-distance / params.tau)
+        if args.plot:
+            from c4il_matcher.plot import draw_correspondence
+
+            draw_correspondence(model, args.plot)
+    except (MatcherError, OSError) as exc:
+        print(f"c4il match: error: {exc}", file=sys.stderr)
+        return 2
+
+    corr = model.correspondence
+    if args.json:
+        out: dict[str, Any] = {
+            "learner": learner.name,
+            "expert": expert.name,
+            "learner_nodes": corr.learner_nodes,
+            "expert_nodes": corr.expert_nodes,
+            "pairs": [[corr.learner_nodes[i], corr.expert_nodes[a]] for i, a in corr.pairs],
+            "pair_scores": [round(s, 6) for s in corr.pair_scores],
+            "distance": distance,
+            "reward": reward,
+            "solve_seconds": corr.solve_seconds,
+            "solver": corr.solver,
+            "sigma_e": model.sigma_e,
+            "sigma_v": model.sigma_v,
+        }
+        if args.plot:
+            out["plot"] = args.plot
+        print(json.dumps(out))
+        return 0
+    wl = max(len("learner node"), *(len(n) for n in corr.learner_nodes))
+    we = max(len("expert node"), *(len(n) for n in corr.expert_nodes))
+    print(
+        f"correspondence {learner.name} (learner, {learner.n_nodes} nodes) -> "
+        f"{expert.name} (expert, {expert.n_nodes} nodes)"
+    )
+    print(f"  {'learner node':<{wl}}  {'expert node':<{we}}  score")
+    for (i, a), s in zip(corr.pairs, corr.pair_scores, strict=True):
+        print(f"  {corr.learner_nodes[i]:<{wl}}  {corr.expert_nodes[a]:<{we}}  {s:5.3f}")
+    print(
+        f"solver {corr.solver}, sigma_e {model.sigma_e:.4g}, sigma_v {model.sigma_v:.4g}, "
+        f"solved in {corr.solve_seconds * 1e3:.2f} ms"
+    )
+    print(f"at the reference configurations: distance d_C = {distance:.6g}, reward r = {reward:.6g}")
+    if args.plot:
+        print(f"plot written to {args.plot}")
+    return 0

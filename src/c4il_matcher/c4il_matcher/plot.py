@@ -1,0 +1,90 @@
+"""Drawings of a correspondence: both skeletons side by side, matched joints joined by lines.
+
+As in the thesis' figures 3.2, 4.3 and 4.4. matplotlib with the Agg backend (no display needed).
+"""
+
+from __future__ import annotations
+
+import os
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import NDArray
+
+from c4il_matcher.kinematics import Configuration
+
+if TYPE_CHECKING:
+    from c4il_matcher.reward import CorrespondenceModel
+
+FloatArray = NDArray[np.float64]
+
+
+def _plane(points: FloatArray) -> tuple[int, int]:
+    """(horizontal, vertical) axes to draw: a side view (x or y against z), or a top view for flat robots."""
+    spread = points.max(axis=0) - points.min(axis=0)
+    horizontal = 0 if spread[0] >= spread[1] else 1
+    if spread[2] < 0.1 * max(spread[0], spread[1]):  # flat (the ant): look from above
+        return 0, 1
+    return horizontal, 2
+
+
+def draw_correspondence(
+    model: CorrespondenceModel,
+    path: str | os.PathLike[str],
+    q_learner: Configuration | None = None,
+    q_expert: Configuration | None = None,
+    title: str | None = None,
+) -> None:
+    """Write a PNG of both skeletons (learner left, expert right) with the matched pairs joined.
+
+    :param model: a built correspondence model.
+    :param path: output file (PNG).
+    :param q_learner: learner configuration to draw (default: the reference configuration).
+    :param q_expert: expert configuration to draw (default: the reference configuration).
+    """
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+
+    p = model.params
+    ql = q_learner if q_learner is not None else p.learner_reference
+    qe = q_expert if q_expert is not None else p.expert_reference
+    pl = model.learner.poses(ql)[:, :3, 3]
+    pe = model.expert.poses(qe)[:, :3, 3]
+    h, v = _plane(np.vstack([pl, pe]))
+    xl, yl = pl[:, h], pl[:, v]
+    xe, ye = pe[:, h], pe[:, v]
+    # Side by side: shift the expert right of the learner with a gap of a quarter of the width.
+    width = max(float(np.ptp(xl)), float(np.ptp(xe)), float(np.ptp(yl)), float(np.ptp(ye)), 1e-3)
+    shift = float(xl.max() - xe.min()) + 0.6 * width
+    xe = xe + shift
+
+    fig, ax = plt.subplots(figsize=(8, 6), dpi=100)
+    corr = model.correspondence
+    cmap = plt.get_cmap("viridis")
+    for (i, a), score in zip(corr.pairs, corr.pair_scores, strict=True):
+        ax.plot(
+            [xl[i], xe[a]], [yl[i], ye[a]], "--", color=cmap(0.2 + 0.7 * score), lw=1.0, alpha=0.8, zorder=1
+        )
+    for graph, xs, ys, colour in ((model.learner, xl, yl, "tab:blue"), (model.expert, xe, ye, "tab:orange")):
+        for a, b in graph.edges:
+            ax.plot([xs[a], xs[b]], [ys[a], ys[b]], "-", color=colour, lw=3, zorder=2)
+        ax.scatter(xs, ys, s=40, color=colour, edgecolor="black", zorder=3, label=graph.name)
+        for k, name in enumerate(graph.node_names):
+            ax.annotate(name, (xs[k], ys[k]), textcoords="offset points", xytext=(4, 4), fontsize=7)
+    axes = "xyz"
+    ax.set_xlabel(f"{axes[h]} (m; expert shifted by {shift:.2f})")
+    ax.set_ylabel(f"{axes[v]} (m)")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.legend(loc="best", fontsize=8)
+    reward = model.reward(
+        model.learner.chain.as_array(np.zeros(model.learner.chain.n_joints) if ql is None else ql),
+        model.expert.chain.as_array(np.zeros(model.expert.chain.n_joints) if qe is None else qe),
+    )
+    ax.set_title(
+        title or f"{model.learner.name} vs {model.expert.name}: {len(corr.pairs)} pairs, r = {reward:.3f}"
+    )
+    fig.tight_layout()
+    fig.savefig(os.fspath(path), format="png")
+    plt.close(fig)
