@@ -96,6 +96,7 @@ def test_colcon_build_installs_every_executable_where_ros2_run_finds_it(tmp_path
     assert all(str(prefix) in p for p in where.stdout.split()), where.stdout
 
 
+@pytest.mark.timeout(1200)  # a cold install of ~2 GB of wheels; minutes on a loaded machine
 def test_fresh_clone_sets_itself_up_and_a_second_run_reuses_it(tmp_path: Path) -> None:
     clone = tmp_path / "clone"
     subprocess.run(["git", "clone", "--quiet", str(ROOT), str(clone)], check=True, timeout=120)
