@@ -75,7 +75,7 @@ def run(args: argparse.Namespace) -> int:
     t_fk1 = _best(lambda: learner.poses(q1), 2000, rep)
     t_fkb = _best(lambda: learner.poses(qb), 20, rep) / b
     mj = pend._fast
-    t_mj = _best(lambda: mj.mj.update(mj.qpos), 20000, rep)
+    t_mj = _best(functools.partial(mj.mj.update, q1, np.zeros(expert.chain.n_joints)), 20000, rep)
     print(f"  numpy chain, one configuration   {t_fk1 * us:9.2f} us")
     print(f"  numpy chain, batched             {t_fkb * us:9.3f} us per configuration")
     print(f"  mj_kinematics, both robots       {t_mj * us:9.2f} us")

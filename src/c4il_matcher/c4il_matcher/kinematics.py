@@ -279,16 +279,9 @@ class MujocoKinematics:
         import mujoco
 
         parts = ['<mujoco model="c4il_pair"><compiler angle="radian"/><worldbody>']
-        self.site_offsets: list[int] = []
-        self.qpos_slices: list[slice] = []
-        qscale: list[float] = []
-        site = 0
-        qadr = 0
+        scales: list[float] = []
         for c, (chain, scale, offset) in enumerate(chains):
-            self.site_offsets.append(site)
-            self.qpos_slices.append(slice(qadr, qadr + chain.n_joints))
-            qadr += chain.n_joints
-            site += chain.n_nodes
+            scales.append(scale)
             children: dict[int, list[int]] = {}
             for k in range(chain.n_nodes):
                 children.setdefault(int(chain.parents[k]), []).append(k)
@@ -296,7 +289,6 @@ class MujocoKinematics:
             parts.append(f'<body name="c{c}" pos="{_fmt(off)}">')
             parts.append(self._subtree(chain, c, -1, children, scale))
             parts.append("</body>")
-            qscale.extend(scale if chain.types[k] == "prismatic" else 1.0 for k in chain.movable_nodes)
         parts.append("</worldbody></mujoco>")
         self.model = mujoco.MjModel.from_xml_string("".join(parts))
         self.data = mujoco.MjData(self.model)
@@ -311,7 +303,20 @@ class MujocoKinematics:
             )
             for c, (ch, _s, _o) in enumerate(chains)
         ]
-        self.qscale: FloatArray = np.array(qscale)
+        # MuJoCo numbers joints depth-first through the XML, which need not be the chain's order:
+        # qpos_index[c][i] is where chain c's i-th configuration variable goes.
+        self.qpos_index: list[NDArray[np.intp]] = []
+        self.qscale: FloatArray = np.ones(self.model.nq)
+        for c, (ch, _scale, _o) in enumerate(chains):
+            jid = [
+                mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, f"c{c}j{k}")
+                for k in ch.movable_nodes
+            ]
+            adr = np.array([self.model.jnt_qposadr[j] for j in jid], dtype=np.intp)
+            self.qpos_index.append(adr)
+            for i, k in enumerate(ch.movable_nodes):
+                if ch.types[k] == "prismatic":
+                    self.qscale[adr[i]] = scales[c]
         self.needs_qscale = bool(np.any(self.qscale != 1.0))
         self._kinematics = mujoco.mj_kinematics
 
@@ -335,8 +340,11 @@ class MujocoKinematics:
             out.append("</body>")
         return "".join(out)
 
-    def update(self, qpos: FloatArray) -> None:
-        """Set the stacked configuration of every chain (n_total,) and run forward kinematics."""
+    def update(self, *qs: FloatArray) -> None:
+        """Set each chain's configuration (n_joints,), in chain order, and run forward kinematics."""
         d = self.data
-        d.qpos[:] = qpos * self.qscale if self.needs_qscale else qpos
+        for index, q in zip(self.qpos_index, qs, strict=True):
+            d.qpos[index] = q
+        if self.needs_qscale:
+            d.qpos[:] *= self.qscale
         self._kinematics(self.model, d)

@@ -313,7 +313,7 @@ class _FastPath:
         data = self.mj.data
         sites_l = self.mj.site_ids[0][learner.nodes]
         sites_e = self.mj.site_ids[1][expert.nodes]
-        self.slice_l, self.slice_e = self.mj.qpos_slices
+        self.index_l, self.index_e = self.mj.qpos_index
         self.qpos = data.qpos  # a view: writing it writes MuJoCo's qpos
         self.xpos = data.site_xpos.ravel()
         self.xmat = data.site_xmat.ravel()
@@ -334,8 +334,8 @@ class _FastPath:
 
     def distance(self, ql: FloatArray, qe: FloatArray) -> float:
         qpos = self.qpos
-        qpos[self.slice_l] = ql
-        qpos[self.slice_e] = qe
+        qpos[self.index_l] = ql
+        qpos[self.index_e] = qe
         if self.qscale is not None:
             np.multiply(qpos, self.qscale, out=qpos)
         self.kinematics(self.model, self.data)

@@ -48,11 +48,7 @@ def robot_description(name: str) -> str:
 def _sniff(path: Path) -> str:
     """'urdf' or 'mjcf' from the file's root element."""
     try:
-        for _event, elem in ET.iterparse(path, events=("start",)):
-            tag = elem.tag
-            break
-        else:
-            tag = ""
+        tag = ET.parse(path).getroot().tag  # the whole file: a well-formed start is not enough
     except ET.ParseError as exc:
         raise RobotDescriptionError(
             f"{path}: malformed XML ({exc}); expected a URDF or MJCF document"

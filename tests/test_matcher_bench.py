@@ -1,0 +1,27 @@
+"""`c4il bench` runs end to end on a tiny budget and prints every figure it promises (no timing asserts)."""
+
+from __future__ import annotations
+
+import pytest
+
+from c4il_learner.cli import main
+
+
+def test_bench_smoke(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["bench", "--repeat", "1", "--batch", "8", "--nodes", "8"]) == 0
+    out = capsys.readouterr().out
+    for text in (
+        "per-step reward",
+        "pendulum pair",
+        "8-node pair",
+        "factorised power iteration",
+        "dense-K power iteration",
+        "speed-up",
+        "permutation recovered: True",
+    ):
+        assert text in out
+
+
+def test_bench_rejects_bad_sizes(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["bench", "--batch", "0"]) == 2
+    assert "--batch" in capsys.readouterr().out

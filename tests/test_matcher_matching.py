@@ -1,0 +1,79 @@
+"""Spectral matching, Hungarian and the bidirectional rule: exact recovery of permuted copies."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from c4il_matcher.affinity import FactorisedAffinity
+from c4il_matcher.errors import ParameterError
+from c4il_matcher.graph import GraphArrays
+from c4il_matcher.matching import (
+    SOLVERS,
+    SolverOptions,
+    bidirectional,
+    get_solver,
+    hungarian,
+    power_iteration,
+    power_iteration_dense,
+)
+from c4il_matcher.reward import MatchParams, correspond
+from c4il_matcher.robots import load_robot, random_robot
+
+
+def _recovers(a: GraphArrays, seed: int, solver: str = "spectral") -> bool:
+    perm = np.random.default_rng(seed).permutation(a.n_nodes)
+    b = a.permuted(perm)
+    corr, _se, _sv = correspond(a, b, MatchParams(solver=solver))
+    # node i of a must be paired with the node of b that is old node i, and nothing else
+    return sorted(corr.pairs) == sorted((int(perm[j]), j) for j in range(a.n_nodes))
+
+
+@pytest.mark.parametrize("seed", range(5))
+@pytest.mark.parametrize("n", [4, 9, 20])
+def test_chain_matched_to_permuted_copy_recovers_permutation(n: int, seed: int) -> None:
+    assert _recovers(random_robot(n, seed=seed, chain=True).arrays(), seed)
+
+
+@pytest.mark.parametrize("seed", range(5))
+@pytest.mark.parametrize("n", [5, 12, 30])
+def test_tree_matched_to_permuted_copy_recovers_permutation(n: int, seed: int) -> None:
+    assert _recovers(random_robot(n, seed=seed).arrays(), seed)
+
+
+@pytest.mark.parametrize("robot", ["ant", "half_cheetah", "human", "dolphin", "inverted_double_pendulum"])
+@pytest.mark.parametrize("solver", sorted(SOLVERS))
+def test_shipped_robot_matched_to_permuted_copy(robot: str, solver: str) -> None:
+    # The ant's four legs are alike in structure; only their geometry tells them apart.
+    assert _recovers(load_robot(robot).arrays(), seed=11, solver=solver)
+
+
+def test_power_iteration_matches_dense_and_is_deterministic() -> None:
+    a = random_robot(8, seed=1).arrays()
+    b = random_robot(7, seed=2).arrays()
+    rng = np.random.default_rng(0)
+    aff = FactorisedAffinity.build(a.incidence(), b.incidence(), rng.random((7, 6)), rng.random((8, 7)))
+    opts = SolverOptions(max_iter=50, tol=0.0)
+    x = power_iteration(aff, opts)
+    assert np.allclose(x, power_iteration_dense(aff.dense(), 8, 7, opts), atol=1e-12)
+    assert np.array_equal(x, power_iteration(aff, opts))
+    # converged: the leading eigenvector of K
+    xc = power_iteration(aff, SolverOptions(max_iter=5000, tol=1e-13)).reshape(-1, order="F")
+    _w, v = np.linalg.eigh(aff.dense())
+    assert abs(abs(float(xc @ v[:, -1])) - 1.0) < 1e-6
+
+
+def test_bidirectional_rule_covers_both_graphs() -> None:
+    scores = np.array([[0.9, 0.1, 0.0], [0.2, 0.8, 0.1], [0.1, 0.3, 0.7], [0.0, 0.6, 0.4]])
+    pairs = hungarian(scores)
+    assert sorted(pairs) == [(0, 0), (1, 1), (2, 2)]
+    m = bidirectional(scores, pairs)
+    assert m[3, 1] == 1 and m.sum() == 4  # the unmatched row takes its best column
+    assert np.all(m.sum(axis=1) >= 1) and np.all(m.sum(axis=0) >= 1)
+    mt = bidirectional(scores.T, hungarian(scores.T))
+    assert np.array_equal(mt, m.T)
+
+
+def test_unknown_solver_is_named() -> None:
+    with pytest.raises(ParameterError, match="unknown solver 'magic'"):
+        get_solver("magic")
