@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -291,6 +290,13 @@ def _rotation_terms() -> tuple[NDArray[np.intp], NDArray[np.intp], FloatArray]:
     return np.array(ia, dtype=np.intp), np.array(ib, dtype=np.intp), np.array(rows)
 
 
+def _as_slice(index: NDArray[np.intp]) -> slice | NDArray[np.intp]:
+    """A contiguous ascending index as a slice (cheaper to assign through), else the index itself."""
+    if len(index) and np.array_equal(index, np.arange(index[0], index[0] + len(index))):
+        return slice(int(index[0]), int(index[0]) + len(index))
+    return index
+
+
 _ONES3 = np.ones(3)
 _VEE_MASK = np.array([0.0, 1.0, 1.0, 1.0])
 
@@ -313,19 +319,18 @@ class _FastPath:
         data = self.mj.data
         sites_l = self.mj.site_ids[0][learner.nodes]
         sites_e = self.mj.site_ids[1][expert.nodes]
-        self.index_l, self.index_e = self.mj.qpos_index
+        self.index_l, self.index_e = (_as_slice(i) for i in self.mj.qpos_index)
         self.qpos = data.qpos  # a view: writing it writes MuJoCo's qpos
         self.xpos = data.site_xpos.ravel()
         self.xmat = data.site_xmat.ravel()
         for view, source in ((self.xpos, data.site_xpos), (self.xmat, data.site_xmat)):
             if not np.shares_memory(view, source):  # pragma: no cover - MuJoCo arrays are contiguous
                 raise RuntimeError("MuJoCo site arrays are not contiguous")
+        # One take per array: row 0 the learner's entries, row 1 the expert's.
         xyz = np.arange(3)
-        self.pos_l = sites_l[:, None] * 3 + xyz
-        self.pos_e = sites_e[:, None] * 3 + xyz
+        self.pos_idx = np.stack([sites_l[:, None] * 3 + xyz, sites_e[:, None] * 3 + xyz])
         ia, ib, self.form = _rotation_terms()
-        self.rot_l = sites_l[:, None] * 9 + ia
-        self.rot_e = sites_e[:, None] * 9 + ib
+        self.rot_idx = np.stack([sites_l[:, None] * 9 + ia, sites_e[:, None] * 9 + ib])
         self.w_rot = w_rot
         self.qscale = self.mj.qscale if self.mj.needs_qscale else None
         self.model = self.mj.model
@@ -339,10 +344,12 @@ class _FastPath:
         if self.qscale is not None:
             np.multiply(qpos, self.qscale, out=qpos)
         self.kinematics(self.model, self.data)
-        dp = self.xpos.take(self.pos_l) - self.xpos.take(self.pos_e)
+        p = self.xpos.take(self.pos_idx)
+        dp = p[0] - p[1]
         total = sum(np.sqrt((dp * dp) @ _ONES3).tolist())
         if self.w_rot != 0.0:
-            o = (self.xmat.take(self.rot_l) * self.xmat.take(self.rot_e)) @ self.form
+            r = self.xmat.take(self.rot_idx)
+            o = (r[0] * r[1]) @ self.form
             # angle = atan2(sin, cos) with sin = ||vee|| / 2, cos = (tr - 1) / 2; the 1/2 cancels
             sin = np.sqrt((o * o) @ _VEE_MASK)
             total += self.w_rot * sum(np.arctan2(sin, o[:, 0] - 1.0).tolist())
@@ -409,5 +416,4 @@ def model_for(
     return CorrespondenceModel.build(gl, ge, params)
 
 
-__all__ = ["CorrespondenceModel", "MatchParams", "model_for"]
-_ = Sequence, Mapping  # typing names re-exported for readers of the signatures
+__all__ = ["CorrespondenceModel", "MatchParams", "correspond", "model_for"]
