@@ -24,6 +24,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import partial
 from typing import Any, Final
 
 import gymnasium as gym
@@ -238,6 +239,39 @@ class RosGraph:
             )
 
 
+def _all_ready(links: Sequence[SimLink]) -> bool:
+    return all(link.step_ready() for link in links)
+
+
+def handshake(graph: RosGraph, links: Sequence[SimLink], action: FloatArray, timeout: float) -> None:
+    """Prove the graph is connected before training: one probe step per simulator, answered by
+    its StepResult and (when needed) its reward, retried with a new episode until ``timeout``.
+
+    Every node discovers every other on its own (about a second after start): until the matcher
+    and the expert source see the simulator, a step gets no reward. Waiting for a full round trip,
+    rather than for publisher counts or a guessed time, is the one check that covers all of them.
+    """
+    deadline = time.monotonic() + timeout
+    pending = list(links)
+    while pending:
+        for link in pending:
+            future = link.request_reset(None)
+            graph.spin_until(future.done, link.config.service_timeout)
+            link.finish_reset(future)
+            link.send_action(action)
+        graph.spin_until(partial(_all_ready, list(pending)), 2.0)
+        for link in pending:
+            if link.step_ready():
+                link.take_step()
+        late = [link for link in pending if not link.step_ready() and link.step_id == 0]
+        if late and time.monotonic() > deadline:
+            raise RosTimeoutError(
+                f"the graph did not answer a probe step within {timeout:.0f} s: "
+                + "; ".join(link.missing() for link in late)
+            )
+        pending = late
+
+
 def _spaces(env_id: str) -> tuple[gym.spaces.Box, gym.spaces.Box]:
     env = gym.make(env_id)
     try:
@@ -251,11 +285,11 @@ def _spaces(env_id: str) -> tuple[gym.spaces.Box, gym.spaces.Box]:
 def _run_step(graph: RosGraph, links: Sequence[SimLink]) -> list[StepData]:
     """Wait for every link's step (re-sending once on a timeout) and take them."""
     timeout = max(link.config.step_timeout for link in links)
-    if not graph.spin_until(lambda: all(link.step_ready() for link in links), timeout):
+    if not graph.spin_until(partial(_all_ready, links), timeout):
         for link in links:
             if not link.step_ready():
                 link.resend()
-        if not graph.spin_until(lambda: all(link.step_ready() for link in links), timeout):
+        if not graph.spin_until(partial(_all_ready, links), timeout):
             problems = [link.missing() for link in links if not link.step_ready()]
             raise RosTimeoutError(f"step timed out after 2 x {timeout:.1f} s: " + "; ".join(problems))
     return [link.take_step() for link in links]
@@ -286,6 +320,8 @@ class RosEnv(gym.Env[FloatArray, FloatArray]):
         self.graph = RosGraph(node)
         self.link = SimLink(node, link or LinkConfig(), needs_reward=reward.needs_correspondence)
         self.graph.wait_for_subscribers([self.link], self.link.config.service_timeout)
+        zero = np.zeros(self.action_space.shape, dtype=np.float64)
+        handshake(self.graph, [self.link], zero, self.link.config.service_timeout)
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -324,7 +360,9 @@ class RosVecEnv(VecEnv):
         self.reward_mix = reward
         self.graph = RosGraph(node)
         self.links = [SimLink(node, cfg, needs_reward=reward.needs_correspondence) for cfg in links]
-        self.graph.wait_for_subscribers(self.links, max(cfg.service_timeout for cfg in links))
+        timeout = max(cfg.service_timeout for cfg in links)
+        self.graph.wait_for_subscribers(self.links, timeout)
+        handshake(self.graph, self.links, np.zeros(act_space.shape, dtype=np.float64), timeout)
         self._seeds: list[int | None] = [None if seed is None else seed + i for i in range(len(links))]
         self._actions: NDArray[Any] | None = None
 
