@@ -73,6 +73,8 @@ class FactorisedAffinity:
         self._ke_g2t = ke @ g2.T
         self._g1_ke = g1 @ ke
         self._l22 = g1 @ ke @ g2.T + kv
+        self._g1t = np.ascontiguousarray(g1.T)
+        self._g2t = np.ascontiguousarray(g2.T)
 
     @classmethod
     def build(cls, g1: FloatArray, g2: FloatArray, ke: FloatArray, kv: FloatArray) -> FactorisedAffinity:
@@ -108,11 +110,11 @@ class FactorisedAffinity:
         with L11 = K^e, L12 = -K^e G2^T, L21 = -G1 K^e, L22 = G1 K^e G2^T + K^v. Six products of
         n x m matrices, no (m + n)^2 intermediates.
         """
-        g1, g2, ke = self.g1, self.g2, self.ke
-        gx = g1.T @ x  # (m1, n2)
-        xg = x @ g2  # (n1, m2)
-        inner = (ke * (gx @ g2)) @ g2.T - self._ke_g2t * gx  # L11 o . G2^T + L12 o .
-        return g1 @ inner - (self._g1_ke * xg) @ g2.T + self._l22 * x
+        g1t, g2t = self._g1t, self._g2t
+        xg = x @ self.g2  # (n1, m2)
+        gx = g1t @ x  # (m1, n2)
+        inner = (self.ke * (g1t @ xg)) @ g2t - self._ke_g2t * gx  # L11 o . G2^T + L12 o .
+        return self.g1 @ inner - (self._g1_ke * xg) @ g2t + self._l22 * x
 
     def matmat_h(self, x: FloatArray) -> FloatArray:
         """The same product written literally as H1 (L o (H1^T X H2)) H2^T (a cross-check for tests)."""

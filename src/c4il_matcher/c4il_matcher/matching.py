@@ -13,6 +13,7 @@ graph can be in several, and with n1 == n2 M* is a permutation matrix.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -50,13 +51,15 @@ def power_iteration(affinity: FactorisedAffinity, options: SolverOptions = Solve
     """
     n1, n2 = affinity.shape
     x = np.full((n1, n2), 1.0 / np.sqrt(n1 * n2))
+    tol2 = options.tol**2
     for _ in range(options.max_iter):
         y = affinity.matmat(x)
-        norm = np.linalg.norm(y)
-        if not np.isfinite(norm) or norm == 0.0:
+        norm = math.sqrt(float(np.vdot(y, y)))
+        if not math.isfinite(norm) or norm == 0.0:
             raise MatchingError(f"power iteration broke down (||K x|| = {norm}); the affinities are all zero")
         y /= norm
-        if np.linalg.norm(y - x) < options.tol:
+        d = y - x
+        if float(np.vdot(d, d)) < tol2:
             return y
         x = y
     return x
