@@ -313,43 +313,30 @@ def _load_finished(out: Path, config: TrainConfig) -> TrainResult:
     )
 
 
-def train(
-    config: TrainConfig,
-    make_env: EnvFactory,
-    *,
-    make_eval_env: EvalEnvFactory | None = None,
-    log: Callable[[str], None] | None = print,
-) -> TrainResult:
-    """Train PPO with ``config`` on the environment(s) ``make_env`` builds; resume if interrupted.
+@dataclass
+class _Session:
+    """What one session of `train` works with (see `_setup`)."""
 
-    :param config: settings; ``config.out_dir`` receives every output (see the module docstring).
-    :param make_env: called once; returns a Gymnasium env or an SB3 VecEnv whose step reward is the
-        training reward and whose infos carry ``r_env`` / ``r_corr`` (see `c4il_learner.rewards`).
-        The in-process factory is `c4il_learner.sim_env.make_env_factory`; the ROS learner passes
-        its topic adapter here.
-    :param make_eval_env: builds the evaluation env (default: ``gymnasium.make(config.env_id)``, the
-        plain environment in this process). Evaluation always scores the environment's own return.
-    :param log: where progress lines go (None: silent).
-    :return: the run's result; a run already finished in ``out_dir`` is returned as it is.
-    :raises ConfigError: invalid settings. :raises ResumeError: ``out_dir`` holds another run.
-    """
-    config.validate()
-    torch.set_num_threads(1)
-    say = log or (lambda _line: None)
-    out = Path(config.out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    config_path = out / "config.json"
-    if config_path.exists():
-        _check_resumable(json.loads(config_path.read_text()), config, out)
-    if (out / "summary.json").exists():
-        done = _load_finished(out, config)
-        if done.num_timesteps >= config.total_timesteps:
-            say(f"[train] {out}: already finished ({done.num_timesteps} steps)")
-            return done
-    found = _latest_checkpoint(out)
-    # Built before anything is written: a bad expert or robot leaves the folder as it was.
-    built = make_env()
-    _atomic_write_text(config_path, json.dumps(config.to_dict(), indent=2) + "\n")
+    model: Any  # stable_baselines3.PPO
+    venv: Any  # the training VecEnv (VecNormalize on top when normalising)
+    eval_env: gym.Env
+    episodes_log: _CsvLog
+    evals_log: _CsvLog
+    evaluations: list[EvalRecord]
+    state: dict[str, Any]
+    resumed_from: int | None
+
+
+def _setup(
+    config: TrainConfig,
+    out: Path,
+    built: EnvLike,
+    found: tuple[Path, dict[str, Any]] | None,
+    make_eval_env: EvalEnvFactory | None,
+    say: Callable[[str], None],
+) -> _Session:
+    """The PPO model (new, or loaded from the checkpoint ``found``) on the training env, the eval
+    env, the CSV logs (cut back to the checkpoint) and the checkpoint state."""
     venv = built if isinstance(built, VecEnv) else DummyVecEnv([lambda: built])
     venv = VecMonitor(venv)
     policy_kwargs = {"net_arch": {"pi": list(config.net_arch), "vf": list(config.net_arch)}}
@@ -404,6 +391,52 @@ def train(
 
     model.set_logger(configure(str(out / "tb"), ["tensorboard"]))
     eval_env = (make_eval_env or (lambda: gym.make(config.env_id)))()
+    return _Session(model, venv, eval_env, episodes_log, evals_log, evaluations, state, resumed_from)
+
+
+def train(
+    config: TrainConfig,
+    make_env: EnvFactory,
+    *,
+    make_eval_env: EvalEnvFactory | None = None,
+    log: Callable[[str], None] | None = print,
+) -> TrainResult:
+    """Train PPO with ``config`` on the environment(s) ``make_env`` builds; resume if interrupted.
+
+    :param config: settings; ``config.out_dir`` receives every output (see the module docstring).
+    :param make_env: called once; returns a Gymnasium env or an SB3 VecEnv whose step reward is the
+        training reward and whose infos carry ``r_env`` / ``r_corr`` (see `c4il_learner.rewards`).
+        The in-process factory is `c4il_learner.sim_env.make_env_factory`; the ROS learner passes
+        its topic adapter here.
+    :param make_eval_env: builds the evaluation env (default: ``gymnasium.make(config.env_id)``, the
+        plain environment in this process). Evaluation always scores the environment's own return.
+    :param log: where progress lines go (None: silent).
+    :return: the run's result; a run already finished in ``out_dir`` is returned as it is.
+    :raises ConfigError: invalid settings. :raises ResumeError: ``out_dir`` holds another run.
+    """
+    config.validate()
+    torch.set_num_threads(1)
+    say = log or (lambda _line: None)
+    out = Path(config.out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    config_path = out / "config.json"
+    if config_path.exists():
+        _check_resumable(json.loads(config_path.read_text()), config, out)
+    if (out / "summary.json").exists():
+        done = _load_finished(out, config)
+        if done.num_timesteps >= config.total_timesteps:
+            say(f"[train] {out}: already finished ({done.num_timesteps} steps)")
+            return done
+    found = _latest_checkpoint(out)
+    # Built before anything is written: a bad expert or robot leaves the folder as it was.
+    built = make_env()
+    _atomic_write_text(config_path, json.dumps(config.to_dict(), indent=2) + "\n")
+    try:
+        session = _setup(config, out, built, found, make_eval_env, say)
+    except BaseException:
+        built.close()  # an adapter over processes or topics must not be left open
+        raise
+    model, episodes_log, evals_log = session.model, session.episodes_log, session.evals_log
     vecnorm = model.get_vec_normalize_env()
 
     def predict(obs: np.ndarray) -> np.ndarray:
@@ -416,13 +449,13 @@ def train(
         out=out,
         episodes_log=episodes_log,
         evals_log=evals_log,
-        evaluations=evaluations,
-        eval_env=eval_env,
+        evaluations=session.evaluations,
+        eval_env=session.eval_env,
         predict=predict,
-        state=state,
+        state=session.state,
         say=say,
     )
-    remaining = config.total_timesteps - int(state["num_timesteps"])
+    remaining = config.total_timesteps - int(session.state["num_timesteps"])
     try:
         if remaining > 0:
             model.learn(
@@ -435,8 +468,8 @@ def train(
     finally:
         episodes_log.close()
         evals_log.close()
-        venv.close()
-        eval_env.close()
+        session.venv.close()
+        session.eval_env.close()
 
     policy_path = out / "policy.zip"
     model.save(str(policy_path))
@@ -449,7 +482,7 @@ def train(
         train_steps_per_s=callback.train_rate(),
         evaluations=list(callback.evaluations),
         policy_path=policy_path,
-        resumed_from_step=resumed_from,
+        resumed_from_step=session.resumed_from,
         episodes=episodes_log.rows,
         steps_to_solved=_steps_to_solved(callback.evaluations),
         config=config.to_dict(),
