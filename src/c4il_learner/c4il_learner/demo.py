@@ -145,7 +145,7 @@ def untrained_return(out: Path, seed: int, episodes: int) -> dict[str, float]:
     return {"mean_return": record.mean_return, "mean_time_balanced_s": record.mean_time_balanced_s}
 
 
-def plot_learning_curves(out: Path) -> Path:
+def plot_learning_curves(out: Path, reward: str) -> Path:
     """Training returns per episode (environment, correspondence, combined) and evaluations."""
     import matplotlib
 
@@ -159,7 +159,7 @@ def plot_learning_curves(out: Path) -> Path:
     for key, label in (
         ("env_return", "environment"),
         ("corr_return", "correspondence"),
-        ("train_return", "combined"),
+        ("train_return", f"training ({reward})"),
     ):
         values = [float(r[key]) if r.get(key) not in (None, "") else math.nan for r in episodes]
         if any(math.isfinite(v) for v in values):
@@ -264,7 +264,7 @@ def run(args: argparse.Namespace) -> int:
     wall = time.monotonic() - started
     before = untrained_return(out, args.seed, budget["eval_episodes"])
     summary = write_summary(out, before, wall, args.reward)
-    plot = plot_learning_curves(out)
+    plot = plot_learning_curves(out, args.reward)
     _say(
         f"environment return {summary['return_before']:.1f} before -> {summary['return_after']:.1f} after; "
         f"balanced {summary['time_balanced_after_s']:.2f} s; {summary['training_steps_per_s']:.0f} steps/s"

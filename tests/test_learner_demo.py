@@ -1,0 +1,53 @@
+"""`c4il demo --quick` end to end: the whole node graph as processes, and nothing left running."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+C4IL = str(Path(sys.executable).parent / "c4il")
+
+
+def gone(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    # A zombie is gone for our purpose only once reaped; anything else still runs.
+    status = Path(f"/proc/{pid}/status")
+    return status.exists() and "zombie" in status.read_text()
+
+
+@pytest.mark.timeout(600)
+def test_quick_demo_runs_the_graph_end_to_end_and_stops_every_process(tmp_path: Path) -> None:
+    out = tmp_path / "demo"
+    run = subprocess.run(
+        [C4IL, "demo", "--quick", "--out", str(out)], capture_output=True, text=True, timeout=540
+    )
+    assert run.returncode == 0, f"demo failed:\n{run.stdout[-4000:]}\n{run.stderr[-2000:]}"
+    started = dict(re.findall(r"started (\w+)\s+pid (\d+)", run.stdout))
+    assert sorted(started) == ["bag_player", "learner_node", "matcher_node", "sim_node"]
+    assert all(gone(int(pid)) for pid in started.values()), f"processes left running: {started}"
+
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["reward_mode"] == "combined"
+    assert summary["timesteps"] >= 3000
+    assert summary["training_steps_per_s"] > 0
+    for key in ("return_before", "return_after", "time_balanced_after_s"):
+        assert summary[key] is not None and summary[key] >= 0, key
+    assert (out / "summary.md").read_text().startswith("# C4IL demo")
+    assert (out / "learning_curves.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # The learner's logs keep the two rewards apart: the correspondence return is filled in.
+    episodes = (out / "learner" / "episodes.csv").read_text().splitlines()
+    header = episodes[0].split(",")
+    corr = [row.split(",")[header.index("corr_return")] for row in episodes[1:]]
+    assert corr and all(float(c) > 0 for c in corr)
+    assert "results:" in run.stdout
