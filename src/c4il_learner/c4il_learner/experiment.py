@@ -149,10 +149,11 @@ class ExperimentSettings:
     progress_interval_s: float = 30.0
 
     def specs(self) -> list[RunSpec]:
-        """One `RunSpec` per (mode, seed), modes outermost."""
+        """One `RunSpec` per (mode, seed), seeds outermost: an experiment cut short still has
+        every mode on the same seeds."""
         specs = []
-        for mode in self.modes:
-            for seed in self.seeds:
+        for seed in self.seeds:
+            for mode in self.modes:
                 out = self.out_dir / "runs" / f"{mode}_s{seed}"
                 config = TrainConfig.from_dict(
                     {**self.base_config, "reward_mode": mode, "seed": seed, "out_dir": str(out)}
