@@ -150,8 +150,18 @@ def test_lockstep_every_learner_step_gets_exactly_its_reward(model: Corresponden
             action_pub.publish(Action(episode_id=last.episode_id, step_id=last.step_id, data=[a]))
             expected.append((last.episode_id, last.step_id + 1))
             client.spin_until(answered(len(expected)), 20.0, f"reward of action {k}", matcher)
-        # The matcher's own count says no reward is still on its way.
-        client.spin_until(lambda: diagnostics.get("reward", "published") == len(rewards), 20.0, "diagnostics")
+        # Nothing more is on its way: the matcher's own count holds still for half a second, and
+        # counts every reward received (it may count more: rewards of the warm-up published before
+        # it had discovered this subscriber).
+        quiet = {"value": -1, "since": time.monotonic()}
+
+        def settled() -> bool:
+            value = diagnostics.get("reward", "published")
+            if value != quiet["value"]:
+                quiet.update(value=value, since=time.monotonic())
+            return value >= len(rewards) and time.monotonic() - quiet["since"] > 0.5
+
+        client.spin_until(settled, 20.0, "the matcher's reward count to settle")
         answers = rewards[first:]
         assert [(r.episode_id, r.step_id) for r in answers] == expected
         assert [(s.episode_id, s.step_id) for s in steps] == expected
@@ -222,6 +232,17 @@ def test_live_mode_takes_joints_by_name_and_skips_incomplete_samples(model: Corr
         deliver(expert_pub, joint_state(1, ["hinge", "slider"], [q_e[1], q_e[0]]), "expert")
 
         q_l = [0.1, 0.3, -0.4]  # slider, hinge, hinge2
+        # Warm-up: a reward published before the matcher has discovered this subscriber is lost,
+        # so send a first sample until its reward comes back.
+        for _ in range(40):
+            deliver(robot_pub, joint_state(5, ["slider", "hinge", "hinge2"], q_l), "learner")
+            until = time.monotonic() + 0.5
+            while time.monotonic() < until and not rewards:
+                client.executor.spin_once(timeout_sec=0.01)
+            if rewards:
+                break
+        assert rewards, f"no reward for the warm-up sample; matcher output:\n{matcher.output()}"
+
         ordered = joint_state(10, ["slider", "hinge", "hinge2"], q_l)
         shuffled = joint_state(
             20, ["hinge2", "wheel", "slider", "hinge"], [q_l[2], 7.0, q_l[0], q_l[1]], efforts=[math.nan] * 4
@@ -230,17 +251,30 @@ def test_live_mode_takes_joints_by_name_and_skips_incomplete_samples(model: Corr
         nan_position = joint_state(40, ["slider", "hinge", "hinge2"], [0.0, math.nan, 0.0])
         for msg in (ordered, shuffled, incomplete, nan_position):
             deliver(robot_pub, msg, "learner")
-        client.spin_until(lambda: len(rewards) >= 2, 20.0, "2 rewards", matcher)
 
-        assert [ns_of(r.header.stamp) for r in rewards] == [10, 20]
-        a, b = rewards
+        def answer(stamp: int) -> list[CorrespondenceReward]:
+            return [r for r in rewards if ns_of(r.header.stamp) == stamp]
+
+        client.spin_until(
+            lambda: bool(answer(10) and answer(20)), 20.0, "the rewards of both samples", matcher
+        )
+        client.spin_until(
+            lambda: diagnostics.get("learner", "skipped") == 2, 20.0, "the skips in the diagnostics", matcher
+        )
+        (a,), (b,) = answer(10), answer(20)
         assert a.reward == b.reward and a.distance == b.distance
         assert a.reward == pytest.approx(model.reward(q_l, q_e), rel=1e-12)
         assert (a.episode_id, a.step_id, a.expert_sample) == (0, 0, 0)
-        assert diagnostics.get("learner", "skipped") == 2
+        assert not answer(30) and not answer(40)
         assert diagnostics.get("learner", "skipped.missing_joint") == 1
         assert diagnostics.get("learner", "skipped.non_finite_position") == 1
-        assert diagnostics.get("reward", "published") == 2
+        # every sample that was not skipped got exactly one reward
+        client.spin_until(
+            lambda: diagnostics.get("reward", "published") == diagnostics.get("learner", "received") - 2,
+            20.0,
+            "published == received - skipped",
+            matcher,
+        )
         assert matcher.alive(), matcher.output()
     assert "missing from JointState on /robot/joint_states" in matcher.output()
 

@@ -68,8 +68,8 @@ from rcl_interfaces.msg import (
     ParameterDescriptor,
     SetParametersResult,
 )
-from rclpy.event_handler import SubscriptionEventCallbacks
-from rclpy.executors import ExternalShutdownException
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import (
@@ -79,6 +79,7 @@ from rclpy.qos import (
     ReliabilityPolicy,
     qos_profile_sensor_data,
 )
+from rclpy.task import Future
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
@@ -207,9 +208,15 @@ class MatcherNode(Node):
         self._subscriptions_made = False
 
         self._reward_msg = CorrespondenceReward()
+        # Every event handler is one more waitable the Python executor walks on every wake-up
+        # (measurably fewer rewards/s): the reward publisher keeps rclpy's incompatible-QoS
+        # warning, the others and the step subscription do without.
+        quiet = PublisherEventCallbacks(use_default_callbacks=False)
         self._reward_pub = self.create_publisher(CorrespondenceReward, cfg.reward_topic, RELIABLE_QOS)
-        self._matching_pub = self.create_publisher(Correspondence, cfg.matching_topic, LATCHED_QOS)
-        self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self._matching_pub = self.create_publisher(
+            Correspondence, cfg.matching_topic, LATCHED_QOS, event_callbacks=quiet
+        )
+        self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10, event_callbacks=quiet)
 
         try:
             for side in SIDES:
@@ -228,6 +235,8 @@ class MatcherNode(Node):
             self.destroy_node()
             raise
         self._deadline = time.monotonic() + cfg.description_timeout
+        #: Done with a MatcherStartError when the node must stop (no robot description in time).
+        self.failure: Future = Future()
         self._wait_timer = None if self.model is not None else self.create_timer(0.1, self._check_deadline)
         self.create_timer(cfg.status_period, self._publish_diagnostics)
         self.create_timer(cfg.log_period, self._log_line)
@@ -437,12 +446,19 @@ class MatcherNode(Node):
             return
         missing = [self._description_topic(s) for s in SIDES if self.graphs[s] is None]
         detail = getattr(self, "_description_error", "")
-        raise MatcherStartError(
-            f"no usable robot_description on {', '.join(missing)} "
-            f"within {self.config.description_timeout:g} s "
-            f"(a std_msgs/String with URDF text, reliable + transient local, as robot_state_publisher "
-            f"publishes it); set learner_robot / expert_robot to a built-in name or a file instead"
-            + (f"; {detail}" if detail else "")
+        if self._wait_timer is not None:
+            self.destroy_timer(self._wait_timer)
+            self._wait_timer = None
+        # Not raised here: an executor may swallow a callback's exception. main() spins until
+        # this future is done and raises it.
+        self.failure.set_result(
+            MatcherStartError(
+                f"no usable robot_description on {', '.join(missing)} "
+                f"within {self.config.description_timeout:g} s "
+                f"(a std_msgs/String with URDF text, reliable + transient local, as robot_state_publisher "
+                f"publishes it); set learner_robot / expert_robot to a built-in name or a file instead"
+                + (f"; {detail}" if detail else "")
+            )
         )
 
     def _build(self, params: MatchParams) -> CorrespondenceModel:
@@ -497,7 +513,13 @@ class MatcherNode(Node):
             )
             self.create_subscription(JointState, topic, callback, js_qos, event_callbacks=events)
         if cfg.learner_step_topic:
-            self.create_subscription(StepResult, cfg.learner_step_topic, self._on_step, RELIABLE_QOS)
+            self.create_subscription(
+                StepResult,
+                cfg.learner_step_topic,
+                self._on_step,
+                RELIABLE_QOS,
+                event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False),
+            )
         self._subscriptions_made = True
         self.get_logger().info(
             f"alignment {cfg.stream.alignment}: learner {self.resolve_topic_name(cfg.learner_topic)}"
@@ -685,7 +707,11 @@ def main(args: Sequence[str] | None = None) -> int:
     code = 0
     try:
         node = MatcherNode()
-        rclpy.spin(node)
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        executor.spin_until_future_complete(node.failure)
+        if node.failure.done():
+            raise node.failure.result()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except MatcherError as exc:

@@ -155,9 +155,10 @@ class JointSelector:
     def __init__(self, joint_names: Sequence[str], topic: str) -> None:
         self.joint_names = list(joint_names)
         self.topic = topic
-        self._cache: dict[tuple[str, ...], IntArray | SampleError] = {}
+        # names -> (index of each joint in the sample, positions needed) or the error they give
+        self._cache: dict[tuple[str, ...], tuple[IntArray, int] | SampleError] = {}
 
-    def _index(self, names: tuple[str, ...]) -> IntArray | SampleError:
+    def _index(self, names: tuple[str, ...]) -> tuple[IntArray, int] | SampleError:
         position = {}
         for i, name in enumerate(names):
             if name in position:
@@ -173,7 +174,8 @@ class JointSelector:
                 f"joint(s) {missing} missing from JointState on {self.topic}; got {list(names)}, "
                 f"need {self.joint_names}",
             )
-        return np.array([position[n] for n in self.joint_names], dtype=np.intp)
+        index = np.array([position[n] for n in self.joint_names], dtype=np.intp)
+        return index, int(index.max()) + 1 if index.size else 0
 
     def select(self, names: Sequence[str], positions: Sequence[float]) -> FloatArray:
         """The positions of the robot's joints, shape (n,), in graph order.
@@ -183,26 +185,29 @@ class JointSelector:
         :raises SampleError: a needed joint is missing, has no position or a non-finite one.
         """
         key = tuple(names)
-        index = self._cache.get(key)
-        if index is None:
+        entry = self._cache.get(key)
+        if entry is None:
             if len(self._cache) >= _SELECTOR_CACHE:
                 self._cache.clear()
-            index = self._cache[key] = self._index(key)
-        if isinstance(index, SampleError):
-            raise index
+            entry = self._cache[key] = self._index(key)
+        if isinstance(entry, SampleError):
+            raise entry
+        index, needed = entry
         # rclpy gives an array('d'): frombuffer reads it without a copy.
         if isinstance(positions, array) and positions.typecode == "d":
             pos = np.frombuffer(positions, dtype=np.float64)
         else:
             pos = np.asarray(positions, dtype=np.float64).reshape(-1)
-        if index.size and int(index.max()) >= pos.shape[0]:
+        if pos.shape[0] < needed:
             raise SampleError(
                 MISSING_POSITION,
                 f"JointState on {self.topic} has {pos.shape[0]} position(s) for {len(key)} name(s); "
                 f"need the positions of {self.joint_names}",
             )
-        q = pos[index]
-        if not np.isfinite(q).all():
+        q = pos.take(index)
+        # One reduction: a NaN or an infinity makes the sum non-finite (the exact check below
+        # runs only then, so an overflowing sum of huge finite values is not mistaken for one).
+        if not math.isfinite(q.sum()) and not np.isfinite(q).all():
             bad = [n for n, v in zip(self.joint_names, q.tolist(), strict=True) if not math.isfinite(v)]
             raise SampleError(
                 NON_FINITE_POSITION, f"non-finite position of joint(s) {bad} in JointState on {self.topic}"
