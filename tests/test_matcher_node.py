@@ -46,6 +46,8 @@ BAG = Path(__file__).resolve().parent.parent / "bags" / "inverted_pendulum_exper
 LEARNER_ENV = "InvertedDoublePendulum-v5"
 EPISODE_STEPS = 12
 FAST = {"status_period": 0.1, "log_period": 1.0}
+LEARNER_JOINTS = ["slider", "hinge", "hinge2"]
+EXPERT_JOINTS = ["slider", "hinge"]
 
 
 @pytest.fixture(scope="module")
@@ -277,6 +279,61 @@ def test_live_mode_takes_joints_by_name_and_skips_incomplete_samples(model: Corr
         )
         assert matcher.alive(), matcher.output()
     assert "missing from JointState on /robot/joint_states" in matcher.output()
+
+
+def test_nearest_alignment_and_a_best_effort_publisher_on_a_reliable_subscription(
+    model: CorrespondenceModel,
+) -> None:
+    params = {**FAST, "alignment": "nearest", "learner_step_topic": ""}
+    with start_node("matcher_node", params=params) as matcher, ros_client("nearest_probe") as client:
+        node = client.node
+        rewards: list[CorrespondenceReward] = []
+        node.create_subscription(CorrespondenceReward, "/correspondence/reward", rewards.append, RELIABLE_QOS)
+        expert_pub = node.create_publisher(JointState, "/expert/joint_states", RELIABLE_QOS)
+        learner_pub = node.create_publisher(JointState, "/learner/joint_states", RELIABLE_QOS)
+        diagnostics = Diagnostics(client)
+        for endpoint, what in ((expert_pub, "expert"), (learner_pub, "learner")):
+            client.wait_matched(endpoint, what, proc=matcher)
+        client.spin_until(lambda: "expert" in diagnostics.latest, 20.0, "the matcher's diagnostics", matcher)
+        expert = [[0.0, 0.0], [0.2, -0.3], [-0.1, 0.4]]
+        # The first sample until it is counted (samples sent before discovery completes are lost;
+        # copies of it all hold the same pose), then the others, which reliable QoS delivers.
+        for _ in range(40):
+            expert_pub.publish(joint_state(1, EXPERT_JOINTS, expert[0]))
+            until = time.monotonic() + 0.5
+            while time.monotonic() < until and diagnostics.get("expert", "used") < 1:
+                client.executor.spin_once(timeout_sec=0.01)
+            if diagnostics.get("expert", "used") >= 1:
+                break
+        copies = diagnostics.get("expert", "used")
+        assert copies >= 1, matcher.output()
+        for q in expert[1:]:
+            expert_pub.publish(joint_state(2, EXPERT_JOINTS, q))
+        client.spin_until(
+            lambda: diagnostics.get("expert", "used") == copies + 2, 20.0, "all expert samples", matcher
+        )
+        q_l = [0.18, -0.25, 0.05]
+        for _ in range(40):  # until the matcher has discovered this subscriber
+            learner_pub.publish(joint_state(7, LEARNER_JOINTS, q_l))
+            until = time.monotonic() + 0.5
+            while time.monotonic() < until and not rewards:
+                client.executor.spin_once(timeout_sec=0.01)
+            if rewards:
+                break
+        assert rewards, matcher.output()
+        distances = [model.distance(q_l, q) for q in expert]
+        best = int(np.argmin(distances))
+        assert best == 1, "the learner pose is chosen near the second expert sample"
+        assert rewards[0].expert_sample == copies  # its index in the (untagged) expert stream
+        assert rewards[0].distance == pytest.approx(distances[best], rel=1e-12)
+
+        # A robot driver publishing best effort does not match the default reliable subscription:
+        # the matcher says which parameter fixes it.
+        node.create_publisher(JointState, "/learner/joint_states", qos_profile_sensor_data)
+        client.spin_until(
+            lambda: "joint_state_qos:=sensor_data" in matcher.output(), 20.0, "the QoS warning", matcher
+        )
+        assert matcher.alive(), matcher.output()
 
 
 # -- the latched correspondence, parameters ---------------------------------------------------
