@@ -15,7 +15,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from c4il_learner.demo import LEARNER_ENV, _shipped_bag, follow, start_graph
+from c4il_learner.demo import LEARNER_ENV, _shipped_bag, demo_commands, follow, start_graph
 from c4il_learner.graph_launch import GraphError, isolated_ros_env, launched
 from c4il_learner.training import TrainConfig, train
 
@@ -48,7 +48,7 @@ def in_process(out: Path, bag: Path, reward: str, timesteps: int) -> float:
 def through_graph(out: Path, bag: Path, reward: str, timesteps: int) -> float:
     budget = {"timesteps": timesteps, "eval_every": 10 * timesteps, "eval_episodes": 0}
     with launched(out / "logs", isolated_ros_env()) as graph:
-        nodes = start_graph(graph, bag=bag, out=out, reward=reward, seed=0, budget=budget)
+        nodes = start_graph(graph, demo_commands(bag=bag, out=out, reward=reward, seed=0, budget=budget))
         status = follow(graph, nodes["learner_node"], poll=0.2)
         if status != 0:
             raise GraphError(f"learner_node exited with {status}:\n{nodes['learner_node'].log_tail()}")

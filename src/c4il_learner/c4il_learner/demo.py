@@ -21,6 +21,7 @@ import csv
 import json
 import math
 import time
+from collections.abc import Callable
 from datetime import datetime
 from pathlib import Path
 from typing import Any
@@ -57,15 +58,12 @@ def _say(text: str) -> None:
     print(f"[demo] {text}", flush=True)
 
 
-def start_graph(
-    graph: Graph, *, bag: Path, out: Path, reward: str, seed: int, budget: dict[str, int]
-) -> dict[str, Any]:
-    """Start the four nodes; returns the learner's process (the one whose end ends the demo)."""
-    nodes = {
-        "bag_player": [
-            executable("bag_player"),
-            *ros_args(params={"bag": str(bag), "mode": "lockstep"}),
-        ],
+def graph_commands(
+    *, bag: Path, learner_params: dict[str, Any], matcher_params: dict[str, Any], seed: int
+) -> dict[str, list[str]]:
+    """The command lines of the four nodes: expert bag player, learner simulator, matcher, learner."""
+    return {
+        "bag_player": [executable("bag_player"), *ros_args(params={"bag": str(bag), "mode": "lockstep"})],
         "sim_node": [
             executable("sim_node"),
             *ros_args("/learner", {"env_id": LEARNER_ENV, "mode": "lockstep", "seed": seed}),
@@ -77,31 +75,42 @@ def start_graph(
                     "learner_robot": "inverted_double_pendulum",
                     "expert_robot": "inverted_pendulum",
                     "alignment": "time",
+                    **matcher_params,
                 }
             ),
         ],
-        "learner_node": [
-            executable("learner_node"),
-            *ros_args(
-                params={
-                    "reward_mode": reward,
-                    "total_timesteps": budget["timesteps"],
-                    "seed": seed,
-                    "out_dir": str(out / "learner"),
-                    "eval_every": budget["eval_every"],
-                    "eval_episodes": budget["eval_episodes"],
-                    "checkpoint_every": max(budget["timesteps"] // 5, 1000),
-                    "progress_every": max(budget["timesteps"] // 20, 500),
-                }
-            ),
-        ],
+        "learner_node": [executable("learner_node"), *ros_args(params={"seed": seed, **learner_params})],
     }
+
+
+def start_graph(
+    graph: Graph,
+    commands: dict[str, list[str]],
+    say: Callable[[str], None] = _say,
+    log_paths: dict[str, Path] | None = None,
+) -> dict[str, Any]:
+    """Start every node; returns them by name (the learner's end ends the run)."""
     started = {}
-    for name, argv in nodes.items():
-        node = graph.start(name, argv)
-        _say(f"started {name:<13} pid {node.process.pid:<7} log {node.log_path}")
+    for name, argv in commands.items():
+        node = graph.start(name, argv, (log_paths or {}).get(name))
+        say(f"started {name:<13} pid {node.process.pid:<7} log {node.log_path}")
         started[name] = node
     return started
+
+
+def demo_commands(
+    *, bag: Path, out: Path, reward: str, seed: int, budget: dict[str, int]
+) -> dict[str, list[str]]:
+    learner = {
+        "reward_mode": reward,
+        "total_timesteps": budget["timesteps"],
+        "out_dir": str(out / "learner"),
+        "eval_every": budget["eval_every"],
+        "eval_episodes": budget["eval_episodes"],
+        "checkpoint_every": max(budget["timesteps"] // 5, 1000),
+        "progress_every": max(budget["timesteps"] // 20, 500),
+    }
+    return graph_commands(bag=bag, learner_params=learner, matcher_params={}, seed=seed)
 
 
 def follow(graph: Graph, learner: Any, poll: float = 0.5) -> int:
@@ -247,7 +256,8 @@ def run(args: argparse.Namespace) -> int:
     started = time.monotonic()
     try:
         with launched(out / "logs", env) as graph:
-            nodes = start_graph(graph, bag=bag, out=out, reward=args.reward, seed=args.seed, budget=budget)
+            commands = demo_commands(bag=bag, out=out, reward=args.reward, seed=args.seed, budget=budget)
+            nodes = start_graph(graph, commands)
             status = follow(graph, nodes["learner_node"])
             if status != 0:
                 raise GraphError(

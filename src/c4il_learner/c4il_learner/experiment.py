@@ -184,7 +184,8 @@ def _last_progress(spec: RunSpec) -> str:
             lines = f.read().decode(errors="replace").splitlines()
     except OSError:
         return "starting"
-    for line in reversed(lines):
+    for raw in reversed(lines):
+        line = raw.split("]: ", 1)[-1]  # learner_node's lines carry a ROS log prefix
         if line.startswith("[train] step") or line.startswith("[eval]"):
             parts = line.split()
             return f"step {parts[2]}"
@@ -657,6 +658,11 @@ def configure(parser: argparse.ArgumentParser) -> None:
     ip.add_argument(
         "--config", type=Path, default=None, help="JSON file of TrainConfig fields shared by all runs"
     )
+    ip.add_argument(
+        "--graph",
+        action="store_true",
+        help="train every run through the ROS node graph (bag_player, sim_node, matcher_node, learner_node)",
+    )
     ip.add_argument("--progress-interval", type=float, default=30.0, help="seconds between progress lines")
     rep = sub.add_parser("report", help="write the table and plots again from the runs in --out")
     rep.add_argument("--out", type=Path, default=Path("runs/ip2idp"), help="experiment folder")
@@ -718,8 +724,13 @@ def run(args: argparse.Namespace) -> int:
         if args.experiment == "ip2idp":
             settings = _settings_from_args(args)
             previous = signal.signal(signal.SIGTERM, _interrupt)
+            runner = None
+            if args.graph:
+                from c4il_learner.graph_runner import GraphRunner
+
+                runner = GraphRunner()
             try:
-                run_experiment(settings, log=log)
+                run_experiment(settings, runner=runner, log=log)
             finally:
                 signal.signal(signal.SIGTERM, previous)
         elif args.experiment == "report":

@@ -105,8 +105,9 @@ class Graph:
         self.nodes: list[NodeProcess] = []
         log_dir.mkdir(parents=True, exist_ok=True)
 
-    def start(self, name: str, argv: Sequence[str]) -> NodeProcess:
-        log_path = self.log_dir / f"{name}.log"
+    def start(self, name: str, argv: Sequence[str], log_path: Path | None = None) -> NodeProcess:
+        """Start ``argv`` in its own process group; output to ``log_path`` (default logs/<name>.log)."""
+        log_path = log_path or self.log_dir / f"{name}.log"
         log = log_path.open("ab")
         process = subprocess.Popen(
             list(argv), stdout=log, stderr=subprocess.STDOUT, env=self.env, start_new_session=True

@@ -34,7 +34,7 @@ from c4il_learner.ros_env import LinkConfig, RosVecEnv
 from c4il_learner.training import TrainConfig, train
 
 # TrainConfig fields that the ROS path does not use: the matcher computes the correspondence.
-_MATCHER_SIDE = ("expert_bag", "expert_robot", "learner_robot", "alignment", "tau", "n_envs")
+MATCHER_SIDE = ("expert_bag", "expert_robot", "learner_robot", "alignment", "tau", "n_envs")
 
 
 @cache
@@ -57,7 +57,7 @@ class LearnerNode(Node):
         super().__init__("learner_node")
         docs = _field_docs()
         for f in dataclasses.fields(TrainConfig):
-            if f.name in _MATCHER_SIDE:
+            if f.name in MATCHER_SIDE:
                 continue
             default = f.default
             if isinstance(default, tuple):
@@ -97,7 +97,7 @@ class LearnerNode(Node):
 
     def train_config(self) -> TrainConfig:
         values = {
-            f.name: self.value(f.name) for f in dataclasses.fields(TrainConfig) if f.name not in _MATCHER_SIDE
+            f.name: self.value(f.name) for f in dataclasses.fields(TrainConfig) if f.name not in MATCHER_SIDE
         }
         values["n_envs"] = len(self.links())
         if values["reward_mode"] != "env":

@@ -1,0 +1,36 @@
+"""`c4il experiment ip2idp --graph`: a run trained through the node graph gives the same files."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+C4IL = str(Path(sys.executable).parent / "c4il")
+
+
+@pytest.mark.timeout(600)
+def test_graph_experiment_trains_through_the_nodes_and_writes_the_report(tmp_path: Path) -> None:
+    out = tmp_path / "graph"
+    cmd = [C4IL, "experiment", "ip2idp", "--graph", "--seeds", "1", "--modes", "combined"]
+    cmd += ["--timesteps", "2048", "--eval-every", "2048", "--eval-episodes", "1", "--out", str(out)]
+    run = subprocess.run(cmd, capture_output=True, text=True, timeout=540)
+    assert run.returncode == 0, f"{run.stdout[-3000:]}\n{run.stderr[-2000:]}"
+    run_dir = out / "runs" / "combined_s0"
+    log = (run_dir / "train.log").read_text()
+    for node in ("bag_player", "sim_node", "matcher_node", "learner_node"):
+        assert f"started {node}" in log
+    # The learner really trained on the matcher's reward: every training episode has a
+    # correspondence return, from CorrespondenceReward messages that crossed DDS.
+    episodes = (run_dir / "episodes.csv").read_text().splitlines()
+    column = episodes[0].split(",").index("corr_return")
+    assert len(episodes) > 1 and all(float(row.split(",")[column]) > 0 for row in episodes[1:])
+    assert "published" in (run_dir / "logs" / "matcher_node.log").read_text()
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert summary["num_timesteps"] >= 2048
+    assert "| combined | 1/1 |" in (out / "results.md").read_text()
