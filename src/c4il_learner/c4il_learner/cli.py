@@ -23,19 +23,6 @@ COMMANDS: dict[str, tuple[str, str]] = {
 }
 
 
-def _available() -> dict[str, tuple[str, str]]:
-    from importlib.util import find_spec
-
-    found = {}
-    for name, (module, text) in COMMANDS.items():
-        try:
-            if find_spec(module) is not None:
-                found[name] = (module, text)
-        except ModuleNotFoundError:
-            continue
-    return found
-
-
 def build_parser() -> tuple[argparse.ArgumentParser, dict[str, argparse.ArgumentParser]]:
     parser = argparse.ArgumentParser(
         prog="c4il",
@@ -43,7 +30,7 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict[str, argparse.Argument
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     parsers = {}
-    for name, (_module, text) in _available().items():
+    for name, (_module, text) in COMMANDS.items():
         parsers[name] = sub.add_parser(name, help=text, description=text)
     return parser, parsers
 
