@@ -139,6 +139,7 @@ def test_lockstep_answers_each_action_once_in_order(lockstep: Probe) -> None:
         assert (sr.terminated, sr.truncated) == (expected.terminated, expected.truncated)
         assert js.header.stamp == sr.header.stamp
         assert list(js.name) == reference.joint_names
+        assert js.header.frame_id == f"episode_{ep}"  # episode boundaries survive `ros2 bag record`
         np.testing.assert_array_equal(np.asarray(js.position), reference.joint_positions())
         np.testing.assert_array_equal(np.asarray(js.velocity), reference.joint_velocities())
     assert p.steps[-1].terminated or p.steps[-1].truncated

@@ -65,6 +65,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
+from c4il_sim.bags import episode_tag
 from c4il_sim.env_core import SUPPORTED_ENVS, SimCore, StepOutcome
 from c4il_sim.errors import SimError
 from c4il_sim.policy import Policy, load_policy
@@ -291,6 +292,9 @@ class SimNode(Node):
         core = self.core
         js = self._joint_msg
         js.header.stamp = stamp
+        # The episode in the frame id (a JointState names no TF frame): a plain `ros2 bag record`
+        # of this topic keeps its episode boundaries (c4il_sim.bags reads them back).
+        js.header.frame_id = episode_tag(core.episode_id)
         # array('d', bytes) takes the buffer as is: no per-element conversion by the message setter.
         js.position = array("d", core.joint_positions().tobytes())
         js.velocity = array("d", core.joint_velocities().tobytes())
