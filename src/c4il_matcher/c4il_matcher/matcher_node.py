@@ -199,13 +199,14 @@ class MatcherNode(Node):
         self.graphs: dict[str, EmbodimentGraph | None] = dict.fromkeys(SIDES)
         self.model: CorrespondenceModel | None = None
         self.stream: RewardStream | None = None
-        self._candidate: CorrespondenceModel | None = None
-        self._counts: dict[str, Counter[str]] = {}
+        # Checked parameters and the model solved with them, installed once rclpy has set them.
+        self._candidate: tuple[MatchParams, CorrespondenceModel | None] | None = None
         self.errors: Counter[str] = Counter()
         self._last: RewardOut | None = None
         self._last_log_totals: tuple[int, ...] = ()
-        self._started = time.monotonic()
         self._subscriptions_made = False
+        self._description_error = ""  # why the last robot_description was rejected
+        self._diag_trouble: dict[str, tuple[int, int]] = {}  # (skipped, dropped) at the last diagnostics
 
         self._reward_msg = CorrespondenceReward()
         # Every event handler is one more waitable the Python executor walks on every wake-up
@@ -384,18 +385,19 @@ class MatcherNode(Node):
         if not changed:
             return SetParametersResult(successful=True)
         try:
-            candidate = self._match_params(changed)
-            if all(self.graphs.values()):
-                self._candidate = self._build(candidate)
+            checked = self._match_params(changed)
+            model = self._build(checked) if all(self.graphs.values()) else None
         except MatcherError as exc:
             self.get_logger().warning(f"parameter change rejected: {exc}")
             return SetParametersResult(successful=False, reason=str(exc))
-        self.params = candidate
+        self._candidate = (checked, model)
         return SetParametersResult(successful=True)
 
     def _apply_parameters(self, params: list[Parameter]) -> None:
-        if self._candidate is not None:
-            model, self._candidate = self._candidate, None
+        if self._candidate is None:
+            return
+        (self.params, model), self._candidate = self._candidate, None
+        if model is not None:
             changed = ", ".join(f"{p.name}={p.value}" for p in params)
             self.get_logger().info(f"matching parameters changed ({changed}): re-solved")
             self._set_model(model)
@@ -445,7 +447,7 @@ class MatcherNode(Node):
         if self.model is not None or time.monotonic() < self._deadline:
             return
         missing = [self._description_topic(s) for s in SIDES if self.graphs[s] is None]
-        detail = getattr(self, "_description_error", "")
+        detail = self._description_error
         if self._wait_timer is not None:
             self.destroy_timer(self._wait_timer)
             self._wait_timer = None
@@ -567,8 +569,8 @@ class MatcherNode(Node):
     def _on_expert(self, msg: JointState) -> None:
         assert self.stream is not None
         try:
-            self._publish(self.stream.on_expert(_stamp_ns(msg.header.stamp), msg.name, msg.position,
-                                                msg.header.frame_id))  # fmt: skip
+            stamp = _stamp_ns(msg.header.stamp)
+            self._publish(self.stream.on_expert(stamp, msg.name, msg.position, msg.header.frame_id))
         except SampleError as err:
             self._skipped(err)
         except Exception as exc:
@@ -651,8 +653,8 @@ class MatcherNode(Node):
                 if not topic:
                     continue
                 c = self.stream.counts[role]
-                values: dict[str, Any] = {"topic": topic, "received": c["received"], "skipped": c["skipped"],
-                                          "published": c["published"], "dropped": c["dropped"]}  # fmt: skip
+                values: dict[str, Any] = {"topic": topic}
+                values.update({k: c[k] for k in ("received", "skipped", "published", "dropped")})
                 values.update({k: v for k, v in sorted(c.items()) if "." in k or k == "used"})
                 if role == "reward":
                     values["pending"] = self.stream.n_pending
@@ -660,7 +662,11 @@ class MatcherNode(Node):
                     if self._last is not None:
                         values["last_reward"] = f"{self._last.reward:.6g}"
                         values["last_distance"] = f"{self._last.distance:.6g}"
-                level = DiagnosticStatus.WARN if c["skipped"] or c["dropped"] else DiagnosticStatus.OK
+                # WARN while samples are being skipped or dropped, OK again once they are not.
+                trouble = (c["skipped"], c["dropped"])
+                changed = trouble != self._diag_trouble.get(role, (0, 0))
+                self._diag_trouble[role] = trouble
+                level = DiagnosticStatus.WARN if changed else DiagnosticStatus.OK
                 message = ", ".join(
                     f"{k} {values[k]}" for k in ("received", "skipped", "published", "dropped")
                 )
