@@ -63,7 +63,7 @@ def test_lockstep_answers_each_step_with_the_expert_sample() -> None:
     assert len(got) == len(steps)
     for i, (msg, (episode, index)) in enumerate(zip(got, expected, strict=True)):
         assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (100 + i, 1000 * i)
-        assert msg.header.frame_id == f"episode_{episode + 1}"
+        assert msg.header.frame_id == f"episode_{episode + 1}/sample_{index}"
         assert list(msg.name) == ["slider", "hinge"]
         np.testing.assert_array_equal(msg.position, demo.episodes[episode].positions[index])
         velocities = demo.episodes[episode].velocities
@@ -90,7 +90,7 @@ def test_shipped_bag_replays_in_realtime() -> None:
         client.node.create_subscription(JointState, "/bp/joint_states", got.append, RELIABLE)
         client.spin_until(lambda: len(got) >= 60, 30.0, "60 replayed joint states", proc)
     # We joined a stream already running: the samples are consecutive ones of episode 1.
-    assert all(m.header.frame_id == "episode_1" for m in got)
+    assert all(m.header.frame_id.startswith("episode_1/sample_") for m in got)
     indices = [_sample_index(first, m) for m in got]
     assert indices == list(range(indices[0], indices[0] + len(got)))
     stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in got]
@@ -129,7 +129,7 @@ def test_foreign_bag_topic_by_parameter_loops(tmp_path: Path) -> None:
     slider = [m.position[0] for m in got]
     start = slider.index(0.0)
     assert slider[start : start + 9] == [0.0, 1.0, 2.0] * 3
-    assert all(len(m.velocity) == 0 and m.header.frame_id == "episode_1" for m in got)
+    assert all(len(m.velocity) == 0 and m.header.frame_id.startswith("episode_1/") for m in got)
 
 
 def test_bad_starts_fail_with_a_clear_message(tmp_path: Path) -> None:

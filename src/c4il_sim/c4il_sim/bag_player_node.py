@@ -10,8 +10,8 @@ Modes (the choice of sample is `c4il_sim.playback`):
   expert sample ``min(step_id, len - 1)`` of expert episode ``(episode_id - 1) mod n_episodes``,
   stamped with the StepResult's own stamp so that a consumer can pair the two.
 
-Published messages carry ``header.frame_id = episode_<k>`` (the expert episode, see
-`c4il_sim.bags`). The demonstration's description (JSON in std_msgs/String) is latched on
+Published messages carry ``header.frame_id = episode_<k>/sample_<i>`` (the expert episode and
+the sample's index in it, see `c4il_sim.bags`). The demonstration's description (JSON in std_msgs/String) is latched on
 ``info_topic``. It plays bags of any origin (``ros2 bag record`` too); ``bag_topic`` picks the
 JointState topic when a bag has several.
 """
@@ -145,7 +145,8 @@ class BagPlayerNode(Node):
         pos, vel, eff = self._rows[position][index]
         msg = JointState()
         msg.header.stamp = stamp
-        msg.header.frame_id = episode_tag(self.demo.episodes[position].index)
+        # Episode and sample index: the matcher reports which expert sample each reward used.
+        msg.header.frame_id = f"{episode_tag(self.demo.episodes[position].index)}/sample_{index}"
         msg.name = self._names
         msg.position = pos
         msg.velocity = vel
