@@ -1,4 +1,4 @@
-"""Embodiment graphs, structured-graph correspondence and the correspondence reward node of C4IL."""
+"""Embodiment graphs, graph matching and the correspondence reward node of C4IL."""
 
 from setuptools import find_packages, setup
 
@@ -7,7 +7,7 @@ PACKAGE = "c4il_matcher"
 setup(
     name=PACKAGE,
     version="0.1.0",
-    description="Embodiment graphs, structured-graph correspondence and the correspondence reward node of C4IL.",
+    description="Embodiment graphs, graph matching and the correspondence reward node of C4IL.",
     license="Apache-2.0",
     packages=find_packages(exclude=["test", "tests"]),
     package_data={PACKAGE: ["py.typed", "robots/*.urdf", "robots/*.xml"]},

@@ -11,9 +11,9 @@ Modes (the choice of sample is `c4il_sim.playback`):
   stamped with the StepResult's own stamp so that a consumer can pair the two.
 
 Published messages carry ``header.frame_id = episode_<k>/sample_<i>`` (the expert episode and
-the sample's index in it, see `c4il_sim.bags`). The demonstration's description (JSON in std_msgs/String) is latched on
-``info_topic``. It plays bags of any origin (``ros2 bag record`` too); ``bag_topic`` picks the
-JointState topic when a bag has several.
+the sample's index in it, see `c4il_sim.bags`). The demonstration's description (JSON in
+std_msgs/String) is latched on ``info_topic``. It plays bags of any origin (``ros2 bag record``
+too); ``bag_topic`` picks the JointState topic when a bag has several.
 """
 
 from __future__ import annotations
