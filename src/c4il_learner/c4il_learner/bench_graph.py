@@ -24,10 +24,11 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--timesteps", type=int, default=8192, help="training steps of each side")
     parser.add_argument("--reward", default="combined", choices=["env", "correspondence", "combined"])
     parser.add_argument("--bag", help="expert demonstration (default: the shipped one)")
+    parser.add_argument("--n-envs", type=int, default=1, help="simulators stepped together (both sides)")
     parser.add_argument("--out", type=Path, help="keep both runs here (default: a temporary folder)")
 
 
-def in_process(out: Path, bag: Path, reward: str, timesteps: int) -> float:
+def in_process(out: Path, bag: Path, reward: str, timesteps: int, n_envs: int) -> float:
     from c4il_learner.sim_env import make_env_factory
 
     config = TrainConfig(
@@ -35,6 +36,7 @@ def in_process(out: Path, bag: Path, reward: str, timesteps: int) -> float:
         reward_mode=reward,
         expert_bag=str(bag),
         total_timesteps=timesteps,
+        n_envs=n_envs,
         out_dir=str(out),
         eval_every=10 * timesteps,
         eval_episodes=0,
@@ -45,10 +47,12 @@ def in_process(out: Path, bag: Path, reward: str, timesteps: int) -> float:
     return result.train_steps_per_s
 
 
-def through_graph(out: Path, bag: Path, reward: str, timesteps: int) -> float:
+def through_graph(out: Path, bag: Path, reward: str, timesteps: int, n_envs: int) -> float:
     budget = {"timesteps": timesteps, "eval_every": 10 * timesteps, "eval_episodes": 0}
     with launched(out / "logs", isolated_ros_env()) as graph:
-        nodes = start_graph(graph, demo_commands(bag=bag, out=out, reward=reward, seed=0, budget=budget))
+        nodes = start_graph(
+            graph, demo_commands(bag=bag, out=out, reward=reward, seed=0, budget=budget, n_envs=n_envs)
+        )
         status = follow(graph, nodes["learner_node"], poll=0.2)
         if status != 0:
             raise GraphError(f"learner_node exited with {status}:\n{nodes['learner_node'].log_tail()}")
@@ -61,12 +65,13 @@ def run(args: argparse.Namespace) -> int:
     with tempfile.TemporaryDirectory(prefix="c4il-bench-graph-") as tmp:
         root = (args.out or Path(tmp)).resolve()
         started = time.monotonic()
-        local = in_process(root / "in_process", bag, args.reward, args.timesteps)
+        local = in_process(root / "in_process", bag, args.reward, args.timesteps, args.n_envs)
         print(f"in process (c4il train):   {local:8.0f} training steps/s", flush=True)
-        graph = through_graph(root / "graph", bag, args.reward, args.timesteps)
+        graph = through_graph(root / "graph", bag, args.reward, args.timesteps, args.n_envs)
         print(f"through the node graph:    {graph:8.0f} training steps/s", flush=True)
         print(
             f"ratio graph / in process:  {graph / local:8.2f}   (target >= 0.6; {LEARNER_ENV}, reward "
-            f"{args.reward}, {args.timesteps} steps each, {time.monotonic() - started:.0f} s in all)"
+            f"{args.reward}, {args.n_envs} simulator(s), {args.timesteps} steps each, "
+            f"{time.monotonic() - started:.0f} s in all)"
         )
     return 0

@@ -59,28 +59,63 @@ def _say(text: str) -> None:
 
 
 def graph_commands(
-    *, bag: Path, learner_params: dict[str, Any], matcher_params: dict[str, Any], seed: int
+    *,
+    bag: Path,
+    learner_params: dict[str, Any],
+    matcher_params: dict[str, Any],
+    seed: int,
+    n_envs: int = 1,
 ) -> dict[str, list[str]]:
-    """The command lines of the four nodes: expert bag player, learner simulator, matcher, learner."""
-    return {
-        "bag_player": [executable("bag_player"), *ros_args(params={"bag": str(bag), "mode": "lockstep"})],
-        "sim_node": [
-            executable("sim_node"),
-            *ros_args("/learner", {"env_id": LEARNER_ENV, "mode": "lockstep", "seed": seed}),
-        ],
-        "matcher_node": [
-            executable("matcher_node"),
-            *ros_args(
-                params={
-                    "learner_robot": "inverted_double_pendulum",
-                    "expert_robot": "inverted_pendulum",
-                    "alignment": "time",
-                    **matcher_params,
-                }
-            ),
-        ],
-        "learner_node": [executable("learner_node"), *ros_args(params={"seed": seed, **learner_params})],
+    """The command lines of the graph: per learner simulator an expert bag player, the simulator
+    and its matcher; one learner for all of them.
+
+    With one simulator the topics are the standard ones (``/learner/...``, ``/expert/joint_states``,
+    ``/correspondence/reward``). With ``n_envs`` > 1 simulator i lives in ``/learner_<i>`` and its
+    expert samples and rewards under that namespace too, so that every trio runs apart.
+    """
+    if n_envs < 1:
+        raise LearnerError(f"n_envs must be >= 1; got {n_envs}")
+    matcher_base = {
+        "learner_robot": "inverted_double_pendulum",
+        "expert_robot": "inverted_pendulum",
+        "alignment": "time",
+        **matcher_params,
     }
+    commands: dict[str, list[str]] = {}
+    namespaces, reward_topics = [], []
+    for i in range(n_envs):
+        ns = "/learner" if n_envs == 1 else f"/learner_{i}"
+        suffix = "" if n_envs == 1 else f"_{i}"
+        expert_topic = "/expert/joint_states" if n_envs == 1 else f"{ns}/expert/joint_states"
+        reward_topic = "/correspondence/reward" if n_envs == 1 else f"{ns}/correspondence/reward"
+        player = {"bag": str(bag), "mode": "lockstep", "step_result_topic": f"{ns}/step_result"}
+        player |= {
+            "topic": expert_topic,
+            "info_topic": f"{expert_topic.rsplit('/', 1)[0]}/demonstration_info",
+        }
+        matcher = {
+            **matcher_base,
+            "learner_topic": f"{ns}/joint_states",
+            "learner_step_topic": f"{ns}/step_result",
+            "expert_topic": expert_topic,
+            "reward_topic": reward_topic,
+            "matching_topic": reward_topic.rsplit("/", 1)[0] + "/matching",
+        }
+        sim = {"env_id": LEARNER_ENV, "mode": "lockstep", "seed": seed + i}
+        commands[f"bag_player{suffix}"] = [
+            executable("bag_player"),
+            *ros_args(params=player, name=f"bag_player{suffix}"),
+        ]
+        commands[f"sim_node{suffix}"] = [executable("sim_node"), *ros_args(ns, sim)]
+        commands[f"matcher_node{suffix}"] = [
+            executable("matcher_node"),
+            *ros_args(params=matcher, name=f"matcher_node{suffix}"),
+        ]
+        namespaces.append(ns)
+        reward_topics.append(reward_topic)
+    learner = {"seed": seed, "namespaces": namespaces, "reward_topics": reward_topics, **learner_params}
+    commands["learner_node"] = [executable("learner_node"), *ros_args(params=learner)]
+    return commands
 
 
 def start_graph(
@@ -99,7 +134,7 @@ def start_graph(
 
 
 def demo_commands(
-    *, bag: Path, out: Path, reward: str, seed: int, budget: dict[str, int]
+    *, bag: Path, out: Path, reward: str, seed: int, budget: dict[str, int], n_envs: int = 1
 ) -> dict[str, list[str]]:
     learner = {
         "reward_mode": reward,
@@ -110,7 +145,7 @@ def demo_commands(
         "checkpoint_every": max(budget["timesteps"] // 5, 1000),
         "progress_every": max(budget["timesteps"] // 20, 500),
     }
-    return graph_commands(bag=bag, learner_params=learner, matcher_params={}, seed=seed)
+    return graph_commands(bag=bag, learner_params=learner, matcher_params={}, seed=seed, n_envs=n_envs)
 
 
 def follow(graph: Graph, learner: Any, poll: float = 0.5) -> int:

@@ -39,11 +39,15 @@ def executable(name: str) -> str:
     return found
 
 
-def ros_args(namespace: str | None = None, params: Mapping[str, Any] | None = None) -> list[str]:
-    """``--ros-args [-r __ns:=...] [-p name:=value ...]`` with values in ROS' YAML syntax."""
+def ros_args(
+    namespace: str | None = None, params: Mapping[str, Any] | None = None, name: str | None = None
+) -> list[str]:
+    """``--ros-args [-r __ns:=...] [-r __node:=...] [-p name:=value ...]``, values in ROS' YAML syntax."""
     args = ["--ros-args"]
     if namespace:
         args += ["-r", f"__ns:={namespace}"]
+    if name:
+        args += ["-r", f"__node:={name}"]
     for name, value in (params or {}).items():
         if isinstance(value, bool):
             text = "true" if value else "false"

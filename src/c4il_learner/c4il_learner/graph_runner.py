@@ -54,7 +54,11 @@ class GraphRunner:
         if not config.expert_bag:
             raise GraphError("a run through the graph needs an expert demonstration (expert_bag)")
         commands = graph_commands(
-            bag=Path(config.expert_bag), learner_params=learner, matcher_params=matcher, seed=config.seed
+            bag=Path(config.expert_bag),
+            learner_params=learner,
+            matcher_params=matcher,
+            seed=config.seed,
+            n_envs=config.n_envs,
         )
         env = isolated_ros_env({**os.environ, "ROS_DOMAIN_ID": str(self._domain())})
         graph = Graph(spec.out_dir / "logs", env)
