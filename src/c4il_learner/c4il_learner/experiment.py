@@ -630,6 +630,37 @@ def _int_list(text: str) -> tuple[int, ...]:
         raise argparse.ArgumentTypeError(f"expected comma-separated integers, got {text!r}") from None
 
 
+def compare_runs(reference: Path, other: Path) -> str:
+    """A markdown table: for every run of ``other`` (e.g. through the node graph) its evaluations
+    next to those of the run of the same name in ``reference`` (e.g. in process) at the same steps.
+
+    :raises ConfigError: a folder holds no runs, or no run of ``other`` is in ``reference``.
+    """
+    from c4il_learner.training import read_evaluations
+
+    names = sorted(p.name for p in (other / "runs").glob("*") if (p / "evaluations.csv").exists())
+    common = [n for n in names if (reference / "runs" / n / "evaluations.csv").exists()]
+    if not common:
+        raise ConfigError(f"no run of {other} has a counterpart with evaluations in {reference}")
+    lines = [
+        f"| run | step | return, {reference.name} | return, {other.name} "
+        f"| time balanced, {reference.name} | time balanced, {other.name} |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
+    for name in common:
+        ref = {e.step: e for e in read_evaluations(reference / "runs" / name / "evaluations.csv")}
+        for e in read_evaluations(other / "runs" / name / "evaluations.csv"):
+            r = ref.get(e.step)
+            if r is None:
+                continue
+            lines.append(
+                f"| {name} | {e.step:,} | {r.mean_return:,.0f} ± {r.std_return:,.0f} "
+                f"| {e.mean_return:,.0f} ± {e.std_return:,.0f} "
+                f"| {r.mean_time_balanced_s:.1f} s | {e.mean_time_balanced_s:.1f} s |"
+            )
+    return "\n".join(lines) + "\n"
+
+
 def configure(parser: argparse.ArgumentParser) -> None:
     """Add the subcommands of `c4il experiment` to ``parser``."""
     sub = parser.add_subparsers(dest="experiment", metavar="EXPERIMENT", required=True)
@@ -666,6 +697,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     ip.add_argument("--progress-interval", type=float, default=30.0, help="seconds between progress lines")
     rep = sub.add_parser("report", help="write the table and plots again from the runs in --out")
     rep.add_argument("--out", type=Path, default=Path("runs/ip2idp"), help="experiment folder")
+    cmp = sub.add_parser("compare", help="evaluations of two experiments' runs side by side (e.g. --graph)")
+    cmp.add_argument("reference", type=Path, help="experiment folder, e.g. runs/ip2idp")
+    cmp.add_argument("other", type=Path, help="experiment folder, e.g. runs/ip2idp-graph")
     fig = sub.add_parser("figures", help="regenerate the correspondence figures 3.2, 4.3, 4.4 into --out")
     fig.add_argument("--out", type=Path, default=Path("runs/ip2idp"), help="folder for the figures")
 
@@ -739,6 +773,8 @@ def run(args: argparse.Namespace) -> int:
                 raise ConfigError(f"{args.out} holds no experiment (no experiment.json)")
             saved = json.loads(stored.read_text())
             write_report(args.out, saved["modes"], saved["seeds"], log=log)
+        elif args.experiment == "compare":
+            print(compare_runs(args.reference, args.other), end="")
         elif args.experiment == "figures":
             from c4il_learner.figures import write_correspondence_figures
 
