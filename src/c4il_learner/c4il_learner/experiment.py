@@ -423,11 +423,11 @@ def render_markdown(results: dict[str, Any], settings: dict[str, Any] | None = N
     """``results.md``: a summary table with a row per mode, then one table per mode (a row per seed)."""
     lines = ["# Double pendulum learner from the single pendulum's demonstration (ip2idp)", ""]
     if settings:
-        base = settings.get("base_config", {})
+        base = {**TrainConfig().to_dict(), **settings.get("base_config", {})}
         lines += [
-            f"Budget {base.get('total_timesteps', 'default')} steps per run, seeds {settings.get('seeds')}, "
-            f"evaluation every {base.get('eval_every', 'default')} steps over "
-            f"{base.get('eval_episodes', 'default')} deterministic episodes on the environment's own return.",
+            f"Budget {base['total_timesteps']:,} steps per run, seeds {settings.get('seeds')}, "
+            f"evaluation every {base['eval_every']:,} steps over "
+            f"{base['eval_episodes']} deterministic episodes on the environment's own return.",
             "",
         ]
     lines += [
