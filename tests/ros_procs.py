@@ -220,12 +220,35 @@ class RosClient:
         counter = getattr(endpoint, "get_publisher_count", None) or endpoint.get_subscription_count
         self.spin_until(lambda: counter() >= count, timeout, f"discovery of {what}", proc)
 
-    def call(self, client: Any, request: Any, timeout: float = 20.0, proc: NodeProcess | None = None) -> Any:
-        """Call a service (waiting for it to appear first) and return its response."""
+    def call(
+        self,
+        client: Any,
+        request: Any,
+        timeout: float = 20.0,
+        proc: NodeProcess | None = None,
+        retry_after: float = 3.0,
+    ) -> Any:
+        """Call a service (waiting for it to appear first) and return its response.
+
+        Right after discovery a server can see the request before it has matched the client's
+        response reader, and Fast DDS then drops the response ("failed to send response"). So an
+        unanswered request is sent again every ``retry_after`` s until ``timeout``: use it for
+        services where a repeated request is harmless (a reset starts one more episode).
+        """
         self.spin_until(client.service_is_ready, timeout, f"service {client.srv_name}", proc)
+        deadline = time.monotonic() + timeout
         future = client.call_async(request)
-        self.spin_until(future.done, timeout, f"response of {client.srv_name}", proc)
-        return future.result()
+        while True:
+            left = deadline - time.monotonic()
+            try:
+                self.spin_until(
+                    future.done, max(0.1, min(retry_after, left)), f"response of {client.srv_name}", proc
+                )
+                return future.result()
+            except AssertionError:
+                if time.monotonic() >= deadline or (proc is not None and not proc.alive()):
+                    raise
+                future = client.call_async(request)
 
 
 @contextmanager

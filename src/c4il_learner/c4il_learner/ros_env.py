@@ -239,6 +239,29 @@ class RosGraph:
             )
 
 
+# Right after discovery a sim_node can see a reset request before it has matched our response
+# reader; Fast DDS then drops the response. An unanswered reset is sent again after this many
+# seconds (a repeated reset only starts one more episode; the response we get names it).
+_RESET_RETRY_S: Final = 2.0
+
+
+def reset_links(graph: RosGraph, links: Sequence[SimLink], seeds: Sequence[int | None]) -> list[FloatArray]:
+    """Reset every link concurrently, re-sending unanswered requests; the first observations."""
+    timeout = max(link.config.service_timeout for link in links)
+    deadline = time.monotonic() + timeout
+    futures = [link.request_reset(seed) for link, seed in zip(links, seeds, strict=True)]
+    while not all(f.done() for f in futures):
+        left = deadline - time.monotonic()
+        if left <= 0:
+            break
+        if graph.spin_until(lambda: all(f.done() for f in futures), min(_RESET_RETRY_S, left)):
+            break
+        for i, (link, seed) in enumerate(zip(links, seeds, strict=True)):
+            if not futures[i].done() and deadline - time.monotonic() > 0:
+                futures[i] = link.request_reset(seed)
+    return [link.finish_reset(f) for link, f in zip(links, futures, strict=True)]
+
+
 def _all_ready(links: Sequence[SimLink]) -> bool:
     return all(link.step_ready() for link in links)
 
@@ -254,10 +277,8 @@ def handshake(graph: RosGraph, links: Sequence[SimLink], action: FloatArray, tim
     deadline = time.monotonic() + timeout
     pending = list(links)
     while pending:
+        reset_links(graph, pending, [None] * len(pending))
         for link in pending:
-            future = link.request_reset(None)
-            graph.spin_until(future.done, link.config.service_timeout)
-            link.finish_reset(future)
             link.send_action(action)
         graph.spin_until(partial(_all_ready, list(pending)), 2.0)
         for link in pending:
@@ -327,9 +348,8 @@ class RosEnv(gym.Env[FloatArray, FloatArray]):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[FloatArray, dict[str, Any]]:
         super().reset(seed=seed)
-        future = self.link.request_reset(seed)
-        self.graph.spin_until(future.done, self.link.config.service_timeout)
-        obs = self.link.finish_reset(future).astype(self.observation_space.dtype)
+        (first,) = reset_links(self.graph, [self.link], [seed])
+        obs = first.astype(self.observation_space.dtype)
         return obs, {}
 
     def step(self, action: FloatArray) -> tuple[FloatArray, float, bool, bool, dict[str, Any]]:
@@ -367,12 +387,11 @@ class RosVecEnv(VecEnv):
         self._actions: NDArray[Any] | None = None
 
     def _reset_links(self, indices: Sequence[int]) -> dict[int, FloatArray]:
-        futures = {i: self.links[i].request_reset(self._seeds[i]) for i in indices}
+        indices = list(indices)
+        firsts = reset_links(self.graph, [self.links[i] for i in indices], [self._seeds[i] for i in indices])
         for i in indices:
             self._seeds[i] = None  # seed the first reset only; later episodes continue the stream
-        timeout = max(self.links[i].config.service_timeout for i in indices)
-        self.graph.spin_until(lambda: all(f.done() for f in futures.values()), timeout)
-        return {i: self.links[i].finish_reset(f) for i, f in futures.items()}
+        return dict(zip(indices, firsts, strict=True))
 
     def reset(self) -> VecEnvObs:
         obs = self._reset_links(range(self.num_envs))
