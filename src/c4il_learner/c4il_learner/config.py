@@ -5,8 +5,10 @@ command lines can check their arguments before the heavy imports).
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 from c4il_learner.errors import ConfigError
@@ -179,3 +181,17 @@ class TrainConfig:
         if "net_arch" in values:
             values["net_arch"] = tuple(int(n) for n in values["net_arch"])
         return cls(**values)
+
+
+def read_config_file(path: str | Path) -> dict[str, Any]:
+    """The TrainConfig fields of a ``--config`` JSON file (an object of field: value).
+
+    :raises ConfigError: the file cannot be read, is not JSON, or holds no JSON object.
+    """
+    try:
+        values = json.loads(Path(path).read_text())
+    except (OSError, ValueError) as exc:
+        raise ConfigError(f"cannot read --config {path}: {exc}") from exc
+    if not isinstance(values, dict):
+        raise ConfigError(f"--config {path} must hold a JSON object of TrainConfig fields")
+    return values

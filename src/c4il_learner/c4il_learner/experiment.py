@@ -44,7 +44,7 @@ from typing import Any
 
 import numpy as np
 
-from c4il_learner.config import SOLVED_RETURN, TrainConfig
+from c4il_learner.config import SOLVED_RETURN, TrainConfig, read_config_file
 from c4il_learner.errors import ConfigError, ExperimentError, LearnerError
 from c4il_learner.rewards import REWARD_MODES
 
@@ -714,12 +714,7 @@ def _settings_from_args(args: argparse.Namespace) -> ExperimentSettings:
     seeds = args.seed_list if args.seed_list is not None else tuple(range(args.seeds))
     if not seeds or any(s < 0 for s in seeds):
         raise ConfigError(f"need at least one non-negative seed; got {list(seeds)}")
-    base: dict[str, Any] = {}
-    if args.config is not None:
-        try:
-            base = json.loads(Path(args.config).read_text())
-        except (OSError, ValueError) as exc:
-            raise ConfigError(f"cannot read --config {args.config}: {exc}") from exc
+    base: dict[str, Any] = read_config_file(args.config) if args.config is not None else {}
     base.update(
         {
             "total_timesteps": args.timesteps,

@@ -13,7 +13,6 @@ runs. Running it again with the same ``--out`` resumes an interrupted run from i
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 from typing import Any
@@ -81,17 +80,10 @@ def config_from_args(args: argparse.Namespace) -> Any:
 
     :raises LearnerError: unreadable ``--config`` or invalid values.
     """
-    from c4il_learner.config import TrainConfig
+    from c4il_learner.config import TrainConfig, read_config_file
     from c4il_learner.errors import ConfigError
 
-    values: dict[str, Any] = {}
-    if args.config is not None:
-        try:
-            values = json.loads(Path(args.config).read_text())
-        except (OSError, ValueError) as exc:
-            raise ConfigError(f"cannot read --config {args.config}: {exc}") from exc
-        if not isinstance(values, dict):
-            raise ConfigError(f"--config {args.config} must hold a JSON object of TrainConfig fields")
+    values: dict[str, Any] = read_config_file(args.config) if args.config is not None else {}
     for dest, _kind, _text in _FLAGS.values():
         if getattr(args, dest) is not None:
             values[dest] = getattr(args, dest)
