@@ -1,7 +1,31 @@
 """Embodiment graphs G = (V, E, l_v, l_s, l_e) (thesis section 3.3.1, METHOD.md section 1).
 
-A node per joint of the kinematic tree, fixed joints included, so end points (pendulum tips, feet,
-hands) are nodes; an edge per physical link from a parent joint to a child joint.
+A description (URDF, MJCF) is parsed into a kinematic tree of *frames*: every joint, fixed ones
+included. The tree always drives the forward kinematics, so every joint name of a ``JointState``
+works whatever the graph keeps. Which frames become graph nodes is the node rule:
+
+* ``joint`` (the thesis' rule, preset ``thesis``): a node per frame of the tree, fixed joints
+  included, so end points (pendulum tips, feet, hands) are nodes; an edge per physical link from a
+  parent joint to a child joint.
+* ``body`` (the default): a node per place where the body bends and per end point, nothing else.
+  Its rule, applied at the reference pose (q = 0):
+
+  1. the *root* node: the robot's base (a fixed, floating or base frame at the root of the tree;
+     for a tree whose root joint moves, such as a pendulum's slider, a root node named after the
+     root link, at the base frame);
+  2. a *joint* node per movable joint; a movable joint whose origin lies within
+     ``MERGE_FRACTION`` x reach of its parent movable joint, and which is that joint's only movable
+     child, is merged into it (a hip of 2-3 hinges, a wrist): the merged node keeps every joint
+     name, is named ``a+b+c`` and sits at the frame of its deepest joint, which moves with all but
+     the last of them;
+  3. an *end* node per chain end (a movable joint with no movable joint below it): of the fixed
+     frames below it that carry a body (a link with mass or geometry) and lie farther from it than
+     the merge distance, the farthest (a foot, a sole, a tool flange, a pole tip);
+  4. every other frame is dropped: sensors, cameras, IMUs, rotors, optical frames, bare fixed
+     frames (no mass, no geometry) on or off the chains. :attr:`EmbodimentGraph.dropped` lists them.
+
+  A description that gives no link a body (a bare skeleton, like the shipped robots) has every
+  frame count as body; in MJCF, sites (points MuJoCo places on a body on purpose) count as body.
 
 Node pose convention. ``l_v(k; q)`` is the frame of joint k *as mounted on its parent link*, in the
 robot's base frame: ``T_k = T_parent_link(q) @ origin_k``. The joint's own motion shows in the
@@ -13,14 +37,17 @@ is what the thesis' pendulum example needs: its three nodes are
 * the pivot: the ``hinge``, mounted on the cart, so it moves with the cart,
 * the end point: the fixed ``tip`` frame at the free end of the pole;
 
-and the double pendulum's four are slider, hinge, hinge2, tip.
+and the double pendulum's four are slider, hinge, hinge2, tip. (Under the ``body`` rule: the rail
+root, ``slider+hinge`` (co-located at q = 0), ``hinge2`` for the double, and ``tip``.)
 
 Descriptions. URDF (parsed by yourdfpy, validated here: one root link, a tree, known joint types)
 and MJCF (compiled by MuJoCo). In MJCF a body without joints is a fixed joint (a node named after
 the body), sites are fixed nodes, and a leaf body without a site gets an end-point node
-``<body>_end`` at the far end of its longest capsule/cylinder geom. Where the root link (URDF) or
-the world (MJCF) carries more than one joint, a fixed root node named after it joins them, so the
-graph is always one tree.
+``<body>_end`` at the far end of its longest capsule/cylinder geom. MJCF names are unique per
+element kind only: a body or site whose name is taken by a joint gets a ``_body`` / ``_site``
+suffix (joint names are kept exactly, they are what ``JointState`` messages carry). Where the root
+link (URDF) or the world (MJCF) carries more than one joint, a fixed root node named after it
+joins them, so the graph is always one tree.
 
 Floating joints (URDF ``floating``, MJCF ``free``) are nodes with no configuration variable: poses
 are in the robot's base frame, so a floating base's 6 DoF do not enter the correspondence.
@@ -85,12 +112,14 @@ class GraphArrays:
     :param poses: (n, 4, 4) node poses l_v.
     :param edges: (m, 2) node indices of the edges.
     :param features: (n, f) structural features l_s (columns :data:`FEATURE_NAMES`).
+    :param kinds: node kinds (:data:`NODE_KINDS`), or None where unknown.
     """
 
     names: list[str]
     poses: FloatArray
     edges: IntArray
     features: FloatArray
+    kinds: list[str] | None = None
 
     @property
     def n_nodes(self) -> int:
@@ -122,25 +151,60 @@ class GraphArrays:
             poses=self.poses[order],
             edges=inverse[self.edges] if len(self.edges) else self.edges,
             features=self.features[order],
+            kinds=None if self.kinds is None else [self.kinds[k] for k in order],
         )
+
+
+#: Node rules: ``joint`` (the thesis' node per frame) and ``body`` (see the module docstring).
+NODE_RULES = ("joint", "body")
+
+#: Co-located joints and end points: a distance below this fraction of the robot's reach counts as
+#: "the same place" (3 cm on a 1.2 m humanoid; hips, shoulders and wrists of real descriptions put
+#: their 2-3 axes within a few millimetres of each other).
+MERGE_FRACTION = 0.025
+
+#: Node kinds, in :attr:`EmbodimentGraph.node_kinds`.
+NODE_KINDS = ("root", "joint", "end", "frame")
+
+
+@dataclass(frozen=True)
+class _Node:
+    name: str
+    kind: str
+    members: tuple[int, ...]  # frame (chain node) indices it stands for
+    pose_index: int  # frame whose pose is the node's pose
+    parent: int  # graph node index, -1 for the root
 
 
 class EmbodimentGraph:
     """The embodiment graph of one robot, with its compiled kinematic chain.
 
     Build it with :meth:`from_urdf`, :meth:`from_urdf_string`, :meth:`from_mjcf`,
-    :meth:`from_mjcf_string` or directly from a list of :class:`JointSpec` (topological order).
+    :meth:`from_mjcf_string` or directly from a list of :class:`JointSpec` (topological order);
+    :meth:`with_rule` gives the same robot under another node rule.
 
     :param name: robot name.
-    :param joints: the nodes, every parent before its children.
+    :param joints: the frames of the kinematic tree, every parent before its children.
     :param var: per-node uncertainty (the thesis' ``var`` attribute), default 0.
+    :param rule: which frames become nodes, one of :data:`NODE_RULES` (module docstring).
+    :param root_name: name of the root node where the tree's root joint moves (``body`` rule):
+        the root link's name; default ``base``.
     """
 
-    def __init__(self, name: str, joints: Sequence[JointSpec], var: Sequence[float] | None = None) -> None:
+    def __init__(
+        self,
+        name: str,
+        joints: Sequence[JointSpec],
+        var: Sequence[float] | None = None,
+        rule: str = "joint",
+        root_name: str | None = None,
+    ) -> None:
         if not joints:
             raise RobotDescriptionError(
                 f"robot {name!r} has no joints: an embodiment graph needs at least one node"
             )
+        if rule not in NODE_RULES:
+            raise RobotDescriptionError(f"unknown node rule {rule!r}; expected one of {list(NODE_RULES)}")
         names = [j.name for j in joints]
         dupes = sorted({n for n in names if names.count(n) > 1})
         if dupes:
@@ -155,25 +219,70 @@ class EmbodimentGraph:
         if len(roots) != 1:
             raise RobotDescriptionError(f"robot {name!r}: expected one root node, got {roots}")
         self.name = name
-        self.chain = KinematicChain(joints)
+        self.rule = rule
+        self.root_name = root_name
         self.joints: list[JointSpec] = list(joints)
-        n = len(joints)
+        if rule == "body" and joints[0].type in MOVABLE_TYPES:
+            # The base frame itself is the root node (a pendulum's rail under its slider): a static
+            # frame at the root link's origin, carrying no joint name.
+            base = _unique(root_name or "base", names)
+            joints = [
+                JointSpec(base, "base", -1, np.eye(4), np.zeros(3)),
+                *(JointSpec(j.name, j.type, j.parent + 1, j.origin, j.axis, j.body) for j in joints),
+            ]
+        self.chain = KinematicChain(joints)
+        frame_poses = self.chain.poses(np.zeros(self.chain.n_joints))
+        nodes = (
+            _joint_rule(self.chain)
+            if rule == "joint"
+            else _body_rule(self.chain, frame_poses, _bodies(joints), root_name)
+        )
+        n = len(nodes)
+        self._var_given = var
         self.var: FloatArray = np.zeros(n) if var is None else np.asarray(var, dtype=np.float64)
+        if self.var.shape != (n,):
+            raise RobotDescriptionError(f"robot {name!r}: var has shape {self.var.shape}; expected ({n},)")
+        self.node_names: list[str] = [nd.name for nd in nodes]
+        #: kind of each node: ``root``, ``joint`` (movable), ``end`` (end point) or ``frame`` (other fixed)
+        self.node_kinds: list[str] = [nd.kind for nd in nodes]
+        #: node name -> the names of the description's joints (frames) it stands for
+        self.node_joints: dict[str, list[str]] = {
+            nd.name: [self.chain.node_names[k] for k in nd.members] for nd in nodes
+        }
+        if rule == "body" and root_name is not None and root_name not in self.node_joints[nodes[0].name]:
+            # the base node stands for the root link too (named so whether or not a frame is)
+            self.node_joints[nodes[0].name].insert(0, root_name)
+        #: frame (chain node) index whose pose is each node's pose, shape (n,)
+        self.pose_index: IntArray = np.array([nd.pose_index for nd in nodes], dtype=np.intp)
+        #: graph parent of each node, -1 for the root, shape (n,)
+        self.node_parents: IntArray = np.array([nd.parent for nd in nodes], dtype=np.intp)
+        kept = {k for nd in nodes for k in nd.members}
+        #: frames of the description that stand for no node (helper frames), in tree order
+        self.dropped: list[str] = [nm for k, nm in enumerate(self.chain.node_names) if k not in kept]
+        #: nodes that stand for more than one joint of the description
+        self.merged: dict[str, list[str]] = {
+            nm: js for nm, js in self.node_joints.items() if len(js) > 1 and nm in self.node_names
+        }
 
         #: (m, 2) parent, child node indices of the edges
         self.edges: IntArray = np.array(
-            [(j.parent, k) for k, j in enumerate(joints) if j.parent >= 0], dtype=np.intp
+            [(int(p), k) for k, p in enumerate(self.node_parents) if p >= 0], dtype=np.intp
         ).reshape(-1, 2)
         self.features: FloatArray = self._structural_features()
-        self.reference_poses: FloatArray = self.chain.poses(np.zeros(self.chain.n_joints))
+        self.reference_poses: FloatArray = frame_poses[self.pose_index]
         self.nx: nx.Graph = self._build_nx()
+        self._rules: dict[str, EmbodimentGraph] = {rule: self}
+
+    def with_rule(self, rule: str) -> EmbodimentGraph:
+        """The same robot (same kinematic tree, same joints) under node rule ``rule`` (cached)."""
+        graph = self._rules.get(rule)
+        if graph is None:
+            graph = EmbodimentGraph(self.name, self.joints, rule=rule, root_name=self.root_name)
+            graph._rules = self._rules
+            self._rules[rule] = graph
+        return graph
 
     # ---------------------------------------------------------------- properties
-    @property
-    def node_names(self) -> list[str]:
-        """Node names in graph order (the row order of every per-node array)."""
-        return self.chain.node_names
-
     @property
     def joint_names(self) -> list[str]:
         """Movable joints in configuration order (the order of a q array)."""
@@ -181,7 +290,7 @@ class EmbodimentGraph:
 
     @property
     def n_nodes(self) -> int:
-        return self.chain.n_nodes
+        return len(self.node_names)
 
     @property
     def n_edges(self) -> int:
@@ -189,7 +298,8 @@ class EmbodimentGraph:
 
     @property
     def parents(self) -> IntArray:
-        return self.chain.parents
+        """Graph parent of each node (-1 for the root)."""
+        return self.node_parents
 
     def incidence(self) -> FloatArray:
         """Undirected node-edge incidence G in {0,1}^(n x m): G[i, e] = G[j, e] = 1 for edge e = (i, j)."""
@@ -207,6 +317,7 @@ class EmbodimentGraph:
             poses=self.reference_poses if poses is None else poses,
             edges=self.edges,
             features=self.features,
+            kinds=list(self.node_kinds),
         )
 
     def poses(self, q: Configuration | None = None) -> FloatArray:
@@ -217,7 +328,8 @@ class EmbodimentGraph:
         """
         if q is None:
             return self.reference_poses.copy()
-        return self.chain.poses(q)
+        frames = self.chain.poses(q)
+        return frames[..., self.pose_index, :, :]
 
     def edge_lengths(self, poses: FloatArray | None = None) -> FloatArray:
         """l_e: distance between the two joint origins of each edge, (m,), from (n, 4, 4) poses."""
@@ -229,17 +341,19 @@ class EmbodimentGraph:
     def reach(self, poses: FloatArray | None = None) -> float:
         """Largest distance of a node from the root node (the robot's size), from (n, 4, 4) poses."""
         p = self.reference_poses if poses is None else poses
-        root = int(np.flatnonzero(self.parents < 0)[0])
+        root = int(np.flatnonzero(self.node_parents < 0)[0])
         return float(np.max(np.linalg.norm(p[:, :3, 3] - p[root, :3, 3], axis=-1)))
 
     def _structural_features(self) -> FloatArray:
         n = self.n_nodes
-        parents = self.parents
+        parents = self.node_parents
         degree = np.zeros(n)
         for a, b in self.edges:
             degree[a] += 1
             degree[b] += 1
-        depth = self.chain.depth.astype(np.float64)
+        depth = np.zeros(n)
+        for k in range(n):
+            depth[k] = 0.0 if parents[k] < 0 else depth[parents[k]] + 1.0
         size = np.ones(n)
         height = np.zeros(n)
         for k in range(n - 1, -1, -1):  # children come after parents: accumulate bottom-up
@@ -252,12 +366,14 @@ class EmbodimentGraph:
     def _build_nx(self) -> nx.Graph:
         g = nx.Graph(name=self.name)
         lengths = self.edge_lengths()
-        for k, j in enumerate(self.joints):
+        for k, nm in enumerate(self.node_names):
             g.add_node(
                 k,
-                name=j.name,
+                name=nm,
                 var=float(self.var[k]),
-                type=j.type,
+                type=self.chain.types[int(self.pose_index[k])],
+                kind=self.node_kinds[k],
+                joints=list(self.node_joints[nm]),
                 pose=self.reference_poses[k],
                 **{f: float(self.features[k, i]) for i, f in enumerate(FEATURE_NAMES)},
             )
@@ -303,7 +419,8 @@ class EmbodimentGraph:
         except Exception as exc:  # yourdfpy raises many kinds; the message is what matters
             raise RobotDescriptionError(f"{source}: yourdfpy could not parse the URDF ({exc})") from exc
         robot = model.robot
-        return cls(robot.name or "robot", _urdf_joints(robot, source))
+        specs, root_link = _urdf_joints(robot, source)
+        return cls(robot.name or "robot", specs, root_name=root_link)
 
     # ---------------------------------------------------------------- MJCF
     @classmethod
@@ -334,12 +451,149 @@ class EmbodimentGraph:
     @classmethod
     def from_mujoco_model(cls, model: Any, name: str = "robot") -> EmbodimentGraph:
         """Build the graph of a compiled ``mujoco.MjModel``."""
-        return cls(name, _mujoco_joints(model))
+        return cls(name, _mujoco_joints(model), root_name="world")
+
+
+# -------------------------------------------------------------------- node rules
+def _joint_rule(chain: KinematicChain) -> list[_Node]:
+    """The thesis' rule: a node per frame of the tree."""
+    has_child = np.zeros(chain.n_nodes, dtype=bool)
+    has_child[chain.parents[chain.parents >= 0]] = True
+    nodes = []
+    for k, nm in enumerate(chain.node_names):
+        if chain.parents[k] < 0:
+            kind = "root"
+        elif chain.types[k] in MOVABLE_TYPES:
+            kind = "joint"
+        else:
+            kind = "frame" if has_child[k] else "end"
+        nodes.append(_Node(nm, kind, (k,), k, int(chain.parents[k])))
+    return nodes
+
+
+def _body_rule(
+    chain: KinematicChain, frames: FloatArray, bodies: Sequence[bool], root_name: str | None
+) -> list[_Node]:
+    """The ``body`` rule of the module docstring, applied to the frames' reference poses (n, 4, 4);
+    ``bodies[k]``: frame k carries a link with mass or geometry."""
+    n = chain.n_nodes
+    parents = chain.parents
+    movable = np.array([t in MOVABLE_TYPES for t in chain.types])
+    pos = frames[:, :3, 3]
+    reach = float(np.max(np.linalg.norm(pos - pos[0], axis=-1)))
+    tol = MERGE_FRACTION * reach if reach > 0 else 1e-9
+
+    below_movable = np.zeros(n, dtype=bool)  # a movable joint somewhere below this frame
+    movable_children = np.zeros(n, dtype=np.intp)  # movable joints whose nearest movable ancestor is k
+    for k in range(n - 1, 0, -1):
+        if movable[k] or below_movable[k]:
+            below_movable[parents[k]] = True
+    nearest_movable = np.full(n, -1, dtype=np.intp)  # nearest movable strict ancestor
+    for k in range(1, n):
+        p = parents[k]
+        nearest_movable[k] = p if movable[p] else nearest_movable[p]
+        if movable[k] and nearest_movable[k] >= 0:
+            movable_children[nearest_movable[k]] += 1
+
+    # chain ends and their end points
+    ends = [k for k in range(n) if movable[k] and not below_movable[k]] or [0]
+    end_point: dict[int, int] = {}
+    for m in ends:
+        best: tuple[float, ...] | None = None
+        for k in range(m + 1, n):
+            a = int(parents[k])
+            while a > m:
+                a = int(parents[a])
+            if a != m:
+                continue
+            d = float(np.linalg.norm(pos[k] - pos[m]))
+            if d <= tol:
+                continue
+            if not bodies[k]:
+                continue
+            # ties (a fork: the two tips of a fluke) go by position, not by the order in the file
+            rank = (round(d / tol, 6), *np.round(pos[k] / tol, 6).tolist())
+            if best is None or rank > best:
+                best = rank
+                end_point[m] = k
+
+    # The root node stands for the base: the root link and the fixed frames that carry the rest of
+    # the body (static frames above the first movable joints), so it does not depend on where a
+    # description starts its tree (a world frame, a floating base joint, a sensor on the root link).
+    nodes: list[_Node] = []
+    node_of: dict[int, int] = {}  # frame -> graph node (root, joint groups)
+    carrying = tuple(k for k in range(n) if not movable[k] and below_movable[k] and nearest_movable[k] < 0)
+    carrying = carrying or (0,)
+    name = chain.node_names[0]
+    if root_name is not None and name != root_name:
+        name = _unique(root_name, chain.node_names)
+    nodes.append(_Node(name, "root", carrying, _base_frame(chain, movable, nearest_movable), -1))
+    node_of.update(dict.fromkeys(carrying, 0))
+    for k in range(n):
+        if movable[k]:
+            p = int(nearest_movable[k])
+            if (
+                p >= 0
+                and movable_children[p] == 1
+                and float(np.linalg.norm(pos[k] - pos[nodes[node_of[p]].members[0]])) <= tol
+            ):
+                g = node_of[p]
+                old = nodes[g]
+                nodes[g] = _Node(
+                    f"{old.name}+{chain.node_names[k]}", "joint", (*old.members, k), k, old.parent
+                )
+                node_of[k] = g
+            else:
+                nodes.append(_Node(chain.node_names[k], "joint", (k,), k, node_of[p] if p >= 0 else 0))
+                node_of[k] = len(nodes) - 1
+        if k in end_point.values():
+            m = next(m for m, e in end_point.items() if e == k)
+            parent = node_of.get(m, 0)
+            nodes.append(_Node(chain.node_names[k], "end", (k,), k, parent))
+    return nodes
+
+
+def _base_frame(chain: KinematicChain, movable: NDArray[np.bool_], nearest_movable: IntArray) -> int:
+    """The frame the body hangs from: the deepest frame above every top movable joint (their
+    lowest common ancestor), whichever frames a description puts above it."""
+    tops = [int(chain.parents[k]) for k in range(chain.n_nodes) if movable[k] and nearest_movable[k] < 0]
+    if not tops:
+        return 0
+
+    def path(k: int) -> list[int]:
+        out = []
+        while k >= 0:
+            out.append(k)
+            k = int(chain.parents[k])
+        return out[::-1]
+
+    common = path(tops[0])
+    for k in tops[1:]:
+        other = path(k)
+        n = 0
+        while n < min(len(common), len(other)) and common[n] == other[n]:
+            n += 1
+        common = common[:n]
+    return common[-1]
+
+
+def _bodies(joints: Sequence[JointSpec]) -> list[bool]:
+    """Which frames carry a body; all of them where none does (a bare skeleton description)."""
+    flags = [j.body for j in joints]
+    return flags if any(flags) else [True] * len(flags)
+
+
+def _unique(name: str, taken: Sequence[str]) -> str:
+    out, i = name, 1
+    while out in taken:
+        out, i = f"{name}_{i}", i + 1
+    return out
 
 
 # -------------------------------------------------------------------- URDF helpers
-def _urdf_joints(robot: Any, source: str) -> list[JointSpec]:
+def _urdf_joints(robot: Any, source: str) -> tuple[list[JointSpec], str]:
     links = [link.name for link in robot.links]
+    links_by_name = {link.name: link for link in robot.links}
     link_set = set(links)
     joints = list(robot.joints)
     child_of: dict[str, str] = {}
@@ -399,7 +653,7 @@ def _urdf_joints(robot: Any, source: str) -> list[JointSpec]:
                     f"{source}: joint {j.name!r} has a zero or invalid axis {axis.tolist()}"
                 )
             axis = axis / norm
-        specs.append(JointSpec(j.name, jtype, parent, origin, axis))
+        specs.append(JointSpec(j.name, jtype, parent, origin, axis, _has_body(links_by_name[j.child])))
         index = len(specs) - 1
         stack.extend((c, index) for c in reversed(children[j.child]))
     if len(seen) != len(joints):
@@ -407,7 +661,18 @@ def _urdf_joints(robot: Any, source: str) -> list[JointSpec]:
         raise RobotDescriptionError(
             f"{source}: joints {unreached} are not connected to the root link {root_link!r}"
         )
-    return specs
+    return specs, root_link
+
+
+def _has_body(link: Any) -> bool:
+    """A URDF link with mass or geometry (not a bare frame)."""
+    inertial = getattr(link, "inertial", None)
+    mass = getattr(inertial, "mass", None) if inertial is not None else None
+    return bool(
+        (mass is not None and float(mass) > 0)
+        or getattr(link, "visuals", None)
+        or getattr(link, "collisions", None)
+    )
 
 
 # -------------------------------------------------------------------- MJCF helpers
@@ -416,6 +681,18 @@ def _mujoco_joints(model: Any) -> list[JointSpec]:
 
     def obj_name(kind: Any, i: int) -> str:
         return mujoco.mj_id2name(model, kind, i) or ""
+
+    joint_names = {obj_name(mujoco.mjtObj.mjOBJ_JOINT, j) for j in range(model.njnt)}
+    taken: set[str] = set(joint_names)
+
+    def frame_name(name: str, suffix: str) -> str:
+        # MJCF names are unique per kind: a body or site may share a joint's (or another's) name
+        out = name if name not in taken else f"{name}{suffix}"
+        i = 1
+        while out in taken:
+            out, i = f"{name}{suffix}_{i}", i + 1
+        taken.add(out)
+        return out
 
     specs: list[JointSpec] = []
     # per body: (index of its last node, transform from that node's post-motion frame to the body frame)
@@ -426,7 +703,7 @@ def _mujoco_joints(model: Any) -> list[JointSpec]:
 
     # Several bodies on the world: a fixed root node joins them into one tree.
     if len(children.get(0, [])) > 1:
-        specs.append(JointSpec("world", "base", -1, np.eye(4), np.zeros(3)))
+        specs.append(JointSpec(frame_name("world", "_body"), "base", -1, np.eye(4), np.zeros(3)))
         frame_of_body[0] = (0, np.eye(4))
 
     for b in range(1, model.nbody):  # MuJoCo numbers bodies parents-first
@@ -435,7 +712,7 @@ def _mujoco_joints(model: Any) -> list[JointSpec]:
         bname = obj_name(mujoco.mjtObj.mjOBJ_BODY, b) or f"body_{b}"
         jadr, jnum = int(model.body_jntadr[b]), int(model.body_jntnum[b])
         if jnum == 0:
-            specs.append(JointSpec(bname, "fixed", parent_node, body_tf, np.zeros(3)))
+            specs.append(JointSpec(frame_name(bname, "_body"), "fixed", parent_node, body_tf, np.zeros(3)))
             frame_of_body[b] = (len(specs) - 1, np.eye(4))
         else:
             offset = body_tf  # from the previous node's post frame to the body frame
@@ -466,7 +743,7 @@ def _mujoco_joints(model: Any) -> list[JointSpec]:
         body_node, to_body = frame_of_body[b]
         sites = [s for s in range(model.nsite) if int(model.site_bodyid[s]) == b]
         for s in sites:
-            sname = obj_name(mujoco.mjtObj.mjOBJ_SITE, s) or f"{bname}_site_{s}"
+            sname = frame_name(obj_name(mujoco.mjtObj.mjOBJ_SITE, s) or f"{bname}_site_{s}", "_site")
             specs.append(
                 JointSpec(
                     sname,
@@ -480,7 +757,13 @@ def _mujoco_joints(model: Any) -> list[JointSpec]:
             end = _geom_far_end(model, b)
             if end is not None:
                 specs.append(
-                    JointSpec(f"{bname}_end", "fixed", body_node, to_body @ _translation(end), np.zeros(3))
+                    JointSpec(
+                        frame_name(f"{bname}_end", ""),
+                        "fixed",
+                        body_node,
+                        to_body @ _translation(end),
+                        np.zeros(3),
+                    )
                 )
     return specs
 

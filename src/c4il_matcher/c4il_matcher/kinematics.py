@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -45,6 +46,9 @@ class JointSpec:
     :param parent: index of the parent node, -1 for the root.
     :param origin: (4, 4) transform from the parent's post-motion frame to this joint's frame.
     :param axis: (3,) unit axis in the joint frame (ignored for static joints).
+    :param body: whether the link this joint carries has mass or geometry (False for a bare frame,
+        such as a sensor's or an optical frame); only such frames are end points of the ``body``
+        node rule.
     """
 
     name: str
@@ -52,6 +56,7 @@ class JointSpec:
     parent: int
     origin: FloatArray
     axis: FloatArray
+    body: bool = True
 
 
 class KinematicChain:
@@ -271,23 +276,28 @@ class MujocoKinematics:
     node pose of :class:`KinematicChain` (the joint frame as mounted on the parent link), and one
     ``mj_kinematics`` call (well under a microsecond for small robots) updates every robot at once.
 
-    :param chains: the chains, each with a ``scale`` for its translations and an ``offset`` (3,)
-        for its root (so scaled and offset positions come straight out of MuJoCo).
+    :param chains: the chains, each ``(chain, scale, offset)`` or ``(chain, scale, offset, rotation,
+        corrections)``: a ``scale`` for its translations, an ``offset`` (3,) and a ``rotation``
+        (3, 3) for its root, and optional per-node ``corrections`` (n_nodes, 3, 3) that multiply
+        each site's rotation on the right (so the poses come out of MuJoCo in the frame in which
+        they are compared).
     """
 
-    def __init__(self, chains: Sequence[tuple[KinematicChain, float, ArrayLike]]) -> None:
+    def __init__(self, chains: Sequence[tuple[Any, ...]]) -> None:
         import mujoco
 
         parts = ['<mujoco model="c4il_pair"><compiler angle="radian"/><worldbody>']
         scales: list[float] = []
-        for c, (chain, scale, offset) in enumerate(chains):
+        for c, (chain, scale, offset, *turn) in enumerate(chains):
             scales.append(scale)
             children: dict[int, list[int]] = {}
             for k in range(chain.n_nodes):
                 children.setdefault(int(chain.parents[k]), []).append(k)
             off = np.asarray(offset, dtype=np.float64)
-            parts.append(f'<body name="c{c}" pos="{_fmt(off)}">')
-            parts.append(self._subtree(chain, c, -1, children, scale))
+            rotation = np.eye(3) if not turn or turn[0] is None else np.asarray(turn[0], dtype=np.float64)
+            corrections = turn[1] if len(turn) > 1 else None
+            parts.append(f'<body name="c{c}" pos="{_fmt(off)}" quat="{_fmt(_matrix_to_quat(rotation))}">')
+            parts.append(self._subtree(chain, c, -1, children, scale, corrections))
             parts.append("</body>")
         parts.append("</worldbody></mujoco>")
         self.model = mujoco.MjModel.from_xml_string("".join(parts))
@@ -301,13 +311,13 @@ class MujocoKinematics:
                 ],
                 dtype=np.intp,
             )
-            for c, (ch, _s, _o) in enumerate(chains)
+            for c, (ch, *_rest) in enumerate(chains)
         ]
         # MuJoCo numbers joints depth-first through the XML, which need not be the chain's order:
         # qpos_index[c][i] is where chain c's i-th configuration variable goes.
         self.qpos_index: list[NDArray[np.intp]] = []
         self.qscale: FloatArray = np.ones(self.model.nq)
-        for c, (ch, _scale, _o) in enumerate(chains):
+        for c, (ch, *_rest) in enumerate(chains):
             jid = [
                 mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, f"c{c}j{k}")
                 for k in ch.movable_nodes
@@ -322,13 +332,19 @@ class MujocoKinematics:
 
     @staticmethod
     def _subtree(
-        chain: KinematicChain, c: int, parent: int, children: dict[int, list[int]], scale: float
+        chain: KinematicChain,
+        c: int,
+        parent: int,
+        children: dict[int, list[int]],
+        scale: float,
+        corrections: FloatArray | None,
     ) -> str:
         out = []
         for k in children.get(parent, []):
             o = chain.origins[k]
             pos, quat = o[:3, 3] * scale, _matrix_to_quat(o[:3, :3])
-            out.append(f'<site name="c{c}s{k}" pos="{_fmt(pos)}" quat="{_fmt(quat)}"/>')
+            site_rot = o[:3, :3] if corrections is None else o[:3, :3] @ corrections[k]
+            out.append(f'<site name="c{c}s{k}" pos="{_fmt(pos)}" quat="{_fmt(_matrix_to_quat(site_rot))}"/>')
             out.append(f'<body name="c{c}b{k}" pos="{_fmt(pos)}" quat="{_fmt(quat)}">')
             out.append('<inertial pos="0 0 0" mass="1" diaginertia="1 1 1"/>')
             jtype = chain.types[k]
@@ -336,7 +352,7 @@ class MujocoKinematics:
                 kind = "slide" if jtype == "prismatic" else "hinge"
                 axis = chain.axis_of(k)
                 out.append(f'<joint name="c{c}j{k}" type="{kind}" axis="{_fmt(axis)}" limited="false"/>')
-            out.append(MujocoKinematics._subtree(chain, c, k, children, scale))
+            out.append(MujocoKinematics._subtree(chain, c, k, children, scale, corrections))
             out.append("</body>")
         return "".join(out)
 

@@ -5,16 +5,24 @@
   <link name="root_link"/>
   <link name="hip_1_link"/>
   <link name="ankle_1_link"/>
-  <link name="foot_1_link"/>
+  <link name="foot_1_link">  <!-- a point of the body: the end point of its chain -->
+    <visual><geometry><sphere radius="0.01"/></geometry></visual>
+  </link>
   <link name="hip_2_link"/>
   <link name="ankle_2_link"/>
-  <link name="foot_2_link"/>
+  <link name="foot_2_link">  <!-- a point of the body: the end point of its chain -->
+    <visual><geometry><sphere radius="0.01"/></geometry></visual>
+  </link>
   <link name="hip_3_link"/>
   <link name="ankle_3_link"/>
-  <link name="foot_3_link"/>
+  <link name="foot_3_link">  <!-- a point of the body: the end point of its chain -->
+    <visual><geometry><sphere radius="0.01"/></geometry></visual>
+  </link>
   <link name="hip_4_link"/>
   <link name="ankle_4_link"/>
-  <link name="foot_4_link"/>
+  <link name="foot_4_link">  <!-- a point of the body: the end point of its chain -->
+    <visual><geometry><sphere radius="0.01"/></geometry></visual>
+  </link>
   <joint name="root" type="floating">
     <parent link="base_link"/>
     <child link="root_link"/>

@@ -13,7 +13,9 @@
       <geometry><cylinder radius="0.025" length="1"/></geometry>
     </visual>
   </link>
-  <link name="pole_tip_link"/>
+  <link name="pole_tip_link">  <!-- a point of the body: the end point of its chain -->
+    <visual><geometry><sphere radius="0.01"/></geometry></visual>
+  </link>
   <joint name="cart_slider" type="prismatic">
     <parent link="base_link"/>
     <child link="cart_slider_link"/>

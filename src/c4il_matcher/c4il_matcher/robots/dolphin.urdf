@@ -4,17 +4,29 @@
   <link name="base_link"/>
   <link name="root_link"/>
   <link name="neck_link"/>
-  <link name="rostrum_tip_link"/>
+  <link name="rostrum_tip_link">  <!-- a point of the body: the end point of its chain -->
+    <visual><geometry><sphere radius="0.01"/></geometry></visual>
+  </link>
   <link name="left_flipper_link"/>
-  <link name="left_flipper_tip_link"/>
+  <link name="left_flipper_tip_link">  <!-- a point of the body: the end point of its chain -->
+    <visual><geometry><sphere radius="0.01"/></geometry></visual>
+  </link>
   <link name="right_flipper_link"/>
-  <link name="right_flipper_tip_link"/>
-  <link name="dorsal_fin_tip_link"/>
+  <link name="right_flipper_tip_link">  <!-- a point of the body: the end point of its chain -->
+    <visual><geometry><sphere radius="0.01"/></geometry></visual>
+  </link>
+  <link name="dorsal_fin_tip_link">  <!-- a point of the body: the end point of its chain -->
+    <visual><geometry><sphere radius="0.01"/></geometry></visual>
+  </link>
   <link name="tail_1_link"/>
   <link name="tail_2_link"/>
   <link name="fluke_link"/>
-  <link name="left_fluke_tip_link"/>
-  <link name="right_fluke_tip_link"/>
+  <link name="left_fluke_tip_link">  <!-- a point of the body: the end point of its chain -->
+    <visual><geometry><sphere radius="0.01"/></geometry></visual>
+  </link>
+  <link name="right_fluke_tip_link">  <!-- a point of the body: the end point of its chain -->
+    <visual><geometry><sphere radius="0.01"/></geometry></visual>
+  </link>
   <joint name="root" type="floating">
     <parent link="base_link"/>
     <child link="root_link"/>

@@ -5,15 +5,21 @@
   <link name="rootx_link"/>
   <link name="rootz_link"/>
   <link name="rooty_link"/>
-  <link name="head_link"/>
+  <link name="head_link">  <!-- a point of the body: the end point of its chain -->
+    <visual><geometry><sphere radius="0.01"/></geometry></visual>
+  </link>
   <link name="bthigh_link"/>
   <link name="bshin_link"/>
   <link name="bfoot_link"/>
-  <link name="bfoot_tip_link"/>
+  <link name="bfoot_tip_link">  <!-- a point of the body: the end point of its chain -->
+    <visual><geometry><sphere radius="0.01"/></geometry></visual>
+  </link>
   <link name="fthigh_link"/>
   <link name="fshin_link"/>
   <link name="ffoot_link"/>
-  <link name="ffoot_tip_link"/>
+  <link name="ffoot_tip_link">  <!-- a point of the body: the end point of its chain -->
+    <visual><geometry><sphere radius="0.01"/></geometry></visual>
+  </link>
   <joint name="rootx" type="prismatic">
     <parent link="base_link"/>
     <child link="rootx_link"/>

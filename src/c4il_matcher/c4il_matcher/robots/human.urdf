@@ -5,23 +5,33 @@
   <link name="pelvis_link"/>
   <link name="spine_link"/>
   <link name="neck_link"/>
-  <link name="head_top_link"/>
+  <link name="head_top_link">  <!-- a point of the body: the end point of its chain -->
+    <visual><geometry><sphere radius="0.01"/></geometry></visual>
+  </link>
   <link name="left_shoulder_link"/>
   <link name="left_elbow_link"/>
   <link name="left_wrist_link"/>
-  <link name="left_hand_tip_link"/>
+  <link name="left_hand_tip_link">  <!-- a point of the body: the end point of its chain -->
+    <visual><geometry><sphere radius="0.01"/></geometry></visual>
+  </link>
   <link name="right_shoulder_link"/>
   <link name="right_elbow_link"/>
   <link name="right_wrist_link"/>
-  <link name="right_hand_tip_link"/>
+  <link name="right_hand_tip_link">  <!-- a point of the body: the end point of its chain -->
+    <visual><geometry><sphere radius="0.01"/></geometry></visual>
+  </link>
   <link name="left_hip_link"/>
   <link name="left_knee_link"/>
   <link name="left_ankle_link"/>
-  <link name="left_toe_tip_link"/>
+  <link name="left_toe_tip_link">  <!-- a point of the body: the end point of its chain -->
+    <visual><geometry><sphere radius="0.01"/></geometry></visual>
+  </link>
   <link name="right_hip_link"/>
   <link name="right_knee_link"/>
   <link name="right_ankle_link"/>
-  <link name="right_toe_tip_link"/>
+  <link name="right_toe_tip_link">  <!-- a point of the body: the end point of its chain -->
+    <visual><geometry><sphere radius="0.01"/></geometry></visual>
+  </link>
   <joint name="pelvis" type="floating">
     <parent link="base_link"/>
     <child link="pelvis_link"/>

@@ -20,7 +20,9 @@
       <geometry><cylinder radius="0.045" length="0.6"/></geometry>
     </visual>
   </link>
-  <link name="tip_link"/>
+  <link name="tip_link">  <!-- a point of the body: the end point of its chain -->
+    <visual><geometry><sphere radius="0.01"/></geometry></visual>
+  </link>
   <joint name="slider" type="prismatic">
     <parent link="base_link"/>
     <child link="slider_link"/>
