@@ -61,14 +61,21 @@ class FactorisedAffinity:
     :param g2: undirected incidence G2 (n2, m2).
     :param ke: K^e (m1, m2).
     :param kv: K^v (n1, n2).
+    :param mask: (n1, n2) 0/1 allowed assignments, or None: K restricted to them is
+        D K D with D = diag(vec(mask)), so ``matmat`` masks its input and its output.
     """
 
-    def __init__(self, g1: FloatArray, g2: FloatArray, ke: FloatArray, kv: FloatArray) -> None:
+    def __init__(
+        self, g1: FloatArray, g2: FloatArray, ke: FloatArray, kv: FloatArray, mask: FloatArray | None = None
+    ) -> None:
         n1, m1 = g1.shape
         n2, m2 = g2.shape
         if ke.shape != (m1, m2) or kv.shape != (n1, n2):
             raise ValueError(f"K^e {ke.shape} / K^v {kv.shape} do not fit incidences {g1.shape}, {g2.shape}")
         self.g1, self.g2, self.ke, self.kv = g1, g2, ke, kv
+        if mask is not None and mask.shape != (n1, n2):
+            raise ValueError(f"mask {mask.shape} does not fit ({n1}, {n2})")
+        self.mask = mask
         # the constant blocks of L the product needs
         self._ke_g2t = ke @ g2.T
         self._g1_ke = g1 @ ke
@@ -77,9 +84,11 @@ class FactorisedAffinity:
         self._g2t = np.ascontiguousarray(g2.T)
 
     @classmethod
-    def build(cls, g1: FloatArray, g2: FloatArray, ke: FloatArray, kv: FloatArray) -> FactorisedAffinity:
+    def build(
+        cls, g1: FloatArray, g2: FloatArray, ke: FloatArray, kv: FloatArray, mask: FloatArray | None = None
+    ) -> FactorisedAffinity:
         """The factorised affinity of two graphs with incidences G1, G2 and affinities K^e, K^v."""
-        return cls(g1, g2, ke, kv)
+        return cls(g1, g2, ke, kv, mask)
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -110,11 +119,14 @@ class FactorisedAffinity:
         with L11 = K^e, L12 = -K^e G2^T, L21 = -G1 K^e, L22 = G1 K^e G2^T + K^v. Six products of
         n x m matrices, no (m + n)^2 intermediates.
         """
+        if self.mask is not None:
+            x = x * self.mask
         g1t, g2t = self._g1t, self._g2t
         xg = x @ self.g2  # (n1, m2)
         gx = g1t @ x  # (m1, n2)
         inner = (self.ke * (g1t @ xg)) @ g2t - self._ke_g2t * gx  # L11 o . G2^T + L12 o .
-        return self.g1 @ inner - (self._g1_ke * xg) @ g2t + self._l22 * x
+        out = self.g1 @ inner - (self._g1_ke * xg) @ g2t + self._l22 * x
+        return out if self.mask is None else out * self.mask
 
     def matmat_h(self, x: FloatArray) -> FloatArray:
         """The same product written literally as H1 (L o (H1^T X H2)) H2^T (a cross-check for tests)."""
@@ -129,7 +141,11 @@ class FactorisedAffinity:
     def dense(self) -> FloatArray:
         """The explicit K = (H2 (x) H1) diag(vec(L)) (H2 (x) H1)^T (n1 n2, n1 n2): tests, benchmarks."""
         h = np.kron(self.h2, self.h1)
-        return (h * self.l.reshape(-1, order="F")[None, :]) @ h.T
+        k = (h * self.l.reshape(-1, order="F")[None, :]) @ h.T
+        if self.mask is not None:
+            d = self.mask.reshape(-1, order="F")
+            k = d[:, None] * k * d[None, :]
+        return k
 
 
 def dense_affinity(
