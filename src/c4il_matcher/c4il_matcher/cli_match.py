@@ -26,6 +26,7 @@ def _sigma_s(text: str) -> float | None:
 
 def configure(parser: argparse.ArgumentParser) -> None:
     from c4il_matcher.matching import SOLVERS
+    from c4il_matcher.presets import DEFAULT_PRESET, PRESETS
     from c4il_matcher.robots import BUILTIN_ROBOTS
 
     parser.add_argument(
@@ -37,35 +38,78 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "--plot", metavar="FILE.png", help="draw both skeletons and the correspondence to a PNG"
     )
     parser.add_argument(
+        "--preset",
+        choices=sorted(PRESETS),
+        default=DEFAULT_PRESET,
+        help=f"graph rule, matching and reward (default {DEFAULT_PRESET}); the flags below override it",
+    )
+    parser.add_argument(
+        "--show-graph",
+        action="store_true",
+        help="also list each graph's nodes, merged joints and dropped frames",
+    )
+    parser.add_argument(
         "--learner-q",
         metavar="Q",
         help="learner reference configuration: 'name=value,...' or a JSON list/object (default zeros)",
     )
     parser.add_argument("--expert-q", metavar="Q", help="expert reference configuration (same forms)")
-    parser.add_argument("--w-rot", type=float, default=1.0, help="rotation weight of d_R, m/rad (default 1)")
+    parser.add_argument("--graph", choices=["body", "joint"], default=argparse.SUPPRESS, help="node rule")
     parser.add_argument(
-        "--sigma-e", type=_sigma, default=None, help="K^e width, m^2, or 'auto' (default auto)"
+        "--w-rot", type=float, default=argparse.SUPPRESS, help="rotation weight of d_R, length/rad"
+    )
+    parser.add_argument("--sigma-e", type=_sigma, default=argparse.SUPPRESS, help="K^e width, m^2, or 'auto'")
+    parser.add_argument("--sigma-v", type=_sigma, default=argparse.SUPPRESS, help="K^v width, m^2, or 'auto'")
+    parser.add_argument(
+        "--sigma-s", type=_sigma_s, default=argparse.SUPPRESS, help="structural width, or 'off'"
+    )
+    parser.add_argument("--tau", type=float, default=argparse.SUPPRESS, help="reward temperature")
+    parser.add_argument(
+        "--normalise",
+        action=argparse.BooleanOptionalAction,
+        default=argparse.SUPPRESS,
+        help="d_C as a mean over pairs",
     )
     parser.add_argument(
-        "--sigma-v", type=_sigma, default=None, help="K^v width, m^2, or 'auto' (default auto)"
-    )
-    parser.add_argument(
-        "--sigma-s", type=_sigma_s, default=2.0, help="structural width, or 'off' (default 2)"
-    )
-    parser.add_argument("--tau", type=float, default=1.0, help="reward temperature (default 1)")
-    parser.add_argument("--normalise", action="store_true", help="divide d_C by the number of pairs")
-    parser.add_argument(
-        "--scale-by-reach", action="store_true", help="compare shapes: divide positions by reach"
+        "--scale-by-reach",
+        action=argparse.BooleanOptionalAction,
+        default=argparse.SUPPRESS,
+        help="compare shapes: divide positions by reach",
     )
     parser.add_argument(
         "--base-offset",
         type=float,
         nargs=3,
         metavar=("X", "Y", "Z"),
-        default=(0.0, 0.0, 0.0),
-        help="expert base position in the learner's base frame (default 0 0 0)",
+        default=argparse.SUPPRESS,
+        help="expert base position in the learner's base frame",
     )
-    parser.add_argument("--solver", choices=sorted(SOLVERS), default="spectral", help="matching solver")
+    parser.add_argument(
+        "--learner-axes", default=argparse.SUPPRESS, help="learner base forward,up axes (default x,z)"
+    )
+    parser.add_argument(
+        "--expert-axes", default=argparse.SUPPRESS, help="expert base forward,up axes (default x,z)"
+    )
+    parser.add_argument(
+        "--solver", choices=sorted(SOLVERS), default=argparse.SUPPRESS, help="matching solver"
+    )
+
+
+#: flags (absent unless given: argparse.SUPPRESS) that override the MatchParams field of their name
+_OVERRIDES = (
+    "graph",
+    "w_rot",
+    "sigma_e",
+    "sigma_v",
+    "sigma_s",
+    "tau",
+    "normalise",
+    "scale_by_reach",
+    "base_offset",
+    "learner_axes",
+    "expert_axes",
+    "solver",
+)
 
 
 def parse_configuration(text: str | None, where: str) -> dict[str, float] | list[float] | None:
@@ -103,26 +147,22 @@ def parse_configuration(text: str | None, where: str) -> dict[str, float] | list
 
 def run(args: argparse.Namespace) -> int:
     from c4il_matcher.errors import MatcherError
-    from c4il_matcher.reward import CorrespondenceModel, MatchParams
+    from c4il_matcher.presets import preset_params
+    from c4il_matcher.reward import CorrespondenceModel
     from c4il_matcher.robots import load_robot
 
     try:
-        learner = load_robot(args.learner)
-        expert = load_robot(args.expert)
-        params = MatchParams(
-            w_rot=args.w_rot,
-            sigma_e=args.sigma_e,
-            sigma_v=args.sigma_v,
-            sigma_s=args.sigma_s,
-            tau=args.tau,
-            normalise=args.normalise,
-            base_offset=tuple(args.base_offset),
-            scale_by_reach=args.scale_by_reach,
+        overrides: dict[str, Any] = {k: getattr(args, k) for k in _OVERRIDES if hasattr(args, k)}
+        if "base_offset" in overrides:
+            overrides["base_offset"] = tuple(overrides["base_offset"])
+        params = preset_params(
+            args.preset,
             learner_reference=parse_configuration(args.learner_q, "--learner-q"),
             expert_reference=parse_configuration(args.expert_q, "--expert-q"),
-            solver=args.solver,
+            **overrides,
         )
-        model = CorrespondenceModel.build(learner, expert, params)
+        model = CorrespondenceModel.build(load_robot(args.learner), load_robot(args.expert), params)
+        learner, expert = model.learner, model.expert
         ql = learner.chain.as_array(
             np.zeros(learner.chain.n_joints) if params.learner_reference is None else params.learner_reference
         )
@@ -154,6 +194,10 @@ def run(args: argparse.Namespace) -> int:
             "solver": corr.solver,
             "sigma_e": model.sigma_e,
             "sigma_v": model.sigma_v,
+            "preset": args.preset,
+            "node_joints": {"learner": learner.node_joints, "expert": expert.node_joints},
+            "node_kinds": {"learner": learner.node_kinds, "expert": expert.node_kinds},
+            "dropped": {"learner": learner.dropped, "expert": expert.dropped},
         }
         if args.plot:
             out["plot"] = args.plot
@@ -163,8 +207,17 @@ def run(args: argparse.Namespace) -> int:
     we = max(len("expert node"), *(len(n) for n in corr.expert_nodes))
     print(
         f"correspondence {learner.name} (learner, {learner.n_nodes} nodes) -> "
-        f"{expert.name} (expert, {expert.n_nodes} nodes)"
+        f"{expert.name} (expert, {expert.n_nodes} nodes), preset {args.preset}"
     )
+    if args.show_graph:
+        for role, graph in (("learner", learner), ("expert", expert)):
+            print(f"{role} {graph.name}: {graph.n_nodes} nodes ({graph.rule} rule)")
+            for name, kind in zip(graph.node_names, graph.node_kinds, strict=True):
+                joints = graph.node_joints[name]
+                merged = f"  merges {', '.join(joints)}" if len(joints) > 1 else ""
+                print(f"  {kind:<5} {name}{merged}")
+            if graph.dropped:
+                print(f"  dropped ({len(graph.dropped)}): {', '.join(graph.dropped)}")
     print(f"  {'learner node':<{wl}}  {'expert node':<{we}}  score")
     for (i, a), s in zip(corr.pairs, corr.pair_scores, strict=True):
         print(f"  {corr.learner_nodes[i]:<{wl}}  {corr.expert_nodes[a]:<{we}}  {s:5.3f}")

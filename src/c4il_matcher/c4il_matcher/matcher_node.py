@@ -41,10 +41,12 @@ sample of the identical stamp (bag_player in lock-step stamps expert sample t wi
 t's stamp); ``nearest`` takes the closest of the last ``nearest_buffer`` expert samples;
 ``latest`` the most recent expert sample (a live expert or a real robot).
 
-Matching parameters (``w_rot``, ``sigma_e``, ``sigma_v``, ``sigma_s``, ``tau``, ``normalise``,
-``base_offset``, ``scale_by_reach``, ``learner_reference``, ``expert_reference``, ``solver``) are
-validated at start and on every change; a change that is accepted re-solves the correspondence and
-republishes it.
+Matching parameters start from the read-only ``preset`` (``body``, the default, or ``thesis``; see
+``c4il_matcher.presets``); each of them (``graph``, ``w_rot``, ``rotation``, ``type_mask``,
+``sigma_e``, ``sigma_v``, ``sigma_s``, ``tau``, ``normalise``, ``base_offset``, ``scale_by_reach``,
+``learner_axes``, ``expert_axes``, ``learner_reference``, ``expert_reference``, ``solver``,
+``fgw_alpha``, ``shape_weight``) can be set on top. They are validated at start and on every
+change; a change that is accepted re-solves the correspondence and republishes it.
 """
 
 from __future__ import annotations
@@ -86,7 +88,8 @@ from std_msgs.msg import String
 from c4il_matcher.errors import MatcherError, ParameterError
 from c4il_matcher.graph import EmbodimentGraph
 from c4il_matcher.matching import SOLVERS
-from c4il_matcher.reward import CorrespondenceModel, MatchParams
+from c4il_matcher.presets import DEFAULT_PRESET, PRESETS
+from c4il_matcher.reward import GRAPH_RULES, ROTATION_MODES, CorrespondenceModel, MatchParams
 from c4il_matcher.reward_stream import (
     ALIGNMENTS,
     ModelScorer,
@@ -117,7 +120,10 @@ LATCHED_QOS = QoSProfile(
 SIDES = ("learner", "expert")
 # Parameters that define the correspondence or the reward: a change re-solves.
 MATCH_PARAMETERS = (
+    "graph",
     "w_rot",
+    "rotation",
+    "type_mask",
     "sigma_e",
     "sigma_v",
     "sigma_s",
@@ -125,9 +131,13 @@ MATCH_PARAMETERS = (
     "normalise",
     "base_offset",
     "scale_by_reach",
+    "learner_axes",
+    "expert_axes",
     "learner_reference",
     "expert_reference",
     "solver",
+    "fgw_alpha",
+    "shape_weight",
 )
 
 
@@ -250,6 +260,23 @@ class MatcherNode(Node):
         D = Parameter.Type.DOUBLE_ARRAY
         ro, rw = True, False
         one_of = "one of "
+        try:
+            preset_name = self.declare_parameter(
+                "preset",
+                DEFAULT_PRESET,
+                ParameterDescriptor(
+                    description="correspondence preset: the defaults of every matching parameter below",
+                    read_only=True,
+                    additional_constraints=one_of + ", ".join(sorted(PRESETS)),
+                ),
+            ).value
+        except rclpy.exceptions.ParameterException as exc:
+            raise MatcherStartError(f"bad parameter: {exc}") from None
+        if preset_name not in PRESETS:
+            raise MatcherStartError(
+                f"preset must be one of {', '.join(sorted(PRESETS))}; got {preset_name!r}"
+            )
+        pre = PRESETS[preset_name]
         declared: list[tuple[str, Any, str, bool, dict[str, Any]]] = [
             ("learner_robot", "inverted_double_pendulum",
              "learner robot: built-in name, URDF or MJCF path; '' = its description topic", ro, {}),
@@ -282,23 +309,35 @@ class MatcherNode(Node):
             ("status_period", 1.0, "seconds between /diagnostics messages", ro, _floats(0.05, 3600.0)),
             ("log_period", 5.0, "seconds between one-line progress logs", ro, _floats(0.1, 86400.0)),
             # Matching and reward: may change at run time (re-solves).
-            ("w_rot", 1.0, "rotation weight of d_R, metres per radian (0 = positions only)", rw,
+            ("graph", pre.graph, "node rule: body (bends and end points) or joint (the thesis')", rw,
+             {"additional_constraints": one_of + ", ".join(GRAPH_RULES)}),
+            ("w_rot", float(pre.w_rot), "rotation weight of d_R, length per radian (0 = positions only)", rw,
              _floats(0.0, 1000.0)),
-            ("sigma_e", 0.0, "edge affinity width of K^e (length^2); 0 = from the robots' scale", rw,
-             _floats(0.0, 1e6)),
-            ("sigma_v", 0.0, "node affinity width of K^v (length^2); 0 = from the robots' scale", rw,
-             _floats(0.0, 1e6)),
-            ("sigma_s", 2.0, "width of the structural (degree, depth) term of K^v; 0 = none", rw,
-             _floats(0.0, 1e6)),
-            ("tau", 1.0, "reward temperature, r = exp(-d/tau)", rw, _floats(1e-9, 1e9)),
-            ("normalise", False, "divide d_C by the number of pairs", rw, {}),
-            ("scale_by_reach", False, "divide positions by each robot's reach (compare by shape)", rw, {}),
-            ("base_offset", [0.0, 0.0, 0.0], "[x, y, z] of the expert's base in the learner's base frame (m)",
+            ("rotation", pre.rotation, "relative: rotations away from the reference posture; absolute", rw,
+             {"additional_constraints": one_of + ", ".join(ROTATION_MODES)}),
+            ("type_mask", pre.type_mask, "pair roots, joints and end points each with their kind", rw, {}),
+            ("sigma_e", float(pre.sigma_e or 0.0),
+             "edge affinity width of K^e (length^2); 0 = from the robots' scale", rw, _floats(0.0, 1e6)),
+            ("sigma_v", float(pre.sigma_v or 0.0),
+             "node affinity width of K^v (length^2); 0 = from the robots' scale", rw, _floats(0.0, 1e6)),
+            ("sigma_s", float(pre.sigma_s or 0.0),
+             "width of the structural (degree, depth) term of K^v; 0 = none", rw, _floats(0.0, 1e6)),
+            ("tau", float(pre.tau), "reward temperature, r = exp(-d/tau)", rw, _floats(1e-9, 1e9)),
+            ("normalise", pre.normalise, "d_C as the mean over pairs instead of their sum", rw, {}),
+            ("scale_by_reach", pre.scale_by_reach, "divide positions by each robot's reach (shapes compared)",
              rw, {}),
+            ("base_offset", list(pre.base_offset),
+             "[x, y, z] of the expert's base in the learner's base frame", rw, {}),
+            ("learner_axes", pre.learner_axes, "learner base frame's forward,up axes (REP 103: x,z)", rw, {}),
+            ("expert_axes", pre.expert_axes, "expert base frame's forward,up axes (REP 103: x,z)", rw, {}),
             ("learner_reference", D, "learner reference configuration, joint order (unset = zeros)", rw, {}),
             ("expert_reference", D, "expert reference configuration, joint order (unset = zeros)", rw, {}),
-            ("solver", "spectral", "graph matching solver", rw,
+            ("solver", pre.solver, "graph matching solver", rw,
              {"additional_constraints": one_of + ", ".join(sorted(SOLVERS))}),
+            ("fgw_alpha", float(pre.fgw_alpha), "weight of structure against node costs in fgw/srfgw", rw,
+             _floats(0.0, 1.0)),
+            ("shape_weight", float(pre.shape_weight), "weight of tree shape in the fgw/srfgw node cost", rw,
+             _floats(0.0, 1e6)),
         ]  # fmt: skip
         try:
             for name, default, description, read_only, extra in declared:
@@ -364,7 +403,10 @@ class MatcherNode(Node):
         if len(offset) != 3:
             raise ParameterError(f"base_offset must be [x, y, z] (3 numbers); got {offset}")
         params = MatchParams(
+            graph=str(get("graph")),
             w_rot=float(get("w_rot")),
+            rotation=str(get("rotation")),
+            type_mask=bool(get("type_mask")),
             sigma_e=float(get("sigma_e")) or None,
             sigma_v=float(get("sigma_v")) or None,
             sigma_s=float(get("sigma_s")) or None,
@@ -372,9 +414,13 @@ class MatcherNode(Node):
             normalise=bool(get("normalise")),
             base_offset=(offset[0], offset[1], offset[2]),
             scale_by_reach=bool(get("scale_by_reach")),
+            learner_axes=str(get("learner_axes")),
+            expert_axes=str(get("expert_axes")),
             learner_reference=_array(get("learner_reference")),
             expert_reference=_array(get("expert_reference")),
             solver=str(get("solver")),
+            fgw_alpha=float(get("fgw_alpha")),
+            shape_weight=float(get("shape_weight")),
         )
         return params.validate()
 

@@ -1,8 +1,16 @@
 """The correspondence distance and reward (thesis Eq. 3.6 - 3.8, METHOD.md section 4).
 
     B_kl = d_R(T^learner_k(q_learner), T^expert_l(q_expert))
-    d_C  = tr(M* B^T) = sum_kl M*_kl B_kl
+    d_C  = tr(M* B^T) = sum_kl M*_kl B_kl            (thesis; / number of pairs with ``normalise``)
     r    = exp(-d_C / tau)
+
+Each robot's poses are first put in a common frame (:class:`MatchParams`): base axes turned to
+x-forward, z-up (REP 103), positions divided by the robot's reach (``scale_by_reach``), and with
+``rotation="relative"`` each node's rotation taken relative to its reference posture,
+R(q) R(q_ref)^T: a joint frame's orientation is a modelling convention, its change is not. Under
+the default preset, d is therefore the mean over pairs of (distance in units of reach +
+w_rot x angle in radians between the two rotations away from the reference), and ``tau`` is the
+value of that mean at which r = 1/e.
 
 :class:`CorrespondenceModel` solves the correspondence once, at the reference configurations, and
 caches it; afterwards a reward needs the poses of the matched nodes only, from the two compiled
@@ -22,19 +30,34 @@ from c4il_matcher.affinity import FactorisedAffinity, edge_affinity, node_affini
 from c4il_matcher.errors import ConfigurationError, ParameterError
 from c4il_matcher.graph import EmbodimentGraph, GraphArrays
 from c4il_matcher.kinematics import Configuration, KinematicChain, MujocoKinematics
-from c4il_matcher.matching import SOLVERS, Correspondence, SolverOptions, solve
+from c4il_matcher.matching import SOLVERS, Correspondence, MatchingProblem, SolverOptions, solve
 
 FloatArray = NDArray[np.float64]
 
 #: Fraction of the typical link length used as the affinity length scale (see :class:`MatchParams`).
 SIGMA_LENGTH_FRACTION = 0.5
 
+#: Node rules, rotation modes.
+GRAPH_RULES = ("joint", "body")
+ROTATION_MODES = ("absolute", "relative")
+_AXES = {"x": 0, "y": 1, "z": 2}
+
 
 @dataclass(frozen=True)
 class MatchParams:
-    """Parameters of the correspondence and of the reward.
+    """Parameters of the correspondence and of the reward. The defaults are the ``body`` preset
+    (:mod:`c4il_matcher.presets`); the thesis' setting is the ``thesis`` preset.
 
-    :param w_rot: weight of the rotation term of d_R, metres per radian (thesis: 1; 0 = positions only).
+    :param graph: node rule of both graphs, ``body`` (a node per bend and end point, helper frames
+        dropped, co-located joints merged) or ``joint`` (the thesis' node per frame); see
+        :mod:`c4il_matcher.graph`.
+    :param w_rot: weight of the rotation term of d_R, length per radian (thesis: 1 m/rad; under
+        ``scale_by_reach`` the length is the robot's reach; 0 = positions only).
+    :param rotation: ``relative`` compares each node's rotation away from its reference posture,
+        R(q) R(q_ref)^T (conventions of joint frames cancel); ``absolute`` compares the frames
+        themselves (the thesis).
+    :param type_mask: pair nodes of the same kind only (root with root, joint with joint, end point
+        with end point) while the other graph has a node of that kind.
     :param sigma_e: edge-affinity width of K^e, in m^2 (length^2 when ``scale_by_reach``). None: chosen
         from the robots' scale as ``(0.5 * l)^2``, l the mean non-zero edge length of both graphs at
         the reference pose. A length mismatch of half a typical link then weighs e^-1, so affinities
@@ -45,29 +68,45 @@ class MatchParams:
     :param sigma_s: width of the structural term of K^v on (degree, depth); a difference of one
         in either weighs exp(-1 / sigma_s). None disables the structural term.
     :param tau: reward temperature, r = exp(-d_C / tau) (thesis: 1).
-    :param normalise: divide d_C by the number of pairs.
+    :param normalise: divide d_C by the number of pairs (a mean, so r does not vanish with size).
     :param base_offset: (x, y, z) added to every expert position: where the expert's base sits in
-        the learner's base frame (both for matching and reward).
+        the learner's base frame (both for matching and reward; in units of reach when
+        ``scale_by_reach``).
     :param scale_by_reach: divide each robot's positions by its reach (largest node distance from
         its root at the reference pose), so robots of different size compare by shape.
+    :param learner_axes: the learner's forward and up axes in its base frame, as ``"x,z"`` (REP 103,
+        the default), ``"-y,z"``, ``"x,y"`` ...: its poses are turned so that these become x and z.
+    :param expert_axes: the same for the expert.
     :param learner_reference: reference configuration of the learner (Mapping or array); None = zeros.
     :param expert_reference: reference configuration of the expert; None = zeros.
     :param solver: name of the matching solver (see :data:`c4il_matcher.matching.SOLVERS`).
+    :param fgw_alpha: weight of the structure term (intra-graph path lengths) of the ``fgw`` and
+        ``srfgw`` solvers against their node costs, in [0, 1].
+    :param shape_weight: weight, in the fgw node cost, of how differently two nodes sit in their
+        trees (subtree size and height below, as fractions of the graph's): a head (a short
+        branch) then does not take the place of a shoulder (the root of an arm) beside it.
     :param max_iter: most solver iterations.
     :param tol: solver convergence tolerance.
     """
 
-    w_rot: float = 1.0
+    graph: str = "body"
+    w_rot: float = 0.1
+    rotation: str = "relative"
+    type_mask: bool = True
     sigma_e: float | None = None
     sigma_v: float | None = None
-    sigma_s: float | None = 2.0
-    tau: float = 1.0
-    normalise: bool = False
+    sigma_s: float | None = None
+    tau: float = 0.5
+    normalise: bool = True
     base_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    scale_by_reach: bool = False
+    scale_by_reach: bool = True
+    learner_axes: str = "x,z"
+    expert_axes: str = "x,z"
     learner_reference: Configuration | None = None
     expert_reference: Configuration | None = None
-    solver: str = "spectral"
+    solver: str = "srfgw"
+    fgw_alpha: float = 0.85
+    shape_weight: float = 0.3
     max_iter: int = 1000
     tol: float = 1e-8
 
@@ -87,6 +126,10 @@ class MatchParams:
                     f"{name} must be a finite number > 0{' or None' if allow_none else ''}; got {value!r}"
                 )
 
+        if self.graph not in GRAPH_RULES:
+            raise ParameterError(f"graph must be one of {list(GRAPH_RULES)}; got {self.graph!r}")
+        if self.rotation not in ROTATION_MODES:
+            raise ParameterError(f"rotation must be one of {list(ROTATION_MODES)}; got {self.rotation!r}")
         positive("sigma_e", self.sigma_e, True)
         positive("sigma_v", self.sigma_v, True)
         positive("sigma_s", self.sigma_s, True)
@@ -94,6 +137,10 @@ class MatchParams:
         positive("tol", self.tol, False)
         if not isinstance(self.w_rot, int | float) or not math.isfinite(self.w_rot) or self.w_rot < 0:
             raise ParameterError(f"w_rot must be a finite number >= 0; got {self.w_rot!r}")
+        if not isinstance(self.fgw_alpha, int | float) or not 0.0 <= self.fgw_alpha <= 1.0:
+            raise ParameterError(f"fgw_alpha must be a number in [0, 1]; got {self.fgw_alpha!r}")
+        if not isinstance(self.shape_weight, int | float) or not 0.0 <= self.shape_weight < math.inf:
+            raise ParameterError(f"shape_weight must be a finite number >= 0; got {self.shape_weight!r}")
         try:
             offset = [float(v) for v in self.base_offset]
         except (TypeError, ValueError):
@@ -104,6 +151,8 @@ class MatchParams:
             raise ParameterError(
                 f"base_offset must be three finite numbers (x, y, z); got {self.base_offset!r}"
             )
+        axes_rotation(self.learner_axes, "learner_axes")
+        axes_rotation(self.expert_axes, "expert_axes")
         if self.solver not in SOLVERS:
             raise ParameterError(f"unknown solver {self.solver!r}; expected one of {sorted(SOLVERS)}")
         if not isinstance(self.max_iter, int) or self.max_iter < 1:
@@ -111,14 +160,55 @@ class MatchParams:
         return self
 
 
+def axes_rotation(spec: str, where: str = "axes") -> FloatArray:
+    """The rotation A (3, 3) that turns a base frame with forward and up axes ``spec`` ("x,z",
+    "-y,z", ...) into x-forward, z-up: A @ forward = e_x, A @ up = e_z."""
+    try:
+        parts = [t.strip() for t in spec.split(",")]
+        vecs = []
+        for t in parts:
+            sign = -1.0 if t.startswith("-") else 1.0
+            v = np.zeros(3)
+            v[_AXES[t.lstrip("+-")]] = sign
+            vecs.append(v)
+        forward, up = vecs
+    except (AttributeError, KeyError, ValueError):
+        raise ParameterError(
+            f"{where} must name the forward and the up axis, like 'x,z' or '-y,z'; got {spec!r}"
+        ) from None
+    if abs(float(forward @ up)) > 0.5:
+        raise ParameterError(f"{where}: the forward and up axes must differ; got {spec!r}")
+    return np.stack([forward, np.cross(up, forward), up])
+
+
+@dataclass
+class _Frame:
+    """How one robot's poses enter the common frame: p -> A p s + o, R -> A R C_k."""
+
+    scale: float
+    offset: FloatArray  # (3,)
+    rotation: FloatArray  # A (3, 3)
+    corrections: FloatArray | None  # C (n_frames, 3, 3) per frame of the chain, or None
+
+    def apply(self, poses: FloatArray, frames: NDArray[np.intp]) -> FloatArray:
+        """Poses (..., n, 4, 4) of the chain frames ``frames`` (n,) in the common frame."""
+        out = np.array(poses, dtype=np.float64, copy=True)
+        a = self.rotation
+        out[..., :3, 3] = (poses[..., :3, 3] @ a.T) * self.scale + self.offset
+        rot = a @ poses[..., :3, :3]
+        if self.corrections is not None:
+            rot = rot @ self.corrections[frames]
+        out[..., :3, :3] = rot
+        return out
+
+
 @dataclass
 class _Side:
     """Precomputed per-robot data of the hot path."""
 
     graph: EmbodimentGraph
-    nodes: NDArray[np.intp]  # node index of each pair, (P,)
-    scale: float  # positions are multiplied by this
-    offset: FloatArray  # (3,) added to positions
+    nodes: NDArray[np.intp]  # chain frame of each pair, (P,)
+    frame: _Frame
 
 
 @dataclass
@@ -144,9 +234,15 @@ class CorrespondenceModel:
     def build(
         cls, learner: EmbodimentGraph, expert: EmbodimentGraph, params: MatchParams | None = None
     ) -> CorrespondenceModel:
-        """Solve the correspondence at the reference configurations and cache it."""
+        """Solve the correspondence at the reference configurations and cache it.
+
+        ``learner`` and ``expert`` are taken under the node rule ``params.graph``
+        (:meth:`EmbodimentGraph.with_rule`); the model's :attr:`learner` and :attr:`expert` are
+        those graphs.
+        """
         p = (params or MatchParams()).validate()
         started = time.perf_counter()
+        learner, expert = learner.with_rule(p.graph), expert.with_rule(p.graph)
         ql = learner.chain.as_array(
             np.zeros(learner.chain.n_joints) if p.learner_reference is None else p.learner_reference,
             where="learner reference configuration",
@@ -157,17 +253,15 @@ class CorrespondenceModel:
         )
         if ql.ndim != 1 or qe.ndim != 1:
             raise ConfigurationError("reference configurations must be single configurations, not batches")
-        pl, pe = learner.poses(ql), expert.poses(qe)
-        sl = 1.0 / max(learner.reach(pl), 1e-9) if p.scale_by_reach else 1.0
-        se = 1.0 / max(expert.reach(pe), 1e-9) if p.scale_by_reach else 1.0
-        offset = np.asarray(p.base_offset, dtype=np.float64)
-        pl = _transform_positions(pl, sl, np.zeros(3))
-        pe = _transform_positions(pe, se, offset)
+        frame_l = _frame_of(learner, ql, p, p.learner_axes, np.zeros(3))
+        frame_e = _frame_of(expert, qe, p, p.expert_axes, np.asarray(p.base_offset, dtype=np.float64))
+        pl = frame_l.apply(learner.poses(ql), learner.pose_index)
+        pe = frame_e.apply(expert.poses(qe), expert.pose_index)
         corr, sigma_e, sigma_v = correspond(learner.arrays(pl), expert.arrays(pe), p, started=started)
-        li = np.array([i for i, _ in corr.pairs], dtype=np.intp)
-        ei = np.array([a for _, a in corr.pairs], dtype=np.intp)
-        side_l = _Side(learner, li, sl, np.zeros(3))
-        side_e = _Side(expert, ei, se, offset)
+        li = learner.pose_index[np.array([i for i, _ in corr.pairs], dtype=np.intp)]
+        ei = expert.pose_index[np.array([a for _, a in corr.pairs], dtype=np.intp)]
+        side_l = _Side(learner, li, frame_l)
+        side_e = _Side(expert, ei, frame_e)
         return cls(
             learner=learner,
             expert=expert,
@@ -196,9 +290,12 @@ class CorrespondenceModel:
 
     def _pair_distances(self, ql: FloatArray, qe: FloatArray) -> FloatArray:
         """B at the pairs for validated batches (B, n_l), (B, n_e) (one may have B = 1) -> (B, P)."""
-        tl = self.learner.chain.poses_unchecked(ql, self._l.nodes)  # (P, B, 4, 4)
-        te = self.expert.chain.poses_unchecked(qe, self._e.nodes)
-        dp = tl[..., :3, 3] * self._l.scale - (te[..., :3, 3] * self._e.scale + self._e.offset)
+        sl, se = self._l, self._e
+        tl = sl.frame.apply(
+            self.learner.chain.poses_unchecked(ql, sl.nodes), sl.nodes[:, None]
+        )  # (P, B, 4, 4)
+        te = se.frame.apply(self.expert.chain.poses_unchecked(qe, se.nodes), se.nodes[:, None])
+        dp = tl[..., :3, 3] - te[..., :3, 3]
         d = np.sqrt((dp * dp) @ _ONES3)
         w = self.params.w_rot
         if w != 0.0:
@@ -238,11 +335,38 @@ class CorrespondenceModel:
         """The full B (n_l, n_e) of Eq. 3.6 for one pair of configurations (for inspection and tests)."""
         from c4il_matcher.se3 import pairwise_d_r
 
-        pl = _transform_positions(self.learner.poses(q_learner), self._l.scale, self._l.offset)
-        pe = _transform_positions(self.expert.poses(q_expert), self._e.scale, self._e.offset)
+        pl = self.common_poses("learner", q_learner)
+        pe = self.common_poses("expert", q_expert)
         if pl.ndim != 3 or pe.ndim != 3:
             raise ConfigurationError("distance_matrix() takes single configurations")
         return pairwise_d_r(pl, pe, self.params.w_rot)
+
+    def common_poses(self, side: str, q: Configuration) -> FloatArray:
+        """The node poses of ``side`` ("learner" or "expert") at ``q`` in the common frame in which
+        they are compared (axes turned, scaled by reach, relative rotations): (n, 4, 4) or (B, n, 4, 4)."""
+        graph, s = (self.learner, self._l) if side == "learner" else (self.expert, self._e)
+        return s.frame.apply(graph.poses(q), graph.pose_index)
+
+
+def _frame_of(
+    graph: EmbodimentGraph, q_ref: FloatArray, p: MatchParams, axes: str, offset: FloatArray
+) -> _Frame:
+    """The common frame of one robot: axes, reach scale, offset and reference rotations.
+
+    Positions are taken from the root node (where a description puts its base frame, at the feet
+    or at the pelvis, is a convention too), then ``offset`` added.
+    """
+    a = axes_rotation(axes)
+    poses = graph.poses(q_ref)
+    scale = 1.0 / max(graph.reach(poses), 1e-9) if p.scale_by_reach else 1.0
+    root = int(np.flatnonzero(graph.node_parents < 0)[0])
+    offset = offset - (a @ poses[root, :3, 3]) * scale
+    corrections = None
+    if p.rotation == "relative":
+        # R(q) R_ref^T expressed in the turned frame: A R(q) (R_ref^T A^T), a constant per frame
+        ref = graph.chain.poses(q_ref)[:, :3, :3]
+        corrections = np.swapaxes(ref, -1, -2) @ a.T
+    return _Frame(scale, offset, a, corrections)
 
 
 def _single(chain: KinematicChain, q: Configuration, where: str) -> FloatArray:
@@ -312,8 +436,14 @@ class _FastPath:
     def __init__(self, learner: _Side, expert: _Side, w_rot: float) -> None:
         self.mj = MujocoKinematics(
             [
-                (learner.graph.chain, learner.scale, learner.offset),
-                (expert.graph.chain, expert.scale, expert.offset),
+                (
+                    side.graph.chain,
+                    side.frame.scale,
+                    side.frame.offset,
+                    side.frame.rotation,
+                    side.frame.corrections,
+                )
+                for side in (learner, expert)
             ]
         )
         data = self.mj.data
@@ -361,14 +491,19 @@ def correspond(
 ) -> tuple[Correspondence, float, float]:
     """Affinities (Eq. 3.5), the factorised K (Eq. 3.4), the solver, Hungarian and the bidirectional rule.
 
-    :param learner: the learner graph's arrays (poses already scaled and offset as the params say).
+    :param learner: the learner graph's arrays (poses already in the common frame).
     :param expert: the expert graph's arrays.
     :returns: the correspondence and the sigma_e, sigma_v used.
     """
+    from c4il_matcher.se3 import pairwise_d_r
+
     p = params.validate()
     started = time.perf_counter() if started is None else started
     len_l, len_e = learner.edge_lengths(), expert.edge_lengths()
     sigma_e, sigma_v = _default_sigmas(p, len_l, len_e)
+    allowed = None
+    if p.type_mask and learner.kinds is not None and expert.kinds is not None:
+        allowed = _kind_mask(learner.kinds, expert.kinds)
     ke = edge_affinity(len_l, len_e, sigma_e)
     kv = node_affinity(
         learner.poses,
@@ -379,9 +514,26 @@ def correspond(
         expert.features[:, :2],
         p.sigma_s,
     )
-    affinity = FactorisedAffinity.build(learner.incidence(), expert.incidence(), ke, kv)
+    affinity = FactorisedAffinity.build(
+        learner.incidence(),
+        expert.incidence(),
+        ke,
+        kv,
+        None if allowed is None else allowed.astype(np.float64),
+    )
+    g1, g2 = _tree_distances(learner, len_l), _tree_distances(expert, len_e)
+    size = max(float(g1.max(initial=0.0)), float(g2.max(initial=0.0)), 1e-12)
+    problem = MatchingProblem(
+        affinity=affinity,
+        node_cost=pairwise_d_r(learner.poses, expert.poses, p.w_rot) / size
+        + p.shape_weight * _shape_cost(learner, expert),
+        structure1=g1 / max(float(g1.max(initial=0.0)), 1e-12),
+        structure2=g2 / max(float(g2.max(initial=0.0)), 1e-12),
+        allowed=allowed,
+        fgw_alpha=p.fgw_alpha,
+    )
     corr = solve(
-        affinity,
+        problem,
         learner.names,
         expert.names,
         p.solver,
@@ -391,10 +543,39 @@ def correspond(
     return corr, sigma_e, sigma_v
 
 
-def _transform_positions(poses: FloatArray, scale: float, offset: FloatArray) -> FloatArray:
-    out = np.array(poses, dtype=np.float64, copy=True)
-    out[..., :3, 3] = out[..., :3, 3] * scale + offset
-    return out
+def _shape_cost(g1: GraphArrays, g2: GraphArrays) -> FloatArray:
+    """How differently each pair of nodes sits in its tree: subtree size and height below, each
+    as a fraction of its graph's."""
+
+    def shape(g: GraphArrays) -> FloatArray:
+        f = g.features
+        size, height = f[:, 2] / max(float(f[:, 2].max()), 1.0), f[:, 3] / max(float(f[:, 3].max()), 1.0)
+        return np.stack([size, height], axis=1)
+
+    a, b = shape(g1), shape(g2)
+    return np.abs(a[:, None, :] - b[None, :, :]).sum(axis=-1)
+
+
+def _kind_mask(kinds1: list[str], kinds2: list[str]) -> NDArray[np.bool_]:
+    """allowed[i, a]: same kind, or a kind the other graph lacks (then any partner)."""
+    k1, k2 = np.array(kinds1), np.array(kinds2)
+    allowed = k1[:, None] == k2[None, :]
+    allowed[~allowed.any(axis=1), :] = True
+    allowed[:, ~allowed.any(axis=0)] = True
+    return allowed
+
+
+def _tree_distances(graph: GraphArrays, lengths: FloatArray) -> FloatArray:
+    """(n, n) path lengths along the graph's edges (geodesic distances on the tree)."""
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import shortest_path
+
+    n = graph.n_nodes
+    if not len(graph.edges):
+        return np.zeros((n, n))
+    w = np.maximum(lengths, 1e-12)  # a zero-length edge still connects
+    adj = csr_matrix((w, (graph.edges[:, 0], graph.edges[:, 1])), shape=(n, n))
+    return np.asarray(shortest_path(adj, directed=False))
 
 
 def _default_sigmas(p: MatchParams, len_l: FloatArray, len_e: FloatArray) -> tuple[float, float]:
@@ -416,4 +597,4 @@ def model_for(
     return CorrespondenceModel.build(gl, ge, params)
 
 
-__all__ = ["CorrespondenceModel", "MatchParams", "correspond", "model_for"]
+__all__ = ["CorrespondenceModel", "MatchParams", "axes_rotation", "correspond", "model_for"]

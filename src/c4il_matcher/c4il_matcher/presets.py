@@ -1,0 +1,58 @@
+"""Named settings of the correspondence: one name for the graph rule, the matching and the reward.
+
+* ``thesis``: the thesis' setting, exactly as the reproduction ran it: a node per joint of the
+  description (fixed ones included), rotations of the joint frames compared as they are, d_C a sum
+  over pairs in metres and radians, tau = 1, spectral matching.
+* ``body`` (the default, :data:`DEFAULT_PRESET`): the graph stands for the body (a node per bend
+  and end point, helper frames dropped, co-located joints merged), nodes pair with nodes of their
+  kind, positions in units of each robot's reach with base axes turned to x-forward and z-up,
+  rotations relative to each robot's reference posture, d the mean over pairs, tau = 0.5,
+  semi-relaxed fused Gromov-Wasserstein matching. It is what ``c4il bench-correspondence`` measures best
+  (docs/correspondence.md).
+
+The matcher node (``preset`` parameter), ``c4il match``, ``c4il train`` and ``c4il experiment``
+(``--preset``) take these names; single fields can still be overridden on top of a preset.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+from c4il_matcher.errors import ParameterError
+from c4il_matcher.reward import MatchParams
+
+PRESETS: dict[str, MatchParams] = {
+    "thesis": MatchParams(
+        graph="joint",
+        w_rot=1.0,
+        rotation="absolute",
+        type_mask=False,
+        sigma_s=2.0,
+        tau=1.0,
+        normalise=False,
+        scale_by_reach=False,
+        solver="spectral",
+        shape_weight=0.0,
+    ),
+    "body": MatchParams(),
+}
+
+#: The preset every entry point uses unless told otherwise.
+DEFAULT_PRESET = "body"
+
+
+def preset_params(name: str, **overrides: Any) -> MatchParams:
+    """The :class:`MatchParams` of preset ``name``, with ``overrides`` (field=value) on top, validated.
+
+    :raises ParameterError: unknown preset or field, or an invalid value.
+    """
+    try:
+        base = PRESETS[name]
+    except KeyError:
+        raise ParameterError(f"unknown preset {name!r}; expected one of {sorted(PRESETS)}") from None
+    fields = {f.name for f in dataclasses.fields(MatchParams)}
+    unknown = sorted(set(overrides) - fields)
+    if unknown:
+        raise ParameterError(f"unknown matching parameters {unknown}; expected some of {sorted(fields)}")
+    return dataclasses.replace(base, **overrides).validate()
