@@ -16,7 +16,9 @@ PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 
 def test_json_output_is_parseable(capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(["match", "inverted_double_pendulum", "inverted_pendulum", "--json"]) == 0
+    assert (
+        main(["match", "inverted_double_pendulum", "inverted_pendulum", "--json", "--preset", "thesis"]) == 0
+    )
     out = json.loads(capsys.readouterr().out)
     assert out["learner_nodes"] == ["slider", "hinge", "hinge2", "tip"]
     assert out["expert_nodes"] == ["slider", "hinge", "tip"]
@@ -89,6 +91,8 @@ def test_installed_script_runs_as_a_process(tmp_path: Path) -> None:
             "inverted_double_pendulum",
             "inverted_pendulum",
             "--json",
+            "--preset",
+            "thesis",
             "--plot",
             str(target),
         ],

@@ -15,6 +15,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable
@@ -34,7 +35,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from c4il_matcher.matcher_node import LATCHED_QOS, RELIABLE_QOS
-from c4il_matcher.reward import CorrespondenceModel, MatchParams
+from c4il_matcher.presets import PRESETS
+from c4il_matcher.reward import CorrespondenceModel
 from c4il_matcher.robots import load_robot, robot_description
 from c4il_sim.bags import read_demonstration
 from c4il_sim.playback import lockstep_sample
@@ -45,16 +47,18 @@ pytestmark = pytest.mark.ros
 BAG = Path(__file__).resolve().parent.parent / "bags" / "inverted_pendulum_expert"
 LEARNER_ENV = "InvertedDoublePendulum-v5"
 EPISODE_STEPS = 12
-FAST = {"status_period": 0.1, "log_period": 1.0}
+# These tests pin the node's mechanics on the thesis' setting (its pairs and distances are worked out
+# by hand); the default preset on real robots is tests/test_matcher_node_real_robots.py.
+FAST = {"status_period": 0.1, "log_period": 1.0, "preset": "thesis"}
 LEARNER_JOINTS = ["slider", "hinge", "hinge2"]
 EXPERT_JOINTS = ["slider", "hinge"]
 
 
 @pytest.fixture(scope="module")
 def model() -> CorrespondenceModel:
-    """The model the node builds with its default parameters, built here by the core library."""
+    """The model the node builds with the parameters of these tests, built here by the core library."""
     return CorrespondenceModel.build(
-        load_robot("inverted_double_pendulum"), load_robot("inverted_pendulum"), MatchParams()
+        load_robot("inverted_double_pendulum"), load_robot("inverted_pendulum"), PRESETS["thesis"]
     )
 
 
@@ -400,7 +404,9 @@ def test_correspondence_reaches_a_late_subscriber_and_parameters_are_checked(
         assert result.successful, result.reason
         second = receive_matching(client, matcher, after=before)
         expected = CorrespondenceModel.build(
-            model.learner, model.expert, MatchParams(w_rot=0.0, learner_reference=[0.0, 0.2, -0.2])
+            model.learner,
+            model.expert,
+            dataclasses.replace(PRESETS["thesis"], w_rot=0.0, learner_reference=[0.0, 0.2, -0.2]),
         ).correspondence
         assert [(p.learner_index, p.expert_index) for p in second.pairs] == expected.pairs
         np.testing.assert_allclose(second.scores, expected.scores.reshape(-1), rtol=1e-9, atol=1e-12)

@@ -9,13 +9,19 @@ import numpy as np
 import pytest
 
 from c4il_matcher.errors import ConfigurationError, ParameterError
+from c4il_matcher.presets import PRESETS, preset_params
 from c4il_matcher.reward import CorrespondenceModel, MatchParams
 from c4il_matcher.robots import load_robot, random_robot
+
+# The thesis' setting (node per joint, sum, tau = 1, spectral): what most tests below pin down.
+THESIS = PRESETS["thesis"]
 
 
 @pytest.fixture(scope="module")
 def pendulums() -> CorrespondenceModel:
-    return CorrespondenceModel.build(load_robot("inverted_double_pendulum"), load_robot("inverted_pendulum"))
+    return CorrespondenceModel.build(
+        load_robot("inverted_double_pendulum"), load_robot("inverted_pendulum"), THESIS
+    )
 
 
 def test_pendulum_pair_base_joints_and_pivots_correspond(pendulums: CorrespondenceModel) -> None:
@@ -90,18 +96,20 @@ def test_distance_is_trace_of_m_times_b(pendulums: CorrespondenceModel) -> None:
 def test_options_normalise_tau_offset_scale() -> None:
     learner, expert = load_robot("inverted_double_pendulum"), load_robot("inverted_pendulum")
     ql, qe = np.array([0.2, 0.3, -0.1]), np.array([0.0, 0.1])
-    plain = CorrespondenceModel.build(learner, expert)
+    plain = CorrespondenceModel.build(learner, expert, THESIS)
     d = plain.distance(ql, qe)
-    norm = CorrespondenceModel.build(learner, expert, MatchParams(normalise=True, tau=0.5))
+    norm = CorrespondenceModel.build(learner, expert, preset_params("thesis", normalise=True, tau=0.5))
     assert norm.distance(ql, qe) == pytest.approx(d / 4)
     assert norm.reward(ql, qe) == pytest.approx(math.exp(-d / 4 / 0.5))
     # a base offset moves every expert node: the base joints are then offset apart
-    off = CorrespondenceModel.build(learner, expert, MatchParams(base_offset=(0.0, 0.5, 0.0)))
+    off = CorrespondenceModel.build(learner, expert, preset_params("thesis", base_offset=(0.0, 0.5, 0.0)))
     assert off.distance_matrix(ql, qe)[0, 0] == pytest.approx(0.5)
     assert off.distance(ql, qe) > d
     assert off.distance(ql, qe) == pytest.approx(float(off.distance_batch(ql[None], qe[None])[0]))
     # scale by reach: both pendulums become unit tall, so the two tips coincide when upright
-    scaled = CorrespondenceModel.build(learner, expert, MatchParams(scale_by_reach=True, w_rot=0.0))
+    scaled = CorrespondenceModel.build(
+        learner, expert, preset_params("thesis", scale_by_reach=True, w_rot=0.0)
+    )
     b = scaled.distance_matrix(np.zeros(3), np.zeros(2))
     assert b[3, 2] == pytest.approx(0.001 / 0.6, abs=1e-6)
     assert scaled.distance([0.5, 0.1, 0.0], [0.2, 0.0]) == pytest.approx(
@@ -119,13 +127,15 @@ def test_positions_only_metric_ignores_rotation() -> None:
 
 
 def test_default_sigmas_follow_the_robots_scale() -> None:
-    small = CorrespondenceModel.build(load_robot("inverted_pendulum"), load_robot("inverted_double_pendulum"))
+    small = CorrespondenceModel.build(
+        load_robot("inverted_pendulum"), load_robot("inverted_double_pendulum"), THESIS
+    )
     assert small.sigma_e == pytest.approx((0.5 * 0.6) ** 2, rel=1e-3)
     big = random_robot(10, seed=0)
-    model = CorrespondenceModel.build(big, big)
+    model = CorrespondenceModel.build(big, big, THESIS)
     lengths = big.edge_lengths()
     assert model.sigma_v == pytest.approx((0.5 * lengths[lengths > 0].mean()) ** 2)
-    fixed = CorrespondenceModel.build(big, big, MatchParams(sigma_e=0.5, sigma_v=0.25))
+    fixed = CorrespondenceModel.build(big, big, preset_params("thesis", sigma_e=0.5, sigma_v=0.25))
     assert (fixed.sigma_e, fixed.sigma_v) == (0.5, 0.25)
 
 

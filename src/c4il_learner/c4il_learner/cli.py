@@ -15,6 +15,7 @@ from collections.abc import Sequence
 COMMANDS: dict[str, tuple[str, str]] = {
     "match": ("c4il_matcher.cli_match", "match two robots' embodiment graphs, print the correspondence"),
     "bench": ("c4il_matcher.bench", "benchmark the correspondence core (kinematics, matching, reward)"),
+    "bench-correspondence": ("c4il_matcher.bench_correspondence", "correspondence accuracy on real robots"),
     "bench-node": ("c4il_matcher.bench_node", "benchmark matcher_node over DDS: rewards/s and latency"),
     "bench-graph": ("c4il_learner.bench_graph", "benchmark training steps/s through the graph vs in process"),
     "record": ("c4il_sim.record", "record an expert policy's joint states to a rosbag2 bag"),

@@ -26,6 +26,7 @@ IDENTITY_FIELDS = (
     "w_env",
     "w_corr",
     "alignment",
+    "preset",
     "tau",
     "seed",
     "n_envs",
@@ -77,8 +78,12 @@ class TrainConfig:
     alignment: str = "time"
     """Which expert sample a learner step is compared with: ``time`` (sample t of the current
     expert episode) or ``nearest`` (the expert sample with the highest reward)."""
-    tau: float = 1.0
-    """Temperature of r = exp(-d_C / tau) (thesis: 1)."""
+    preset: str = "body"
+    """Correspondence preset of c4il_matcher (graph rule, matching, reward): ``body`` (the default:
+    graphs of the body, fused Gromov-Wasserstein, a reward normalised by reach and pairs) or
+    ``thesis`` (the thesis' setting); see ``c4il_matcher.presets``."""
+    tau: float | None = None
+    """Temperature of r = exp(-d / tau); None: the preset's (``body`` 0.5, ``thesis`` 1)."""
     total_timesteps: int = 300_000
     """Training budget in environment steps (all environments together)."""
     seed: int = 0
@@ -152,11 +157,15 @@ class TrainConfig:
                 raise ConfigError(f"{name} must be > 0; got {count}")
         if self.eval_episodes < 0 or self.progress_every < 0:
             raise ConfigError("eval_episodes and progress_every must be >= 0")
-        for name, value in (("w_env", self.w_env), ("w_corr", self.w_corr), ("tau", self.tau)):
+        for name, value in (("w_env", self.w_env), ("w_corr", self.w_corr)):
             if not math.isfinite(value):
                 raise ConfigError(f"{name} must be finite; got {value}")
-        if self.tau <= 0:
-            raise ConfigError(f"tau must be > 0; got {self.tau}")
+        if self.tau is not None and not (math.isfinite(self.tau) and self.tau > 0):
+            raise ConfigError(f"tau must be a finite number > 0 (or unset: the preset's); got {self.tau}")
+        from c4il_matcher.presets import PRESETS
+
+        if self.preset not in PRESETS:
+            raise ConfigError(f"preset {self.preset!r} is not one of {sorted(PRESETS)}")
         if not 0 < self.gamma <= 1 or not 0 <= self.gae_lambda <= 1:
             raise ConfigError(
                 f"gamma in (0, 1] and gae_lambda in [0, 1] expected; got {self.gamma}, {self.gae_lambda}"

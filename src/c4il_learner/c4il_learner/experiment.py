@@ -675,6 +675,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     )
     ip.add_argument("--workers", type=int, default=2, help="runs in parallel (default 2)")
     ip.add_argument(
+        "--preset", default=None, help="correspondence preset of every run: body (default) or thesis"
+    )
+    ip.add_argument(
         "--out", type=Path, default=Path("runs/ip2idp"), help="experiment folder (default runs/ip2idp)"
     )
     ip.add_argument(
@@ -726,6 +729,8 @@ def _settings_from_args(args: argparse.Namespace) -> ExperimentSettings:
         base["eval_every"] = args.eval_every
     if args.eval_episodes is not None:
         base["eval_episodes"] = args.eval_episodes
+    if args.preset is not None:
+        base["preset"] = args.preset
     if not Path(args.expert_bag).exists():
         raise ConfigError(f"expert demonstration {args.expert_bag} not found; give one with --expert-bag")
     return ExperimentSettings(

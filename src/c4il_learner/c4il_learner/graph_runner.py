@@ -45,12 +45,14 @@ class GraphRunner:
             k: v for k, v in config.to_dict().items() if k not in MATCHER_SIDE and v is not None
         }
         learner["out_dir"] = str(spec.out_dir)
-        matcher = {
+        matcher: dict[str, Any] = {
             "learner_robot": config.learner_robot,
             "expert_robot": config.expert_robot,
             "alignment": config.alignment,
-            "tau": float(config.tau),
+            "preset": config.preset,
         }
+        if config.tau is not None:
+            matcher["tau"] = float(config.tau)
         if not config.expert_bag:
             raise GraphError("a run through the graph needs an expert demonstration (expert_bag)")
         commands = graph_commands(

@@ -34,7 +34,7 @@ from c4il_learner.ros_env import LinkConfig, RosVecEnv
 from c4il_learner.training import TrainConfig, train
 
 # TrainConfig fields that the ROS path does not use: the matcher computes the correspondence.
-MATCHER_SIDE = ("expert_bag", "expert_robot", "learner_robot", "alignment", "tau", "n_envs")
+MATCHER_SIDE = ("expert_bag", "expert_robot", "learner_robot", "alignment", "preset", "tau", "n_envs")
 
 
 @cache

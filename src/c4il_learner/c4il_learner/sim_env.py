@@ -72,13 +72,14 @@ class SimCoreEnv(gym.Env[NDArray[np.float64], NDArray[np.float64]]):
 def build_correspondence(config: TrainConfig) -> tuple[Any, ExpertTrajectories, list[str]]:
     """The correspondence model of the two robots, the expert's trajectories and the learner joint
     order the model expects, from ``config`` (``expert_robot``, ``learner_robot``, ``expert_bag``,
-    ``tau``).
+    ``preset``, ``tau``).
 
     :raises ExpertDataError: no or unreadable demonstration, or one missing the expert's joints.
     :raises ConfigError: a robot cannot be loaded or matched (c4il_matcher's message included).
     """
     from c4il_matcher.errors import MatcherError
-    from c4il_matcher.reward import CorrespondenceModel, MatchParams
+    from c4il_matcher.presets import preset_params
+    from c4il_matcher.reward import CorrespondenceModel
     from c4il_matcher.robots import load_robot
 
     if not config.expert_bag:
@@ -86,7 +87,8 @@ def build_correspondence(config: TrainConfig) -> tuple[Any, ExpertTrajectories, 
     try:
         learner_graph = load_robot(config.learner_robot)
         expert_graph = load_robot(config.expert_robot)
-        model = CorrespondenceModel.build(learner_graph, expert_graph, MatchParams(tau=config.tau))
+        params = preset_params(config.preset, **({} if config.tau is None else {"tau": config.tau}))
+        model = CorrespondenceModel.build(learner_graph, expert_graph, params)
     except MatcherError as exc:
         raise ConfigError(
             f"no correspondence between learner {config.learner_robot!r} and expert "
