@@ -1,0 +1,233 @@
+"""`c4il bench-correspondence`: the scoring rules on hand-made correspondences, the ground-truth tables
+against the vendored descriptions, and the quick run's figures for the default preset."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import time
+import xml.etree.ElementTree as ET
+from pathlib import Path
+from types import SimpleNamespace
+from typing import Any
+
+import pytest
+
+from c4il_learner.cli import main
+from c4il_matcher import bench_correspondence as bc
+from c4il_matcher.robots import load_robot
+
+ROBOTS_DIR = Path(__file__).parent / "data" / "robots"
+
+
+def _graph(nodes: list[str], joints: dict[str, list[str]] | None = None) -> SimpleNamespace:
+    return SimpleNamespace(node_names=nodes, node_joints=joints, joint_names=nodes)
+
+
+def _model(
+    learner: SimpleNamespace, expert: SimpleNamespace, pairs: list[tuple[int, int]]
+) -> SimpleNamespace:
+    corr = SimpleNamespace(learner_nodes=learner.node_names, expert_nodes=expert.node_names, pairs=pairs)
+    return SimpleNamespace(learner=learner, expert=expert, correspondence=corr)
+
+
+# -------------------------------------------------------------------- scoring rules
+def test_by_name_score_uses_the_joints_nodes_stand_for() -> None:
+    learner = _graph(["root", "a+b", "c"], {"root": [], "a+b": ["a", "b"], "c": ["c"]})
+    expert = _graph(["R", "A", "B+C"], {"R": ["R"], "A": ["A"], "B+C": ["B", "C"]})
+    model = _model(learner, expert, [(0, 0), (1, 1), (2, 2)])
+    score = bc.score_by_name(model, {"a": "A", "b": "B", "c": "C", "root": "R"})
+    assert (score.correct, score.total) == (3, 4)  # b's node is paired with A's node, not B's
+    assert len(score.mistakes) == 1 and score.mistakes[0].startswith("b -> ['A']")
+    # a node that stands for nothing stands for its own name
+    assert bc.node_joints(learner)["root"] == ["root"]
+    missing = bc.score_by_name(model, {"zzz": "A", "a": "nope"})
+    assert (
+        missing.correct == 0
+        and "no learner node" in missing.mistakes[0]
+        and "no expert node" in missing.mistakes[1]
+    )
+
+
+def test_by_name_score_without_node_joints_falls_back_to_names() -> None:
+    learner, expert = _graph(["x", "y"]), _graph(["y", "x"])
+    assert bc.score_by_name(_model(learner, expert, [(0, 1), (1, 0)]), {"x": "x", "y": "y"}).correct == 2
+
+
+def test_identity_score_wants_exactly_the_same_node() -> None:
+    learner = _graph(["base", "j1", "tip"])
+    expert = _graph(["p_base", "cam", "p_tip", "p_j1"])
+    original = {"p_base": "base", "p_j1": "j1", "p_tip": "tip"}.get
+    exact = _model(learner, expert, [(0, 0), (1, 3), (2, 2), (2, 1)])
+    score = bc.score_identity(exact, original)
+    # tip is also paired with the added camera frame: not exactly its counterpart
+    assert (score.correct, score.total) == (2, 3)
+    assert "tip -> ['cam', 'p_tip'] (expected p_tip)" in score.mistakes[0]
+    swapped = bc.score_identity(_model(learner, expert, [(0, 0), (1, 2), (2, 3), (0, 1)]), original)
+    assert swapped.correct == 0  # base is paired with the camera too; j1 and tip are swapped
+
+
+def test_limb_score_wants_every_partner_on_the_same_limb() -> None:
+    learner = _graph(["left_hip", "left_shoulder", "neck"])
+    expert = _graph(["left_hip_pitch_joint", "left_elbow_joint", "waist_yaw_joint", "right_elbow_joint"])
+    model = _model(learner, expert, [(0, 0), (1, 1), (1, 3), (2, 2)])
+    score = bc.score_limbs(model, "human", "g1", ["left_hip", "left_shoulder", "neck"])
+    assert (score.correct, score.total) == (2, 3)
+    assert score.mistakes[0].startswith("left_shoulder (left_arm)")
+
+
+# -------------------------------------------------------------------- ground-truth tables
+@pytest.mark.parametrize("robot", sorted(bc.LIMB_RULES))
+def test_every_humanoid_joint_has_a_limb(robot: str) -> None:
+    spec = robot if robot == "human" else ROBOTS_DIR / f"{robot}.urdf"
+    graph = load_robot(spec)
+    labels = {j: bc.limb_label(robot, j) for j in graph.joint_names}
+    assert None not in labels.values(), [j for j, label in labels.items() if label is None]
+    assert set(labels.values()) == set(bc.LIMB_LABELS)
+
+
+@pytest.mark.parametrize(
+    ("robot", "name", "label"),
+    [
+        ("talos", "gripper_left_fingertip_3_joint", "left_arm"),
+        ("talos", "arm_right_4_joint", "right_arm"),
+        ("talos", "leg_left_sole_fix_joint", "left_leg"),
+        ("talos", "head_2_joint", "torso_head"),
+        ("talos", "torso_1_joint", "torso_head"),
+        ("g1", "left_wrist_yaw_joint", "left_arm"),
+        ("g1", "right_rubber_hand", "right_arm"),
+        ("g1", "right_ankle_roll_joint", "right_leg"),
+        ("g1", "waist_pitch_joint", "torso_head"),
+        ("erd_human", "left_clavicle_joint_X", "left_arm"),
+        ("erd_human", "right_hip_Y", "right_leg"),
+        ("erd_human", "middle_cervical_Y", "torso_head"),
+        ("human", "left_hand_tip", "left_arm"),
+        ("human", "right_toe_tip", "right_leg"),
+        ("human", "spine", "torso_head"),
+    ],
+)
+def test_limb_rules(robot: str, name: str, label: str) -> None:
+    assert bc.limb_label(robot, name) == label
+
+
+def test_quadruped_rename_table_names_real_joints() -> None:
+    for robot in bc.QUADRUPED_LEGS:
+        joints = set(load_robot(ROBOTS_DIR / f"{robot}.urdf").joint_names)
+        assert set(bc.quadruped_names(robot)) == joints
+    truth = bc.quadruped_truth("solo12", "go1")
+    assert truth["HL_HAA"] == "RL_hip_joint" and truth["FR_KFE"] == "FR_calf_joint"
+    assert bc.quadruped_truth("anymal_c", "solo12")["RH_HFE"] == "HR_HFE"
+
+
+def test_same_family_truth_is_the_shared_movable_joints() -> None:
+    robots = bc.Robots(ROBOTS_DIR)
+    reduced = bc.same_family_truth(robots, "talos", "talos_reduced")
+    assert len(reduced) == 32 and "gripper_left_fingertip_1_joint" not in reduced
+    assert len(bc.same_family_truth(robots, "ur3", "ur10")) == 6
+    assert len(bc.same_family_truth(robots, "b1", "go1")) == 12
+
+
+def test_erd_human_is_y_up_with_its_left_at_minus_z() -> None:
+    """The one base-axes entry: erd_human's head is up +y and its left hip at -z (ISB convention)."""
+    graph = load_robot(ROBOTS_DIR / "erd_human.urdf")
+    pos = {n: graph.reference_poses[k, :3, 3] for k, n in enumerate(graph.node_names)}
+    assert pos["middle_cervical_Z"][1] > 0.3 and pos["left_ankle_X"][1] < -0.8
+    assert pos["left_hip_Z"][2] < 0 < pos["right_hip_Z"][2]
+    assert bc.ROBOT_AXES == {"erd_human": "x,y"}
+
+
+def test_vendored_files_are_the_listed_ones() -> None:
+    assert sorted(p.stem for p in ROBOTS_DIR.glob("*.urdf")) == sorted(bc.DATA_ROBOTS)
+    for p in ROBOTS_DIR.glob("*.urdf"):
+        assert ET.parse(p).getroot().tag == "robot"
+    assert bc.gymnasium_models(), "Gymnasium's MJCF models were not found"
+
+
+# -------------------------------------------------------------------- the command
+def _run(argv: list[str]) -> tuple[int, str]:
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        rc = main(["bench-correspondence", *argv])
+    return rc, out.getvalue()
+
+
+@pytest.fixture(scope="module")
+def quick() -> dict[str, Any]:
+    started = time.perf_counter()
+    rc, out = _run(["--quick", "--json"])
+    report: dict[str, Any] = json.loads(out)
+    report["elapsed"] = time.perf_counter() - started
+    assert rc == 0
+    return report
+
+
+def _row(report: dict[str, Any], set_name: str) -> dict[str, Any]:
+    rows = [r for r in report["rows"] if r["set"] == set_name]
+    assert len(rows) == 1, [(r["set"], r["preset"], r["solver"]) for r in report["rows"]]
+    return rows[0]
+
+
+@pytest.mark.slow
+def test_quick_run_covers_every_set_with_the_default_preset(quick: dict[str, Any]) -> None:
+    assert quick["elapsed"] < 60
+    assert quick["presets"] == [quick["default_preset"]]
+    assert {r["set"] for r in quick["rows"]} == set(bc.SETS)
+    for r in quick["rows"]:
+        if r["set"] != "loads":
+            assert r["preset"] == quick["default_preset"]
+            assert all(p["error"] is None for p in r["results"]), r["results"]
+    assert _row(quick, "identity")["pairs"] == len(bc.QUICK_IDENTITY)
+    assert _row(quick, "same-family")["pairs"] == len(bc.SAME_FAMILY)
+    assert _row(quick, "limbs")["pairs"] == len(bc.LIMB_PAIRS) == 12
+
+
+@pytest.mark.slow
+def test_every_description_loads(quick: dict[str, Any]) -> None:
+    loads = _row(quick, "loads")
+    assert loads["pairs"] >= len(bc.DATA_ROBOTS) + 7 + 10
+    assert loads["accuracy"] == 100.0, [p for p in loads["results"] if p["error"]]
+
+
+@pytest.mark.slow
+def test_default_preset_identity(quick: dict[str, Any]) -> None:
+    row = _row(quick, "identity")
+    assert row["accuracy"] == 100.0, [m for p in row["results"] for m in p["mistakes"]]
+
+
+@pytest.mark.slow
+def test_default_preset_same_family(quick: dict[str, Any]) -> None:
+    row = _row(quick, "same-family")
+    assert row["accuracy"] == 100.0, [m for p in row["results"] for m in p["mistakes"]]
+
+
+@pytest.mark.slow
+def test_default_preset_quadruped_families(quick: dict[str, Any]) -> None:
+    row = _row(quick, "quadruped-families")
+    assert row["accuracy"] == 100.0, [m for p in row["results"] for m in p["mistakes"]]
+
+
+@pytest.mark.slow
+def test_default_preset_humanoid_limbs(quick: dict[str, Any]) -> None:
+    row = _row(quick, "limbs")
+    assert row["accuracy"] >= 97.0, [(p["learner"], p["expert"], p["accuracy"]) for p in row["results"]]
+
+
+@pytest.mark.slow
+def test_default_preset_pairs_the_pendulum_tips(quick: dict[str, Any]) -> None:
+    results = {(p["learner"], p["expert"]): p for p in _row(quick, "pendulums")["results"]}
+    thesis_pair = results["inverted_double_pendulum", "inverted_pendulum"]
+    assert thesis_pair["tips_paired"], thesis_pair["pairs"]
+    assert 0 < thesis_pair["reward"] <= 1
+    dolphin = _row(quick, "human-dolphin")["results"][0]
+    assert dolphin["pairs"] and 0 < dolphin["reward"] <= 1
+
+
+def test_table_output_and_bad_names() -> None:
+    rc, out = _run(["--quick", "--set", "pendulums", "--set", "loads"])
+    assert rc == 0
+    for text in ("pair set", "accuracy", "solve ms", "r median", "pendulums", "loads", "tips paired"):
+        assert text in out
+    assert "identity" not in out.split("pairs of the thesis")[0]
+    assert _run(["--preset", "no-such-preset"])[0] == 2
+    assert _run(["--solver", "no-such-solver"])[0] == 2
