@@ -1,0 +1,140 @@
+"""The ``body`` node rule and the default preset on real robot descriptions (tests/data/robots):
+helper frames dropped, co-located joints merged, every joint still driving the kinematics, and a
+reward that does not vanish and falls as one robot leaves the other's posture."""
+
+from __future__ import annotations
+
+import itertools
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from c4il_matcher.graph import EmbodimentGraph
+from c4il_matcher.presets import DEFAULT_PRESET, PRESETS, preset_params
+from c4il_matcher.reward import CorrespondenceModel
+from c4il_matcher.robots import load_robot
+
+ROBOTS = Path(__file__).resolve().parent / "data" / "robots"
+
+
+def _robot(name: str) -> EmbodimentGraph:
+    return load_robot(ROBOTS / f"{name}.urdf")
+
+
+def test_go1_graph_keeps_the_body_and_drops_cameras_rotors_and_imu() -> None:
+    g = _robot("go1").with_rule("body")
+    assert g.n_nodes == 17  # base, 4 x (hip, thigh, calf, foot)
+    assert g.node_kinds.count("root") == 1 and g.node_kinds.count("end") == 4
+    assert sorted(n for n in g.node_names if n.endswith("_foot_fixed")) == [
+        f"{leg}_foot_fixed" for leg in ("FL", "FR", "RL", "RR")
+    ]
+    dropped = set(g.dropped)
+    assert {"imu_joint", "camera_joint_face", "ultraSound_joint_left", "FR_calf_rotor_joint"} <= dropped
+    # every movable joint stands in exactly one node
+    members = [j for n in g.node_names for j in g.node_joints[n]]
+    assert set(g.joint_names) <= set(members) and len(members) == len(set(members))
+    # the thesis' rule keeps every frame
+    assert _robot("go1").with_rule("joint").n_nodes == 45
+
+
+def test_co_located_joints_become_one_node_at_the_deepest_frame() -> None:
+    g = _robot("erd_human").with_rule("body")
+    hip = "left_hip_Z+left_hip_X+left_hip_Y"
+    assert g.node_joints[hip] == ["left_hip_Z", "left_hip_X", "left_hip_Y"]
+    k = g.node_names.index(hip)
+    assert g.chain.node_names[int(g.pose_index[k])] == "left_hip_Y"
+    # the merged node moves with the hip's first two axes (it is mounted after them)
+    q = dict.fromkeys(g.joint_names, 0.0)
+    rotated = g.poses({**q, "left_hip_Z": 0.5})[k][:3, :3]
+    assert not np.allclose(rotated, g.reference_poses[k][:3, :3])
+
+
+def test_every_joint_still_drives_the_reward() -> None:
+    model = CorrespondenceModel.build(_robot("go1"), _robot("a1"))
+    q_e = dict.fromkeys(model.expert.joint_names, 0.0)
+    base = model.reward(dict.fromkeys(model.learner.joint_names, 0.0), q_e)
+    for joint in ("FR_calf_joint", "RL_thigh_joint"):
+        q = dict.fromkeys(model.learner.joint_names, 0.0)
+        q[joint] = 0.8
+        assert model.reward(q, q_e) < base
+
+
+def test_mjcf_body_and_joint_may_share_a_name() -> None:
+    g = EmbodimentGraph.from_mjcf_string(
+        """<mujoco><worldbody><body name="arm"><joint name="arm" type="hinge" axis="0 1 0"/>
+        <geom type="capsule" fromto="0 0 0 0 0 0.5" size="0.05"/>
+        <body name="hand" pos="0 0 0.5"><site name="hand"/></body></body></worldbody></mujoco>"""
+    )
+    assert g.joint_names == ["arm"]
+    assert "hand" in g.node_names and "hand_site" in g.node_names
+
+
+@pytest.mark.parametrize(
+    ("learner", "expert"), [("a1", "go1"), ("go2", "go1"), ("ur5", "ur10"), ("anymal_b", "anymal_c")]
+)
+def test_one_family_in_the_same_posture_gets_a_reward_near_one(learner: str, expert: str) -> None:
+    model = CorrespondenceModel.build(_robot(learner), _robot(expert))
+    r = model.reward(np.zeros(model.learner.chain.n_joints), np.zeros(model.expert.chain.n_joints))
+    assert r >= 0.9
+    # the thesis' sum over pairs is far lower on the same pair (1e-21 on the quadrupeds)
+    thesis = CorrespondenceModel.build(_robot(learner), _robot(expert), PRESETS["thesis"])
+    assert (
+        thesis.reward(np.zeros(thesis.learner.chain.n_joints), np.zeros(thesis.expert.chain.n_joints)) < 0.2
+    )
+
+
+@pytest.mark.parametrize("joint", ["FL_thigh_joint", "RR_calf_joint", "FR_hip_joint"])
+def test_reward_falls_monotonically_as_the_learner_leaves_the_posture(joint: str) -> None:
+    model = CorrespondenceModel.build(_robot("a1"), _robot("go1"))
+    q_e = np.zeros(model.expert.chain.n_joints)
+    i = model.learner.joint_names.index(joint)
+    rewards = []
+    for angle in np.linspace(0.0, 1.5, 7):
+        q = np.zeros(model.learner.chain.n_joints)
+        q[i] = angle
+        rewards.append(model.reward(q, q_e))
+    assert all(b < a for a, b in itertools.pairwise(rewards))
+    assert rewards[-1] > 1e-3  # falls, does not vanish
+
+
+def test_pendulum_pair_pairs_tip_with_tip_and_upright_is_best() -> None:
+    model = CorrespondenceModel.build(load_robot("inverted_double_pendulum"), load_robot("inverted_pendulum"))
+    assert ("tip", "tip") in model.correspondence.named_pairs()
+    upright = model.reward(np.zeros(3), np.zeros(2))
+    tilted = [model.reward(np.array([0.0, a, -a / 2]), np.zeros(2)) for a in (0.1, 0.3, 0.6)]
+    assert all(upright > t for t in tilted) and all(b < a for a, b in itertools.pairwise(tilted))
+
+
+def test_presets_and_overrides() -> None:
+    assert DEFAULT_PRESET in PRESETS
+    thesis = PRESETS["thesis"]
+    assert (thesis.graph, thesis.solver, thesis.tau, thesis.normalise) == ("joint", "spectral", 1.0, False)
+    assert preset_params("thesis", tau=0.3).tau == 0.3
+    from c4il_matcher.errors import ParameterError
+
+    with pytest.raises(ParameterError, match="unknown preset 'fast'"):
+        preset_params("fast")
+    with pytest.raises(ParameterError, match="unknown matching parameters"):
+        preset_params("body", temperature=2.0)
+    with pytest.raises(ParameterError, match="learner_axes"):
+        preset_params("body", learner_axes="forward,up")
+
+
+def test_base_axes_turn_a_y_up_robot_into_rep103() -> None:
+    go1 = _robot("go1")
+    # the same go1 described with y up (x forward): rotate the base by +90 deg about x
+    from c4il_matcher.kinematics import JointSpec
+
+    turn = np.eye(4)
+    turn[:3, :3] = [[1, 0, 0], [0, 0, 1], [0, -1, 0]]  # z (up) becomes y
+    joints = [
+        JointSpec(j.name, j.type, j.parent, turn @ j.origin if j.parent < 0 else j.origin, j.axis, j.body)
+        for j in go1.joints
+    ]
+    y_up = EmbodimentGraph("go1_y_up", joints)
+    wrong = CorrespondenceModel.build(y_up, go1)
+    right = CorrespondenceModel.build(y_up, go1, preset_params("body", learner_axes="x,y"))
+    zeros = (np.zeros(go1.chain.n_joints), np.zeros(go1.chain.n_joints))
+    assert right.reward(*zeros) == pytest.approx(1.0)
+    assert wrong.reward(*zeros) < right.reward(*zeros)
