@@ -56,3 +56,46 @@ def test_affinities_are_gaussians_of_the_differences() -> None:
     assert kv[:, 0] == pytest.approx([1.0, np.exp(-1.0)])
     with pytest.raises(ValueError, match="do not fit"):
         FactorisedAffinity.build(np.zeros((2, 1)), np.zeros((2, 1)), np.zeros((2, 2)), np.zeros((2, 2)))
+
+
+def test_directed_affinity_product_equals_its_dense_k_and_keeps_orientation() -> None:
+    from c4il_matcher.affinity import DirectedAffinity
+
+    a, b = random_robot(7, seed=3).arrays(), random_robot(6, seed=4).arrays()
+    rng = np.random.default_rng(0)
+    ke, kv = rng.random((len(a.edges), len(b.edges))), rng.random((7, 6))
+    mask = (rng.random((7, 6)) > 0.3).astype(float)
+    for m in (None, mask):
+        aff = DirectedAffinity(a.edges, b.edges, ke, kv, m)
+        k = aff.dense()
+        np.testing.assert_allclose(k, k.T)
+        x = rng.random((7, 6))
+        np.testing.assert_allclose(aff.matmat(x).reshape(-1, order="F"), k @ x.reshape(-1, order="F"))
+    # an edge scores only against edges of its own orientation: parent with parent, child with child
+    (i, j), (p, c) = a.edges[0], b.edges[0]
+    k = DirectedAffinity(a.edges, b.edges, ke, kv).dense()
+    assert k[i + 7 * p, j + 7 * c] == pytest.approx(ke[0, 0])
+    assert k[i + 7 * c, j + 7 * p] == 0.0
+    undirected = FactorisedAffinity.build(a.incidence(), b.incidence(), ke, kv).dense()
+    assert undirected[i + 7 * c, j + 7 * p] == pytest.approx(ke[0, 0])
+
+
+def test_directed_edges_fix_spectral_matching_of_two_unitree_quadrupeds() -> None:
+    """The bug behind '0 of 12' (a1 -> go1, the thesis' graph and spectral matching): the undirected
+    K of Eq. 3.4 scores a parent -> child link against a child -> parent one as well."""
+    from pathlib import Path
+
+    from c4il_matcher.presets import preset_params
+    from c4il_matcher.reward import CorrespondenceModel
+    from c4il_matcher.robots import load_robot
+
+    robots = Path(__file__).resolve().parent / "data" / "robots"
+    a1, go1 = load_robot(robots / "a1.urdf"), load_robot(robots / "go1.urdf")
+
+    def namesakes(directed: bool) -> int:
+        params = preset_params("thesis", directed_edges=directed, max_iter=3000, tol=1e-10)
+        pairs = CorrespondenceModel.build(a1, go1, params).correspondence.named_pairs()
+        return sum(1 for lj, ej in pairs if lj == ej and lj in a1.joint_names)
+
+    assert namesakes(directed=True) == 12
+    assert namesakes(directed=False) < 6

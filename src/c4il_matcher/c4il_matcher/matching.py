@@ -37,7 +37,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import linear_sum_assignment
 
-from c4il_matcher.affinity import FactorisedAffinity
+from c4il_matcher.affinity import DirectedAffinity, FactorisedAffinity
 from c4il_matcher.errors import MatchingError, ParameterError
 
 FloatArray = NDArray[np.float64]
@@ -59,7 +59,8 @@ class SolverOptions:
 class MatchingProblem:
     """What a solver sees of two graphs.
 
-    :param affinity: the factorised K (already restricted to ``allowed`` assignments).
+    :param affinity: the factorised K, undirected (Eq. 3.4) or directed (already restricted to
+        ``allowed`` assignments).
     :param node_cost: (n1, n2) cost of each assignment on its own (fgw), same scale as the structures.
     :param structure1: (n1, n1) intra-graph distances of graph 1 (fgw), scaled to a maximum of 1.
     :param structure2: (n2, n2) intra-graph distances of graph 2.
@@ -67,7 +68,7 @@ class MatchingProblem:
     :param fgw_alpha: weight of the structure term in fgw, in [0, 1] (0: node costs only).
     """
 
-    affinity: FactorisedAffinity
+    affinity: FactorisedAffinity | DirectedAffinity
     node_cost: FloatArray
     structure1: FloatArray
     structure2: FloatArray
@@ -90,7 +91,9 @@ def spectral(problem: MatchingProblem, options: SolverOptions = SolverOptions())
     return power_iteration(problem.affinity, options)
 
 
-def power_iteration(affinity: FactorisedAffinity, options: SolverOptions = SolverOptions()) -> FloatArray:
+def power_iteration(
+    affinity: FactorisedAffinity | DirectedAffinity, options: SolverOptions = SolverOptions()
+) -> FloatArray:
     """Spectral matching (the thesis' solver): x <- K x / ||K x|| from the uniform start.
 
     K has only non-negative entries and a positive diagonal (K^v > 0), so it is primitive and the

@@ -28,6 +28,7 @@ PRESETS: dict[str, MatchParams] = {
         w_rot=1.0,
         rotation="absolute",
         type_mask=False,
+        directed_edges=False,
         sigma_s=2.0,
         tau=1.0,
         normalise=False,

@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from c4il_matcher.affinity import FactorisedAffinity, edge_affinity, node_affinity
+from c4il_matcher.affinity import DirectedAffinity, FactorisedAffinity, edge_affinity, node_affinity
 from c4il_matcher.errors import ConfigurationError, ParameterError
 from c4il_matcher.graph import EmbodimentGraph, GraphArrays
 from c4il_matcher.kinematics import Configuration, KinematicChain, MujocoKinematics
@@ -58,6 +58,9 @@ class MatchParams:
         themselves (the thesis).
     :param type_mask: pair nodes of the same kind only (root with root, joint with joint, end point
         with end point) while the other graph has a node of that kind.
+    :param directed_edges: edges run parent -> child: the K of the K-based solvers scores an edge
+        only against edges of the same orientation (:class:`~c4il_matcher.affinity.DirectedAffinity`);
+        False: Eq. 3.4's undirected K, as in the thesis (and its preset).
     :param sigma_e: edge-affinity width of K^e, in m^2 (length^2 when ``scale_by_reach``). None: chosen
         from the robots' scale as ``(0.5 * l)^2``, l the mean non-zero edge length of both graphs at
         the reference pose. A length mismatch of half a typical link then weighs e^-1, so affinities
@@ -93,6 +96,7 @@ class MatchParams:
     w_rot: float = 0.1
     rotation: str = "relative"
     type_mask: bool = True
+    directed_edges: bool = True
     sigma_e: float | None = None
     sigma_v: float | None = None
     sigma_s: float | None = None
@@ -514,13 +518,12 @@ def correspond(
         expert.features[:, :2],
         p.sigma_s,
     )
-    affinity = FactorisedAffinity.build(
-        learner.incidence(),
-        expert.incidence(),
-        ke,
-        kv,
-        None if allowed is None else allowed.astype(np.float64),
-    )
+    mask = None if allowed is None else allowed.astype(np.float64)
+    affinity: FactorisedAffinity | DirectedAffinity
+    if p.directed_edges:
+        affinity = DirectedAffinity(learner.edges, expert.edges, ke, kv, mask)
+    else:
+        affinity = FactorisedAffinity.build(learner.incidence(), expert.incidence(), ke, kv, mask)
     g1, g2 = _tree_distances(learner, len_l), _tree_distances(expert, len_e)
     size = max(float(g1.max(initial=0.0)), float(g2.max(initial=0.0)), 1e-12)
     problem = MatchingProblem(
