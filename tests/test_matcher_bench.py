@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import pytest
 
 from c4il_learner.cli import main
@@ -18,8 +20,10 @@ def test_bench_smoke(capsys: pytest.CaptureFixture[str]) -> None:
         "dense-K power iteration",
         "speed-up",
         "permutation recovered: True",
+        "correspondence solve, preset body",
     ):
         assert text in out
+    assert re.search(r"\b(6\d) x +\1 graph nodes +\d+\.\d+ ms", out)  # the 60-node solve
 
 
 def test_bench_rejects_bad_sizes(capsys: pytest.CaptureFixture[str]) -> None:

@@ -190,7 +190,8 @@ class DirectedAffinity:
     @property
     def shape(self) -> tuple[int, int]:
         """(n1, n2): the shape of an assignment matrix X."""
-        return self.kv.shape  # type: ignore[return-value]
+        n1, n2 = self.kv.shape
+        return n1, n2
 
     def matmat(self, x: FloatArray) -> FloatArray:
         """K vec(X) reshaped to (n1, n2), for X of shape (n1, n2)."""
@@ -208,7 +209,7 @@ class DirectedAffinity:
 
     def dense(self) -> FloatArray:
         """The explicit K (n1 n2, n1 n2), entry by entry (tests, benchmarks)."""
-        n1, n2 = self.shape
+        n1 = self.shape[0]
         k = np.diag(self.kv.reshape(-1, order="F")).astype(np.float64)
         for e, (i, j) in enumerate(self.edges1):
             for f, (a, b) in enumerate(self.edges2):

@@ -21,6 +21,8 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 
 import numpy as np  # noqa: E402
 
+from c4il_matcher.graph import EmbodimentGraph  # noqa: E402
+
 
 def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
@@ -48,7 +50,8 @@ def run(args: argparse.Namespace) -> int:
     from c4il_matcher.affinity import FactorisedAffinity
     from c4il_matcher.errors import MatcherError
     from c4il_matcher.matching import SolverOptions, power_iteration, power_iteration_dense
-    from c4il_matcher.reward import CorrespondenceModel, MatchParams, correspond
+    from c4il_matcher.presets import DEFAULT_PRESET, PRESETS
+    from c4il_matcher.reward import CorrespondenceModel, correspond
     from c4il_matcher.robots import load_robot, random_robot
 
     if args.batch < 1 or args.repeat < 1 or args.nodes < 2:
@@ -61,8 +64,15 @@ def run(args: argparse.Namespace) -> int:
         learner, expert = load_robot("inverted_double_pendulum"), load_robot("inverted_pendulum")
         big_l = random_robot(args.nodes, seed=args.seed, name="random_l")
         big_e = random_robot(args.nodes, seed=args.seed + 1, name="random_e")
-        pend = CorrespondenceModel.build(learner, expert, MatchParams())
-        big = CorrespondenceModel.build(big_l, big_e, MatchParams())
+        default, thesis = PRESETS[DEFAULT_PRESET], PRESETS["thesis"]
+        models = {
+            name: (
+                CorrespondenceModel.build(learner, expert, params),
+                CorrespondenceModel.build(big_l, big_e, params),
+            )
+            for name, params in ((DEFAULT_PRESET, default), ("thesis", thesis))
+        }
+        pend = models[DEFAULT_PRESET][0]
     except MatcherError as exc:
         print(f"c4il bench: {exc}")
         return 1
@@ -82,7 +92,12 @@ def run(args: argparse.Namespace) -> int:
     print()
 
     rows = []
-    for label, model in (("pendulum pair (4 x 3 nodes)", pend), (f"{args.nodes}-node pair", big)):
+    cases = [
+        (f"{name}: {label}", model)
+        for name, (p_model, b_model) in models.items()
+        for label, model in (("pendulum pair", p_model), (f"{args.nodes}-node pair", b_model))
+    ]
+    for label, model in cases:
         ql = rng.uniform(-1, 1, model.learner.chain.n_joints)
         qe = rng.uniform(-1, 1, model.expert.chain.n_joints)
         qlb = rng.uniform(-1, 1, (b, model.learner.chain.n_joints))
@@ -93,7 +108,17 @@ def run(args: argparse.Namespace) -> int:
     print("per-step reward r = exp(-d_C / tau)")
     for label, pairs, t1, tb in rows:
         print(f"  {label:28s} one call {t1 * us:8.2f} us   batched {tb * us:7.3f} us/step   ({pairs} pairs)")
-    print("  targets: pendulum <= 10 us a call, 30-node <= 100 us; batched much less")
+    print("  targets: pendulum <= 15 us a call, 30-node <= 60 us; batched much less")
+    print()
+
+    # The default preset's whole solve (affinities, solver, Hungarian, rule) at the issue's sizes.
+    print(f"correspondence solve, preset {DEFAULT_PRESET} ({default.solver}): a random tree against itself")
+    for want in sorted({args.nodes, 60}):
+        tree = _tree_of_graph_size(want, args.seed + 2, default.graph)
+        n = tree.with_rule(default.graph).n_nodes
+        t_solve = _best(functools.partial(CorrespondenceModel.build, tree, tree, default), 3, rep)
+        print(f"  {n:3d} x {n:3d} graph nodes            {t_solve * 1e3:9.3f} ms")
+    print("  target: <= 20 ms for 60 x 60 nodes")
     print()
 
     # The matching solve: a 30-node robot against a noisy, permuted copy of itself (the job the
@@ -107,7 +132,7 @@ def run(args: argparse.Namespace) -> int:
     noisy = al.poses.copy()
     noisy[:, :3, 3] += rng.normal(scale=0.02, size=(al.n_nodes, 3))
     ae = GraphArrays(al.names, noisy, al.edges, al.features).permuted(perm)
-    params = MatchParams()
+    params = thesis  # the thesis' spectral matching: what the factorised product is for
     corr, sigma_e, sigma_v = correspond(al, ae, params)
     recovered = all(int(perm[a]) == i for i, a in corr.pairs)
     ke = edge_affinity(al.edge_lengths(), ae.edge_lengths(), sigma_e)
@@ -137,7 +162,10 @@ def run(args: argparse.Namespace) -> int:
     )
     iters_u = _iterations(aff_u, opts)
 
-    print(f"matching solve, {n1} x {n2} nodes: a random tree against a noisy (2 cm), permuted copy")
+    print(
+        f"matching solve (thesis preset, spectral), {n1} x {n2} nodes: "
+        "a random tree against a noisy (2 cm), permuted copy"
+    )
     print(f"  power iterations to tol {opts.tol:g}     {iters}   (permutation recovered: {recovered})")
     print(f"  factorised power iteration       {t_fact * 1e3:9.3f} ms")
     print(
@@ -156,6 +184,19 @@ def run(args: argparse.Namespace) -> int:
         "affinities K's spectrum is nearly symmetric, lambda_min ~ -lambda_max, and power iteration is slow)"
     )
     return 0
+
+
+def _tree_of_graph_size(nodes: int, seed: int, rule: str) -> EmbodimentGraph:
+    """A random tree whose graph under ``rule`` has at least ``nodes`` nodes (the body rule keeps one
+    end point per chain end, so it drops some of a random tree's fixed leaves)."""
+    from c4il_matcher.robots import random_robot
+
+    frames = nodes
+    while True:
+        tree = random_robot(frames, seed=seed, name=f"random_{nodes}")
+        if tree.with_rule(rule).n_nodes >= nodes:
+            return tree
+        frames += 1
 
 
 def _iterations(aff: object, opts: object) -> int:
