@@ -138,3 +138,15 @@ def test_base_axes_turn_a_y_up_robot_into_rep103() -> None:
     zeros = (np.zeros(go1.chain.n_joints), np.zeros(go1.chain.n_joints))
     assert right.reward(*zeros) == pytest.approx(1.0)
     assert wrong.reward(*zeros) < right.reward(*zeros)
+
+
+def test_every_matching_field_is_a_matcher_node_parameter() -> None:
+    """A MatchParams field the node does not declare could not be set there, and would silently
+    stay at the preset's value while c4il train's in-process path uses another."""
+    import dataclasses
+
+    from c4il_matcher.matcher_node import MATCH_PARAMETERS
+    from c4il_matcher.reward import MatchParams
+
+    fields = {f.name for f in dataclasses.fields(MatchParams)} - {"max_iter", "tol"}
+    assert set(MATCH_PARAMETERS) == fields

@@ -129,20 +129,25 @@ def test_lockstep_every_learner_step_gets_exactly_its_reward(model: Corresponden
         # Discovery between the three processes takes a while on a loaded machine, and what one
         # of them sends before it is matched is lost: reset until step 0 of an episode comes back
         # as a reward, then the graph is connected and every later step must be answered.
-        deadline = time.monotonic() + 30.0
+        # (This probe's own step_result subscription is matched on its own, so wait for both.)
+        deadline = time.monotonic() + 60.0
+
+        def connected(episode: int) -> bool:
+            return any((r.episode_id, r.step_id) == (episode, 0) for r in rewards) and any(
+                (s.episode_id, s.step_id) == (episode, 0) for s in steps
+            )
+
         while True:
             episode = reset_episode(seed=100)
             until = time.monotonic() + 1.0
-            while time.monotonic() < until and not any(
-                (r.episode_id, r.step_id) == (episode, 0) for r in rewards
-            ):
+            while time.monotonic() < until and not connected(episode):
                 client.executor.spin_once(timeout_sec=0.01)
-            if any((r.episode_id, r.step_id) == (episode, 0) for r in rewards):
+            if connected(episode):
                 break
-            assert time.monotonic() < deadline, f"no reward for a step 0 within 30 s:\n{matcher.output()}"
+            assert time.monotonic() < deadline, f"no reward for a step 0 within 60 s:\n{matcher.output()}"
         # From here on every reward must be the answer to the next step.
         first = next(i for i, r in enumerate(rewards) if (r.episode_id, r.step_id) == (episode, 0))
-        del steps[:-1]  # steps[0] is step 0 of `episode`
+        steps[:] = [s for s in steps if (s.episode_id, s.step_id) == (episode, 0)][-1:]  # step 0
 
         # A scripted action sequence over several episodes (each ends by falling or after
         # EPISODE_STEPS steps), every step answered before the next is sent.

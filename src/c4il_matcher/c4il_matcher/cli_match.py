@@ -214,7 +214,7 @@ def run(args: argparse.Namespace) -> int:
             print(f"{role} {graph.name}: {graph.n_nodes} nodes ({graph.rule} rule)")
             for name, kind in zip(graph.node_names, graph.node_kinds, strict=True):
                 joints = graph.node_joints[name]
-                merged = f"  merges {', '.join(joints)}" if len(joints) > 1 else ""
+                merged = f"  stands for {', '.join(joints)}" if len(joints) > 1 else ""
                 print(f"  {kind:<5} {name}{merged}")
             if graph.dropped:
                 print(f"  dropped ({len(graph.dropped)}): {', '.join(graph.dropped)}")

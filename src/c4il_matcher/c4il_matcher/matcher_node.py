@@ -43,14 +43,16 @@ t's stamp); ``nearest`` takes the closest of the last ``nearest_buffer`` expert 
 
 Matching parameters start from the read-only ``preset`` (``body``, the default, or ``thesis``; see
 ``c4il_matcher.presets``); each of them (``graph``, ``w_rot``, ``rotation``, ``type_mask``,
-``sigma_e``, ``sigma_v``, ``sigma_s``, ``tau``, ``normalise``, ``base_offset``, ``scale_by_reach``,
-``learner_axes``, ``expert_axes``, ``learner_reference``, ``expert_reference``, ``solver``,
-``fgw_alpha``, ``shape_weight``) can be set on top. They are validated at start and on every
-change; a change that is accepted re-solves the correspondence and republishes it.
+``directed_edges``, ``sigma_e``, ``sigma_v``, ``sigma_s``, ``tau``, ``normalise``,
+``base_offset``, ``scale_by_reach``, ``learner_axes``, ``expert_axes``, ``learner_reference``,
+``expert_reference``, ``solver``, ``fgw_alpha``, ``shape_weight``) can be set on top. They are
+validated at start and on every change; a change that is accepted re-solves the correspondence
+and republishes it.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 import time
 from collections import Counter
@@ -124,6 +126,7 @@ MATCH_PARAMETERS = (
     "w_rot",
     "rotation",
     "type_mask",
+    "directed_edges",
     "sigma_e",
     "sigma_v",
     "sigma_s",
@@ -276,7 +279,7 @@ class MatcherNode(Node):
             raise MatcherStartError(
                 f"preset must be one of {', '.join(sorted(PRESETS))}; got {preset_name!r}"
             )
-        pre = PRESETS[preset_name]
+        pre = self._preset = PRESETS[preset_name]
         declared: list[tuple[str, Any, str, bool, dict[str, Any]]] = [
             ("learner_robot", "inverted_double_pendulum",
              "learner robot: built-in name, URDF or MJCF path; '' = its description topic", ro, {}),
@@ -316,6 +319,8 @@ class MatcherNode(Node):
             ("rotation", pre.rotation, "relative: rotations away from the reference posture; absolute", rw,
              {"additional_constraints": one_of + ", ".join(ROTATION_MODES)}),
             ("type_mask", pre.type_mask, "pair roots, joints and end points each with their kind", rw, {}),
+            ("directed_edges", pre.directed_edges, "K: edges parent -> child only (False: Eq. 3.4)", rw,
+             {}),
             ("sigma_e", float(pre.sigma_e or 0.0),
              "edge affinity width of K^e (length^2); 0 = from the robots' scale", rw, _floats(0.0, 1e6)),
             ("sigma_v", float(pre.sigma_v or 0.0),
@@ -402,11 +407,14 @@ class MatcherNode(Node):
         offset = _array(get("base_offset")) or [0.0, 0.0, 0.0]
         if len(offset) != 3:
             raise ParameterError(f"base_offset must be [x, y, z] (3 numbers); got {offset}")
-        params = MatchParams(
+        # On top of the preset: a field no parameter names keeps the preset's value.
+        params = dataclasses.replace(
+            self._preset,
             graph=str(get("graph")),
             w_rot=float(get("w_rot")),
             rotation=str(get("rotation")),
             type_mask=bool(get("type_mask")),
+            directed_edges=bool(get("directed_edges")),
             sigma_e=float(get("sigma_e")) or None,
             sigma_v=float(get("sigma_v")) or None,
             sigma_s=float(get("sigma_s")) or None,
@@ -459,8 +467,14 @@ class MatcherNode(Node):
             graph = load_robot(spec)
         except MatcherError as exc:
             raise MatcherStartError(f"cannot load the {side} robot {spec!r}: {exc}") from None
-        self.get_logger().info(f"{side} robot {spec!r}: joints {graph.joint_names}, nodes {graph.node_names}")
+        self.get_logger().info(f"{side} robot {spec!r}: {self._describe(graph)}")
         return graph
+
+    def _describe(self, graph: EmbodimentGraph) -> str:
+        """Joints, and the nodes of the graph rule in force (with what that rule dropped)."""
+        nodes = graph.with_rule(self.params.graph)
+        dropped = f", {len(nodes.dropped)} frames dropped" if nodes.dropped else ""
+        return f"joints {graph.joint_names}, nodes ({nodes.rule} rule) {nodes.node_names}{dropped}"
 
     def _on_description(self, side: str, msg: String) -> None:
         topic = self._description_topic(side)
@@ -474,7 +488,7 @@ class MatcherNode(Node):
         old = self.graphs[side]
         self.graphs[side] = graph
         self.get_logger().info(
-            f"{side} robot from {topic}: joints {graph.joint_names}, nodes {graph.node_names}"
+            f"{side} robot from {topic}: {self._describe(graph)}"
             + (" (replaces the previous description)" if old is not None else "")
         )
         if all(self.graphs.values()):

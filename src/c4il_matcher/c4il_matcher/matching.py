@@ -29,9 +29,11 @@ graph can be in several, and with n1 == n2 M* is a permutation matrix.
 from __future__ import annotations
 
 import math
+import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -219,7 +221,7 @@ def fgw(problem: MatchingProblem, options: SolverOptions = SolverOptions()) -> F
     uniform marginals, by POT's conditional gradient from the product coupling. Disallowed
     assignments get a node cost high enough that no coupling spends mass on them.
     """
-    import ot
+    ot = _pot()
 
     n1, n2 = problem.shape
     cost = _fgw_cost(problem)
@@ -250,7 +252,7 @@ def srfgw(problem: MatchingProblem, options: SolverOptions = SolverOptions()) ->
     semi-relaxed coupling lets them stay. Graphs of equal size get the balanced coupling (:func:`fgw`):
     there the relaxation would only let two nodes share one partner.
     """
-    import ot
+    ot = _pot()
 
     n1, n2 = problem.shape
     if n1 == n2:
@@ -291,6 +293,16 @@ def _with_fgw_cost(coupling: FloatArray, problem: MatchingProblem) -> FloatArray
     cost = (1.0 - alpha) * problem.node_cost + alpha * structure
     span = float(cost.max(initial=0.0) - cost.min(initial=0.0)) or 1.0
     return t + 1e-9 * float(t.max(initial=0.0)) * (1.0 - (cost - cost.min()) / span)
+
+
+def _pot() -> Any:
+    """POT, with its array backends other than numpy left out: registering its torch backend
+    imports torch, 2 of the 3 s POT's import takes here, and the solvers run on numpy arrays."""
+    for key in ("POT_BACKEND_DISABLE_PYTORCH", "POT_BACKEND_DISABLE_JAX", "POT_BACKEND_DISABLE_TENSORFLOW"):
+        os.environ.setdefault(key, "1")
+    import ot
+
+    return ot
 
 
 def _fgw_cost(problem: MatchingProblem) -> FloatArray:
