@@ -705,6 +705,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     cmp.add_argument("other", type=Path, help="experiment folder, e.g. runs/ip2idp-graph")
     fig = sub.add_parser("figures", help="regenerate the correspondence figures 3.2, 4.3, 4.4 into --out")
     fig.add_argument("--out", type=Path, default=Path("runs/ip2idp"), help="folder for the figures")
+    fig.add_argument("--preset", default="body", help="correspondence preset: body (default) or thesis")
 
 
 def _settings_from_args(args: argparse.Namespace) -> ExperimentSettings:
@@ -778,7 +779,7 @@ def run(args: argparse.Namespace) -> int:
         elif args.experiment == "figures":
             from c4il_learner.figures import write_correspondence_figures
 
-            for path in write_correspondence_figures(args.out):
+            for path in write_correspondence_figures(args.out, args.preset):
                 log(f"[figures] wrote {path}")
     except ExperimentError as exc:
         print(f"c4il experiment: {exc}", file=sys.stderr)

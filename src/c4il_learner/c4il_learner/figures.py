@@ -6,7 +6,8 @@ model and its drawing (`c4il_matcher.plot.draw_correspondence`):
 - ``fig4_3_pendulum_vs_cartpole.png``: a cart-pole against the single pendulum (figure 4.3);
 - ``fig4_4_human_vs_dolphin.png``: a dolphin skeleton against a human skeleton (figure 4.4).
 
-Each is drawn at the robots' reference configurations, with the default `MatchParams`.
+Each is drawn at the robots' reference configurations, with the settings of a correspondence
+preset (``c4il_matcher.presets``: ``body`` by default, ``thesis`` for the thesis' own).
 """
 
 from __future__ import annotations
@@ -33,13 +34,14 @@ FIGURES: tuple[tuple[str, str, str, str], ...] = (
 )
 
 
-def write_correspondence_figures(out: Path) -> list[Path]:
-    """Write the three figures of `FIGURES` into ``out``; returns their paths.
+def write_correspondence_figures(out: Path, preset: str = "body") -> list[Path]:
+    """Write the three figures of `FIGURES` into ``out`` under ``preset``; returns their paths.
 
     :raises LearnerError: c4il_matcher could not build or draw a correspondence (its message says why).
     """
     from c4il_matcher.errors import MatcherError
     from c4il_matcher.plot import draw_correspondence
+    from c4il_matcher.presets import preset_params
     from c4il_matcher.reward import model_for
 
     out.mkdir(parents=True, exist_ok=True)
@@ -47,7 +49,8 @@ def write_correspondence_figures(out: Path) -> list[Path]:
     for stem, learner, expert, title in FIGURES:
         path = out / f"{stem}.png"
         try:
-            draw_correspondence(model_for(learner, expert), path, title=title)
+            model = model_for(learner, expert, preset_params(preset))
+            draw_correspondence(model, path, title=f"{title} (preset {preset})")
         except MatcherError as exc:
             raise LearnerError(f"correspondence {learner} <- {expert} failed: {exc}") from exc
         written.append(path)
