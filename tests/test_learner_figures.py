@@ -13,7 +13,7 @@ PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 def test_figures_command_writes_three_pngs(tmp_path: Path) -> None:
     import argparse
 
-    assert run(argparse.Namespace(experiment="figures", out=tmp_path)) == 0
+    assert run(argparse.Namespace(experiment="figures", out=tmp_path, preset="body")) == 0
     for stem, *_ in FIGURES:
         data = (tmp_path / f"{stem}.png").read_bytes()
         assert data[:8] == PNG_MAGIC and len(data) > 10_000, stem
