@@ -150,3 +150,24 @@ def test_every_matching_field_is_a_matcher_node_parameter() -> None:
 
     fields = {f.name for f in dataclasses.fields(MatchParams)} - {"max_iter", "tol"}
     assert set(MATCH_PARAMETERS) == fields
+
+
+@pytest.mark.parametrize("axes", ["x,z", "-y,z", "x,y"])
+def test_fast_batched_and_explicit_distances_agree(axes: str) -> None:
+    """The per-step path (one mj_kinematics call) equals the batched numpy path and d computed
+    from the common-frame poses by hand (mean over M*'s pairs of position + w_rot x angle)."""
+    from c4il_matcher.se3 import d_r
+
+    model = CorrespondenceModel.build(
+        _robot("go1"), _robot("anymal_c"), preset_params("body", learner_axes=axes)
+    )
+    rng = np.random.default_rng(7)
+    for _ in range(5):
+        ql = rng.uniform(-1, 1, model.learner.chain.n_joints)
+        qe = rng.uniform(-1, 1, model.expert.chain.n_joints)
+        pl, pe = model.common_poses("learner", ql), model.common_poses("expert", qe)
+        pairs = model.correspondence.pairs
+        by_hand = float(np.mean([d_r(pl[i], pe[a], model.params.w_rot) for i, a in pairs]))
+        assert model.distance(ql, qe) == pytest.approx(by_hand, rel=1e-9)
+        assert float(model.distance_batch(ql, qe)[0]) == pytest.approx(by_hand, rel=1e-9)
+        assert model.reward(ql, qe) == pytest.approx(np.exp(-by_hand / model.params.tau), rel=1e-9)

@@ -259,10 +259,8 @@ class EmbodimentGraph:
         kept = {k for nd in nodes for k in nd.members}
         #: frames of the description that stand for no node (helper frames), in tree order
         self.dropped: list[str] = [nm for k, nm in enumerate(self.chain.node_names) if k not in kept]
-        #: nodes that stand for more than one joint of the description
-        self.merged: dict[str, list[str]] = {
-            nm: js for nm, js in self.node_joints.items() if len(js) > 1 and nm in self.node_names
-        }
+        #: nodes that stand for more than one frame of the description (merged joints, the base)
+        self.merged: dict[str, list[str]] = {nm: js for nm, js in self.node_joints.items() if len(js) > 1}
 
         #: (m, 2) parent, child node indices of the edges
         self.edges: IntArray = np.array(
