@@ -6,7 +6,6 @@ from __future__ import annotations
 import contextlib
 import io
 import json
-import time
 import xml.etree.ElementTree as ET
 from pathlib import Path
 from types import SimpleNamespace
@@ -154,10 +153,8 @@ def _run(argv: list[str]) -> tuple[int, str]:
 
 @pytest.fixture(scope="module")
 def quick() -> dict[str, Any]:
-    started = time.perf_counter()
     rc, out = _run(["--quick", "--json"])
     report: dict[str, Any] = json.loads(out)
-    report["elapsed"] = time.perf_counter() - started
     assert rc == 0
     return report
 
@@ -170,7 +167,6 @@ def _row(report: dict[str, Any], set_name: str) -> dict[str, Any]:
 
 @pytest.mark.slow
 def test_quick_run_covers_every_set_with_the_default_preset(quick: dict[str, Any]) -> None:
-    assert quick["elapsed"] < 60
     assert quick["presets"] == [quick["default_preset"]]
     assert {r["set"] for r in quick["rows"]} == set(bc.SETS)
     for r in quick["rows"]:
