@@ -396,12 +396,7 @@ class EmbodimentGraph:
         """Build the graph of a URDF document (for example a ``robot_description`` topic)."""
         import yourdfpy
 
-        try:
-            root = ET.fromstring(xml)
-        except ET.ParseError as exc:
-            raise RobotDescriptionError(f"{source}: malformed XML ({exc}); expected a URDF document") from exc
-        if root.tag != "robot":
-            raise RobotDescriptionError(f"{source}: root element is <{root.tag}>; a URDF starts with <robot>")
+        root = urdf_root(xml, source)
         # yourdfpy accepts unknown joint types silently: check them first, by name.
         # (Direct children only: <transmission> also holds <joint> elements, without a type.)
         for j in root.findall("joint"):
@@ -450,6 +445,17 @@ class EmbodimentGraph:
     def from_mujoco_model(cls, model: Any, name: str = "robot") -> EmbodimentGraph:
         """Build the graph of a compiled ``mujoco.MjModel``."""
         return cls(name, _mujoco_joints(model), root_name="world")
+
+
+def urdf_root(xml: str, source: str = "<string>") -> ET.Element:
+    """The parsed ``<robot>`` element of a URDF document; :class:`RobotDescriptionError` otherwise."""
+    try:
+        root = ET.fromstring(xml)
+    except ET.ParseError as exc:
+        raise RobotDescriptionError(f"{source}: malformed XML ({exc}); expected a URDF document") from exc
+    if root.tag != "robot":
+        raise RobotDescriptionError(f"{source}: root element is <{root.tag}>; a URDF starts with <robot>")
+    return root
 
 
 # -------------------------------------------------------------------- node rules

@@ -24,6 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from c4il_matcher.errors import RobotDescriptionError
+from c4il_matcher.graph import urdf_root
 
 FloatArray = NDArray[np.float64]
 
@@ -80,13 +81,7 @@ class Variant:
 
 # -------------------------------------------------------------------- parsing helpers
 def _parse(text: str) -> ET.Element:
-    try:
-        root = ET.fromstring(text)
-    except ET.ParseError as exc:
-        raise RobotDescriptionError(f"malformed XML ({exc}); expected a URDF document") from exc
-    if root.tag != "robot":
-        raise RobotDescriptionError(f"root element is <{root.tag}>; a URDF starts with <robot>")
-    return root
+    return urdf_root(text, "URDF")
 
 
 def _write(root: ET.Element) -> str:
