@@ -2,13 +2,13 @@
 
 * ``thesis``: the thesis' setting, exactly as the reproduction ran it: a node per joint of the
   description (fixed ones included), rotations of the joint frames compared as they are, d_C a sum
-  over pairs in metres and radians, tau = 1, spectral matching.
+  over pairs in metres and radians, tau = 1, spectral matching on the undirected K of Eq. 3.4.
 * ``body`` (the default, :data:`DEFAULT_PRESET`): the graph stands for the body (a node per bend
   and end point, helper frames dropped, co-located joints merged), nodes pair with nodes of their
-  kind, positions in units of each robot's reach with base axes turned to x-forward and z-up,
-  rotations relative to each robot's reference posture, d the mean over pairs, tau = 0.5,
-  semi-relaxed fused Gromov-Wasserstein matching. It is what ``c4il bench-correspondence`` measures best
-  (docs/correspondence.md).
+  kind, directed edges in K, positions in units of each robot's reach with base axes turned to
+  x-forward and z-up, rotations relative to each robot's reference posture, d the mean over pairs,
+  tau = 0.5, semi-relaxed fused Gromov-Wasserstein matching. It is what
+  ``c4il bench-correspondence`` measures best (docs/correspondence.md).
 
 The matcher node (``preset`` parameter), ``c4il match``, ``c4il train`` and ``c4il experiment``
 (``--preset``) take these names; single fields can still be overridden on top of a preset.
