@@ -23,7 +23,7 @@ def test_bench_smoke(capsys: pytest.CaptureFixture[str]) -> None:
         "correspondence solve, preset body",
     ):
         assert text in out
-    assert re.search(r"\b(6\d) x +\1 graph nodes +\d+\.\d+ ms", out)  # the 60-node solve
+    assert re.search(r"\b(6\d) x +\1 graph nodes +solve +\d+\.\d+ ms", out)  # the 60-node solve
 
 
 def test_bench_rejects_bad_sizes(capsys: pytest.CaptureFixture[str]) -> None:

@@ -115,10 +115,18 @@ def run(args: argparse.Namespace) -> int:
     print(f"correspondence solve, preset {DEFAULT_PRESET} ({default.solver}): a random tree against itself")
     for want in sorted({args.nodes, 60}):
         tree = _tree_of_graph_size(want, args.seed + 2, default.graph)
-        n = tree.with_rule(default.graph).n_nodes
-        t_solve = _best(functools.partial(CorrespondenceModel.build, tree, tree, default), 3, rep)
-        print(f"  {n:3d} x {n:3d} graph nodes            {t_solve * 1e3:9.3f} ms")
-    print("  target: <= 20 ms for 60 x 60 nodes")
+        model = CorrespondenceModel.build(tree, tree, default)
+        arrays = tree.with_rule(default.graph).arrays(
+            model.common_poses("learner", np.zeros(tree.chain.n_joints))
+        )
+        n = arrays.n_nodes
+        t_solve = _best(functools.partial(correspond, arrays, arrays, default), 5, rep)
+        t_build = _best(functools.partial(CorrespondenceModel.build, tree, tree, default), 3, rep)
+        print(
+            f"  {n:3d} x {n:3d} graph nodes  solve {t_solve * 1e3:7.3f} ms   "
+            f"whole model {t_build * 1e3:7.3f} ms (graphs, solve, the MuJoCo model of the reward)"
+        )
+    print("  target: solve <= 20 ms for 60 x 60 nodes")
     print()
 
     # The matching solve: a 30-node robot against a noisy, permuted copy of itself (the job the
