@@ -1,6 +1,9 @@
 """Drawings of a correspondence: both skeletons side by side, matched joints joined by lines.
 
-As in the thesis' figures 3.2, 4.3 and 4.4. matplotlib with the Agg backend (no display needed).
+As in the thesis' figures 3.2, 4.3 and 4.4. Each skeleton is drawn in the frame in which the
+reward compares it (:meth:`CorrespondenceModel.common_poses`: from its root, base axes turned to
+REP 103, in units of its reach under ``scale_by_reach``), so two robots of different size or base
+height are drawn alike. matplotlib with the Agg backend (no display needed).
 """
 
 from __future__ import annotations
@@ -28,6 +31,12 @@ def _plane(points: FloatArray) -> tuple[int, int]:
     return horizontal, 2
 
 
+def _label(name: str) -> str:
+    """A merged node's label: its first joint and how many more (``hip_z +2``)."""
+    parts = name.split("+")
+    return name if len(parts) == 1 else f"{parts[0]} +{len(parts) - 1}"
+
+
 def draw_correspondence(
     model: CorrespondenceModel,
     path: str | os.PathLike[str],
@@ -50,8 +59,9 @@ def draw_correspondence(
     p = model.params
     ql = q_learner if q_learner is not None else p.learner_reference
     qe = q_expert if q_expert is not None else p.expert_reference
-    pl = model.learner.poses(ql)[:, :3, 3]
-    pe = model.expert.poses(qe)[:, :3, 3]
+    zeros_l, zeros_e = np.zeros(model.learner.chain.n_joints), np.zeros(model.expert.chain.n_joints)
+    pl = model.common_poses("learner", zeros_l if ql is None else ql)[:, :3, 3]
+    pe = model.common_poses("expert", zeros_e if qe is None else qe)[:, :3, 3]
     h, v = _plane(np.vstack([pl, pe]))
     xl, yl = pl[:, h], pl[:, v]
     xe, ye = pe[:, h], pe[:, v]
@@ -72,10 +82,11 @@ def draw_correspondence(
             ax.plot([xs[a], xs[b]], [ys[a], ys[b]], "-", color=colour, lw=3, zorder=2)
         ax.scatter(xs, ys, s=40, color=colour, edgecolor="black", zorder=3, label=graph.name)
         for k, name in enumerate(graph.node_names):
-            ax.annotate(name, (xs[k], ys[k]), textcoords="offset points", xytext=(4, 4), fontsize=7)
+            ax.annotate(_label(name), (xs[k], ys[k]), textcoords="offset points", xytext=(4, 4), fontsize=7)
     axes = "xyz"
-    ax.set_xlabel(f"{axes[h]} (m; expert shifted by {shift:.2f})")
-    ax.set_ylabel(f"{axes[v]} (m)")
+    unit = "reach" if p.scale_by_reach else "m"
+    ax.set_xlabel(f"{axes[h]} ({unit}; expert shifted by {shift:.2f})")
+    ax.set_ylabel(f"{axes[v]} ({unit})")
     ax.set_aspect("equal", adjustable="datalim")
     ax.legend(loc="best", fontsize=8)
     reward = model.reward(
