@@ -171,3 +171,36 @@ def test_fast_batched_and_explicit_distances_agree(axes: str) -> None:
         assert model.distance(ql, qe) == pytest.approx(by_hand, rel=1e-9)
         assert float(model.distance_batch(ql, qe)[0]) == pytest.approx(by_hand, rel=1e-9)
         assert model.reward(ql, qe) == pytest.approx(np.exp(-by_hand / model.params.tau), rel=1e-9)
+
+
+def test_thesis_preset_compares_the_descriptions_poses_as_they_are() -> None:
+    """The thesis' setting: no axes turned, no scale, no root offset, absolute rotations."""
+    model = CorrespondenceModel.build(load_robot("human"), load_robot("dolphin"), PRESETS["thesis"])
+    q = np.random.default_rng(3).uniform(-1, 1, model.learner.chain.n_joints)
+    np.testing.assert_array_equal(model.common_poses("learner", q), model.learner.poses(q))
+    assert model.learner.node_names == load_robot("human").node_names  # a node per frame
+
+
+@pytest.mark.parametrize(
+    ("learner", "expert", "pairs", "first_distances"),
+    [
+        # d_C of the first two of 20 seeded configurations, computed by the code before the presets
+        # existed (commit 4ee19ca, MatchParams()): the thesis preset must reproduce it exactly.
+        ("inverted_double_pendulum", "inverted_pendulum", 4, [3.285476173571634, 3.1907719346807553]),
+        ("human", "dolphin", 20, [30.58172637168909, 35.80656183697157]),
+        ("a1", "go1", 45, [67.9448944888805, 66.78108203044012]),
+    ],
+)
+def test_thesis_preset_reproduces_the_setting_before_presets(
+    learner: str, expert: str, pairs: int, first_distances: list[float]
+) -> None:
+    def robot(name: str) -> EmbodimentGraph:
+        return _robot(name) if (ROBOTS / f"{name}.urdf").exists() else load_robot(name)
+
+    a, g = robot(learner), robot(expert)
+    model = CorrespondenceModel.build(a, g, PRESETS["thesis"])
+    rng = np.random.default_rng(0)
+    ql = rng.uniform(-1, 1, (20, a.chain.n_joints))
+    qe = rng.uniform(-1, 1, (20, g.chain.n_joints))
+    assert len(model.correspondence.pairs) == pairs
+    np.testing.assert_allclose(model.distance_batch(ql, qe)[:2], first_distances, rtol=1e-12)

@@ -44,7 +44,7 @@ t's stamp); ``nearest`` takes the closest of the last ``nearest_buffer`` expert 
 Matching parameters start from the read-only ``preset`` (``body``, the default, or ``thesis``; see
 ``c4il_matcher.presets``); each of them (``graph``, ``w_rot``, ``rotation``, ``type_mask``,
 ``directed_edges``, ``sigma_e``, ``sigma_v``, ``sigma_s``, ``tau``, ``normalise``,
-``base_offset``, ``scale_by_reach``, ``learner_axes``, ``expert_axes``, ``learner_reference``,
+``base_offset``, ``scale_by_reach``, ``from_root``, ``learner_axes``, ``expert_axes``, ``learner_reference``,
 ``expert_reference``, ``solver``, ``fgw_alpha``, ``shape_weight``) can be set on top. They are
 validated at start and on every change; a change that is accepted re-solves the correspondence
 and republishes it.
@@ -134,6 +134,7 @@ MATCH_PARAMETERS = (
     "normalise",
     "base_offset",
     "scale_by_reach",
+    "from_root",
     "learner_axes",
     "expert_axes",
     "learner_reference",
@@ -333,6 +334,7 @@ class MatcherNode(Node):
              rw, {}),
             ("base_offset", list(pre.base_offset),
              "[x, y, z] of the expert's base in the learner's base frame", rw, {}),
+            ("from_root", pre.from_root, "positions measured from each robot's root node", rw, {}),
             ("learner_axes", pre.learner_axes, "learner base frame's forward,up axes (REP 103: x,z)", rw, {}),
             ("expert_axes", pre.expert_axes, "expert base frame's forward,up axes (REP 103: x,z)", rw, {}),
             ("learner_reference", D, "learner reference configuration, joint order (unset = zeros)", rw, {}),
@@ -422,6 +424,7 @@ class MatcherNode(Node):
             normalise=bool(get("normalise")),
             base_offset=(offset[0], offset[1], offset[2]),
             scale_by_reach=bool(get("scale_by_reach")),
+            from_root=bool(get("from_root")),
             learner_axes=str(get("learner_axes")),
             expert_axes=str(get("expert_axes")),
             learner_reference=_array(get("learner_reference")),

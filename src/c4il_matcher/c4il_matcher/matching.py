@@ -84,7 +84,8 @@ class MatchingProblem:
 
 Solver = Callable[[MatchingProblem, SolverOptions], FloatArray]
 
-#: Scores (relative to the largest) at or below this count as no support for a pair.
+#: Scores (relative to the largest) at or below this count as no support for a pair (the coupling
+#: of a transport solver moved no mass there).
 UNSUPPORTED = 1e-6
 
 
@@ -314,6 +315,8 @@ def _fgw_cost(problem: MatchingProblem) -> FloatArray:
 
 
 SOLVERS: dict[str, Solver] = {"spectral": spectral, "ipfp": ipfp, "rrwm": rrwm, "fgw": fgw, "srfgw": srfgw}
+#: Solvers whose scores are a transport coupling (zero: no mass moved, no support for a pair).
+TRANSPORT_SOLVERS = frozenset({"fgw", "srfgw"})
 
 
 def get_solver(name: str) -> Solver:
@@ -417,10 +420,12 @@ def solve(
         raise MatchingError(f"solver {solver!r} produced non-finite scores")
     raw = np.abs(raw)  # the Perron vector is defined up to sign
     scores = raw / max(float(raw.max()), 1e-300)
-    # A pair the solver gives no support (an optimal-transport coupling moved no mass there) is
-    # only there because the Hungarian step must be injective: drop it, and let the bidirectional
-    # rule give those nodes their best partner instead (several nodes may share one).
-    assignment = [(i, a) for i, a in hungarian(scores, problem.allowed) if scores[i, a] > UNSUPPORTED]
+    assignment = hungarian(scores, problem.allowed)
+    if solver in TRANSPORT_SOLVERS:
+        # A pair the coupling moved no mass to is only there because the Hungarian step must be
+        # injective: drop it, and let the bidirectional rule give those nodes their best partner
+        # instead (several nodes may share one).
+        assignment = [(i, a) for i, a in assignment if scores[i, a] > UNSUPPORTED]
     m = bidirectional(scores, assignment, problem.allowed)
     rows, cols = np.nonzero(m)
     pairs = [(int(i), int(a)) for i, a in zip(rows, cols, strict=True)]

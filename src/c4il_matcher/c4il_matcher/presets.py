@@ -33,6 +33,7 @@ PRESETS: dict[str, MatchParams] = {
         tau=1.0,
         normalise=False,
         scale_by_reach=False,
+        from_root=False,
         solver="spectral",
         shape_weight=0.0,
     ),

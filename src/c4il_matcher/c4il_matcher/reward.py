@@ -77,6 +77,9 @@ class MatchParams:
         ``scale_by_reach``).
     :param scale_by_reach: divide each robot's positions by its reach (largest node distance from
         its root at the reference pose), so robots of different size compare by shape.
+    :param from_root: measure positions from each robot's root node (where a description puts its
+        base frame, at the feet or at the pelvis, is a convention too); False: from the base frame
+        as the description has it (the thesis).
     :param learner_axes: the learner's forward and up axes in its base frame, as ``"x,z"`` (REP 103,
         the default), ``"-y,z"``, ``"x,y"`` ...: its poses are turned so that these become x and z.
     :param expert_axes: the same for the expert.
@@ -104,6 +107,7 @@ class MatchParams:
     normalise: bool = True
     base_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
     scale_by_reach: bool = True
+    from_root: bool = True
     learner_axes: str = "x,z"
     expert_axes: str = "x,z"
     learner_reference: Configuration | None = None
@@ -357,14 +361,14 @@ def _frame_of(
 ) -> _Frame:
     """The common frame of one robot: axes, reach scale, offset and reference rotations.
 
-    Positions are taken from the root node (where a description puts its base frame, at the feet
-    or at the pelvis, is a convention too), then ``offset`` added.
+    With ``from_root``, positions are taken from the root node, then ``offset`` added.
     """
     a = axes_rotation(axes)
     poses = graph.poses(q_ref)
     scale = 1.0 / max(graph.reach(poses), 1e-9) if p.scale_by_reach else 1.0
-    root = int(np.flatnonzero(graph.node_parents < 0)[0])
-    offset = offset - (a @ poses[root, :3, 3]) * scale
+    if p.from_root:
+        root = int(np.flatnonzero(graph.node_parents < 0)[0])
+        offset = offset - (a @ poses[root, :3, 3]) * scale
     corrections = None
     if p.rotation == "relative":
         # R(q) R_ref^T expressed in the turned frame: A R(q) (R_ref^T A^T), a constant per frame
