@@ -186,20 +186,9 @@ def test_every_description_loads(quick: dict[str, Any]) -> None:
 
 
 @pytest.mark.slow
-def test_default_preset_identity(quick: dict[str, Any]) -> None:
-    row = _row(quick, "identity")
-    assert row["accuracy"] == 100.0, [m for p in row["results"] for m in p["mistakes"]]
-
-
-@pytest.mark.slow
-def test_default_preset_same_family(quick: dict[str, Any]) -> None:
-    row = _row(quick, "same-family")
-    assert row["accuracy"] == 100.0, [m for p in row["results"] for m in p["mistakes"]]
-
-
-@pytest.mark.slow
-def test_default_preset_quadruped_families(quick: dict[str, Any]) -> None:
-    row = _row(quick, "quadruped-families")
+@pytest.mark.parametrize("set_name", ["identity", "same-family", "quadruped-families"])
+def test_default_preset_gets_every_joint_right(quick: dict[str, Any], set_name: str) -> None:
+    row = _row(quick, set_name)
     assert row["accuracy"] == 100.0, [m for p in row["results"] for m in p["mistakes"]]
 
 
