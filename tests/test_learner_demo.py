@@ -34,7 +34,8 @@ def test_quick_demo_runs_the_graph_end_to_end_and_stops_every_process(tmp_path: 
     )
     assert run.returncode == 0, f"demo failed:\n{run.stdout[-4000:]}\n{run.stderr[-2000:]}"
     started = dict(re.findall(r"started (\w+)\s+pid (\d+)", run.stdout))
-    assert sorted(started) == ["bag_player", "learner_node", "matcher_node", "sim_node"]
+    # The matcher reads the demonstration itself (no bag_player hop in the training graph).
+    assert sorted(started) == ["learner_node", "matcher_node", "sim_node"]
     assert all(gone(int(pid)) for pid in started.values()), f"processes left running: {started}"
 
     summary = json.loads((out / "summary.json").read_text())

@@ -6,6 +6,7 @@ from __future__ import annotations
 import csv
 import json
 import signal
+from contextlib import nullcontext
 from pathlib import Path
 
 import numpy as np
@@ -98,7 +99,10 @@ def _rows(path: Path) -> list[dict[str, str]]:
         return list(csv.DictReader(f))
 
 
-def test_killed_learner_node_resumes_from_its_last_checkpoint(tmp_path: Path) -> None:
+@pytest.mark.parametrize("executable", ["learner_node", "composed_graph"])
+def test_killed_learner_node_resumes_from_its_last_checkpoint(tmp_path: Path, executable: str) -> None:
+    """Separate (the learner against a sim_node process) and composed (one process holding the
+    learner, its sim_node and its matcher): killed, restarted, resumed."""
     out = tmp_path / "run"
     params = {
         "out_dir": str(out),
@@ -109,8 +113,15 @@ def test_killed_learner_node_resumes_from_its_last_checkpoint(tmp_path: Path) ->
         "eval_every": 100000,
         "eval_episodes": 1,
     }
-    with start_node("sim_node", ns="/t_resume", params=sim_params()):
-        with start_node("learner_node", params=params) as first:
+    simulator = (
+        start_node("sim_node", ns="/t_resume", params=sim_params())
+        if executable == "learner_node"
+        else nullcontext()
+    )
+    if executable == "composed_graph":
+        params["env_id"] = IDP  # -p is for every node of the process: the learner's and its sim's
+    with simulator:
+        with start_node(executable, params=params) as first:
             latest = out / "checkpoints" / "latest.json"
             wait_for(lambda: latest.exists(), 120, "the first checkpoint", proc=first)
             checkpoint_step = json.loads(latest.read_text())["num_timesteps"]
@@ -118,7 +129,7 @@ def test_killed_learner_node_resumes_from_its_last_checkpoint(tmp_path: Path) ->
         rows_before = _rows(out / "episodes.csv")
         assert not (out / "summary.json").exists()
 
-        with start_node("learner_node", params=params) as second:
+        with start_node(executable, params=params) as second:
             assert second.wait(timeout=180) == 0, second.output()
         assert "resuming from the checkpoint at step" in second.output()
     summary = json.loads((out / "summary.json").read_text())

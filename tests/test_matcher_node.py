@@ -181,7 +181,7 @@ def test_lockstep_every_learner_step_gets_exactly_its_reward(model: Corresponden
         for r, s in zip(answers, steps, strict=True):
             assert r.header.stamp == s.header.stamp
             q_l = np.asarray(learner[ns_of(s.header.stamp)].position)
-            position, index = lockstep_sample(lengths, int(s.episode_id), int(s.step_id))
+            position, index = lockstep_sample(lengths, int(s.episode_index), int(s.step_id))
             q_e = demo.episodes[position].positions[index]
             assert r.reward == pytest.approx(model.reward(q_l, q_e), rel=1e-12, abs=1e-15)
             assert r.distance == pytest.approx(model.distance(q_l, q_e), rel=1e-12, abs=1e-15)

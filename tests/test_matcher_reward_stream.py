@@ -235,7 +235,7 @@ def test_expert_episode_and_index_follow_the_frame_id(model: CorrespondenceModel
     seen = []
     for frame in ["episode_1", "episode_1", "episode_2", "episode_2", "episode_2", "", "episode_5/sample_9"]:
         rs.on_expert(0, EXPERT, [0.0, 0.0], frame)
-        sample = rs.alignment.match(0, np.zeros(3), rs.scorer)
+        sample = rs.alignment.match(0, np.zeros(3), (0, 0, 0), rs.scorer)
         assert sample is not None
         seen.append((sample.episode, sample.index))
     assert seen == [(1, 0), (1, 1), (2, 0), (2, 1), (2, 2), (0, 0), (5, 9)]

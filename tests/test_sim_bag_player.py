@@ -35,10 +35,10 @@ TOPICS = {"topic": "/bp/joint_states", "step_result_topic": "/bp/step_result", "
 
 def test_lockstep_answers_each_step_with_the_expert_sample() -> None:
     demo = read_demonstration(SHIPPED)
-    # (learner episode, learner step): steps in order, a second episode, a step past the end of
-    # the expert episode (held at its last sample), and episode ids beyond the 5 expert episodes.
-    steps = [(1, 0), (1, 1), (1, 2), (1, 3), (2, 0), (2, 1), (3, 5), (1, 5000), (6, 7), (10, 1000)]
-    expected = [((e - 1) % 5, min(s, 1000)) for e, s in steps]
+    # (learner episode index, learner step): steps in order, a second episode, a step past the end
+    # of the expert episode (held at its last sample), and indices beyond the 5 expert episodes.
+    steps = [(0, 0), (0, 1), (0, 2), (0, 3), (1, 0), (1, 1), (2, 5), (0, 5000), (5, 7), (9, 1000)]
+    expected = [(e % 5, min(s, 1000)) for e, s in steps]
     got: list[JointState] = []
     info: list[String] = []
     params = {"bag": str(SHIPPED), "mode": "lockstep", **TOPICS}
@@ -49,7 +49,8 @@ def test_lockstep_answers_each_step_with_the_expert_sample() -> None:
         client.wait_matched(pub, "bag_player's step_result subscription", proc=proc)
         client.wait_matched(sub, "bag_player's joint_states", proc=proc)
         for i, (episode, step) in enumerate(steps):
-            msg = StepResult(episode_id=episode, step_id=step)
+            # The episode id is the simulator's own count; the expert follows the episode index.
+            msg = StepResult(episode_id=episode + 7, step_id=step, episode_index=episode)
             msg.header.stamp = Time(sec=100 + i, nanosec=1000 * i)
             pub.publish(msg)
         client.spin_until(lambda: len(got) >= len(steps), 20.0, f"{len(steps)} expert samples", proc)
@@ -145,5 +146,5 @@ def test_bad_starts_fail_with_a_clear_message(tmp_path: Path) -> None:
     ]
     for params, message in cases:
         with start_node("bag_player", params=params) as proc:
-            assert proc.wait(timeout=30) == 1
+            assert proc.wait(timeout=30) == 2  # the one exit-code policy: cannot start
             assert message in proc.output()

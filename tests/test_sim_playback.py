@@ -27,16 +27,18 @@ def _demo(stamps: list[list[int]]) -> Demonstration:
 
 def test_lockstep_sample() -> None:
     lengths = [3, 5]
-    assert lockstep_sample(lengths, 1, 0) == (0, 0)
-    assert lockstep_sample(lengths, 1, 2) == (0, 2)
-    assert lockstep_sample(lengths, 1, 99) == (0, 2)  # past the end: hold the last sample
-    assert lockstep_sample(lengths, 2, 4) == (1, 4)
-    assert lockstep_sample(lengths, 3, 1) == (0, 1)  # episodes cycle
-    assert lockstep_sample(lengths, 2**64 - 1, 7) == (0, 2)
+    assert lockstep_sample(lengths, 0, 0) == (0, 0)
+    assert lockstep_sample(lengths, 0, 2) == (0, 2)
+    assert lockstep_sample(lengths, 0, 99) == (0, 2)  # past the end: hold the last sample
+    assert lockstep_sample(lengths, 1, 4) == (1, 4)
+    assert lockstep_sample(lengths, 2, 1) == (0, 1)  # episodes cycle
+    assert lockstep_sample(lengths, 2**64 - 1, 7) == (1, 4)
     with pytest.raises(BagError):
-        lockstep_sample([], 1, 0)
+        lockstep_sample([], 0, 0)
     with pytest.raises(BagError):
-        lockstep_sample(lengths, 1, -1)
+        lockstep_sample(lengths, 0, -1)
+    with pytest.raises(BagError):
+        lockstep_sample(lengths, -1, 0)
 
 
 def test_realtime_schedule_keeps_recorded_spacing_and_loops() -> None:

@@ -20,6 +20,7 @@ setup(
     entry_points={
         "console_scripts": [
             "learner_node = c4il_learner.learner_node:main",
+            "composed_graph = c4il_learner.composed:main",
             "c4il = c4il_learner.cli:main",
         ],
     },

@@ -32,6 +32,10 @@ from c4il_learner.graph_launch import Graph, GraphError, executable, isolated_ro
 REPO_ROOT = Path(__file__).resolve().parents[3]
 SHIPPED_BAG = "bags/inverted_pendulum_expert"
 LEARNER_ENV = "InvertedDoublePendulum-v5"
+EXPERT_SOURCES = ("matcher", "bag_player")
+GRAPH_MODES = ("separate", "composed")
+#: Per graph mode, the process that trains (its exit ends a run).
+MAIN_PROCESS = {"separate": "learner_node", "composed": "composed_graph"}
 
 # Budgets: the full demo shows learning in about 10 minutes on 2 cores; --quick is a smoke test.
 FULL = {"timesteps": 100_000, "eval_every": 10_000, "eval_episodes": 5}
@@ -65,16 +69,34 @@ def graph_commands(
     matcher_params: dict[str, Any],
     seed: int,
     n_envs: int = 1,
+    expert_source: str = "matcher",
+    mode: str = "separate",
+    params_dir: Path | None = None,
 ) -> dict[str, list[str]]:
-    """The command lines of the graph: per learner simulator an expert bag player, the simulator
-    and its matcher; one learner for all of them.
+    """The command lines of the graph: per learner simulator the simulator and its matcher (and,
+    with ``expert_source="bag_player"``, a bag player in lock-step); one learner for all of them.
+
+    ``expert_source``: ``matcher`` (default) lets each matcher read the demonstration itself and
+    take the sample of every learner step (one hop less per step); ``bag_player`` replays it on
+    ``/expert/joint_states`` for the matcher (and anyone else) to subscribe to. Both pair the same
+    samples (`c4il_matcher.expert_alignment`).
+
+    ``mode``: ``separate`` (default) runs every node as its own process; ``composed`` runs them all
+    in one ``composed_graph`` process (`c4il_learner.composed`), configured by a params file
+    written into ``params_dir``; its process is `MAIN_PROCESS` ``composed_graph``.
 
     With one simulator the topics are the standard ones (``/learner/...``, ``/expert/joint_states``,
     ``/correspondence/reward``). With ``n_envs`` > 1 simulator i lives in ``/learner_<i>`` and its
     expert samples and rewards under that namespace too, so that every trio runs apart.
     """
+    if mode not in GRAPH_MODES:
+        raise LearnerError(f"graph mode must be one of {', '.join(GRAPH_MODES)}; got {mode!r}")
+    if mode == "composed" and (expert_source != "matcher" or params_dir is None):
+        raise LearnerError("a composed graph takes its expert samples from the matcher, and needs params_dir")
     if n_envs < 1:
         raise LearnerError(f"n_envs must be >= 1; got {n_envs}")
+    if expert_source not in EXPERT_SOURCES:
+        raise LearnerError(f"expert_source must be one of {', '.join(EXPERT_SOURCES)}; got {expert_source!r}")
     matcher_base = {
         "learner_robot": "inverted_double_pendulum",
         "expert_robot": "inverted_pendulum",
@@ -82,6 +104,7 @@ def graph_commands(
         **matcher_params,
     }
     commands: dict[str, list[str]] = {}
+    params: dict[str, dict[str, Any]] = {}  # composed: the params file's sections
     namespaces, reward_topics = [], []
     for i in range(n_envs):
         ns = "/learner" if n_envs == 1 else f"/learner_{i}"
@@ -101,21 +124,59 @@ def graph_commands(
             "reward_topic": reward_topic,
             "matching_topic": reward_topic.rsplit("/", 1)[0] + "/matching",
         }
+        if expert_source == "matcher":
+            matcher["expert_bag"] = str(bag)
         sim = {"env_id": LEARNER_ENV, "mode": "lockstep", "seed": seed + i}
-        commands[f"bag_player{suffix}"] = [
-            executable("bag_player"),
-            *ros_args(params=player, name=f"bag_player{suffix}"),
-        ]
-        commands[f"sim_node{suffix}"] = [executable("sim_node"), *ros_args(ns, sim)]
-        commands[f"matcher_node{suffix}"] = [
-            executable("matcher_node"),
-            *ros_args(params=matcher, name=f"matcher_node{suffix}"),
-        ]
+        if expert_source == "bag_player":
+            commands[f"bag_player{suffix}"] = [
+                executable("bag_player"),
+                *ros_args(params=player, name=f"bag_player{suffix}"),
+            ]
+        if mode == "composed":
+            # The container wires each matcher to its namespace's topics itself.
+            params[f"{ns}/sim_node"] = sim
+            params[f"{ns}/matcher_node"] = {**matcher_base, "expert_bag": str(bag)}
+        else:
+            commands[f"sim_node{suffix}"] = [executable("sim_node"), *ros_args(ns, sim)]
+            commands[f"matcher_node{suffix}"] = [
+                executable("matcher_node"),
+                *ros_args(params=matcher, name=f"matcher_node{suffix}"),
+            ]
         namespaces.append(ns)
         reward_topics.append(reward_topic)
     learner = {"seed": seed, "namespaces": namespaces, "reward_topics": reward_topics, **learner_params}
-    commands["learner_node"] = [executable("learner_node"), *ros_args(params=learner)]
+    if mode == "composed":
+        assert params_dir is not None
+        params["/learner_node"] = learner
+        path = write_params_file(params_dir / "composed_graph.yaml", params)
+        commands[MAIN_PROCESS["composed"]] = [
+            executable("composed_graph"),
+            "--ros-args",
+            "--params-file",
+            str(path),
+        ]
+    else:
+        commands["learner_node"] = [executable("learner_node"), *ros_args(params=learner)]
     return commands
+
+
+def write_params_file(path: Path, nodes: dict[str, dict[str, Any]]) -> Path:
+    """A ROS 2 params file: one section per node (fully qualified name) with its parameters.
+
+    Written as JSON, which is YAML (flow style), so that values keep their types exactly.
+    """
+    path.parent.mkdir(parents=True, exist_ok=True)
+    sections = {
+        ("/" + name.lstrip("/")): {"ros__parameters": {k: v for k, v in values.items() if v is not None}}
+        for name, values in nodes.items()
+    }
+    path.write_text(json.dumps(sections, indent=2) + "\n")
+    return path
+
+
+def main_process(commands: dict[str, list[str]]) -> str:
+    """The process whose exit ends a run: the learner, or the composed graph that holds it."""
+    return MAIN_PROCESS["composed"] if MAIN_PROCESS["composed"] in commands else MAIN_PROCESS["separate"]
 
 
 def start_graph(
@@ -134,7 +195,14 @@ def start_graph(
 
 
 def demo_commands(
-    *, bag: Path, out: Path, reward: str, seed: int, budget: dict[str, int], n_envs: int = 1
+    *,
+    bag: Path,
+    out: Path,
+    reward: str,
+    seed: int,
+    budget: dict[str, int],
+    n_envs: int = 1,
+    mode: str = "separate",
 ) -> dict[str, list[str]]:
     learner = {
         "reward_mode": reward,
@@ -143,9 +211,17 @@ def demo_commands(
         "eval_every": budget["eval_every"],
         "eval_episodes": budget["eval_episodes"],
         "checkpoint_every": max(budget["timesteps"] // 5, 1000),
-        "progress_every": max(budget["timesteps"] // 20, 500),
+        "progress_every": budget.get("progress_every", max(budget["timesteps"] // 20, 500)),
     }
-    return graph_commands(bag=bag, learner_params=learner, matcher_params={}, seed=seed, n_envs=n_envs)
+    return graph_commands(
+        bag=bag,
+        learner_params=learner,
+        matcher_params={},
+        seed=seed,
+        n_envs=n_envs,
+        mode=mode,
+        params_dir=out,
+    )
 
 
 def follow(graph: Graph, learner: Any, poll: float = 0.5) -> int:
@@ -159,7 +235,7 @@ def follow(graph: Graph, learner: Any, poll: float = 0.5) -> int:
         offset = len(text)
         if not learner.alive():
             return int(learner.process.returncode)
-        graph.check_alive(except_for=["learner_node"])
+        graph.check_alive(except_for=[learner.name])
         time.sleep(poll)
 
 

@@ -694,8 +694,11 @@ def configure(parser: argparse.ArgumentParser) -> None:
     )
     ip.add_argument(
         "--graph",
-        action="store_true",
-        help="train every run through the ROS node graph (bag_player, sim_node, matcher_node, learner_node)",
+        nargs="?",
+        const="separate",
+        choices=["separate", "composed"],
+        default=None,
+        help="train every run through the ROS node graph: separate processes (default) or composed in one",
     )
     ip.add_argument("--progress-interval", type=float, default=30.0, help="seconds between progress lines")
     rep = sub.add_parser("report", help="write the table and plots again from the runs in --out")
@@ -763,7 +766,7 @@ def run(args: argparse.Namespace) -> int:
             if args.graph:
                 from c4il_learner.graph_runner import GraphRunner
 
-                runner = GraphRunner()
+                runner = GraphRunner(args.graph)
             try:
                 run_experiment(settings, runner=runner, log=log)
             finally:

@@ -1,9 +1,10 @@
-"""Run one experiment run through the node graph (`c4il experiment ip2idp --graph`).
+"""Run one training run through the node graph (`c4il train --graph`, `c4il experiment ip2idp --graph`).
 
-The same `TrainConfig` as the in-process runner, trained by ``learner_node`` against a lock-step
-``sim_node``, the expert demonstration replayed by ``bag_player`` and the reward of
-``matcher_node``: every step crosses DDS. Each run gets a ROS domain of its own, so parallel runs
-use the default topic names without hearing each other.
+The same `TrainConfig` as the in-process runner, trained by ``learner_node`` against lock-step
+``sim_node``s and the rewards of ``matcher_node``s that read the expert demonstration: every step
+crosses DDS. ``separate`` runs each node as its own process; ``composed`` runs them all in one
+``composed_graph`` process (still over topics). Each run gets a ROS domain of its own, so parallel
+runs use the default topic names without hearing each other.
 """
 
 from __future__ import annotations
@@ -12,11 +13,12 @@ import os
 import random
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from c4il_learner.config import TrainConfig
-from c4il_learner.demo import graph_commands, start_graph
+from c4il_learner.demo import GRAPH_MODES, graph_commands, main_process, start_graph
 from c4il_learner.graph_launch import Graph, GraphError, isolated_ros_env
 from c4il_learner.learner_node import MATCHER_SIDE
 
@@ -25,11 +27,18 @@ if TYPE_CHECKING:
 
 
 class GraphRunner:
-    """Runs each `RunSpec` as a node graph of four processes; `stop` ends the graphs running."""
+    """Runs each `RunSpec` as a node graph; `stop` ends the graphs running.
 
-    name = "node graph"
+    :param mode: ``separate`` (a process per node) or ``composed`` (one process).
+    :param echo: called with each progress line of the learner while it trains (None: quiet).
+    """
 
-    def __init__(self) -> None:
+    def __init__(self, mode: str = "separate", echo: Callable[[str], None] | None = None) -> None:
+        if mode not in GRAPH_MODES:
+            raise GraphError(f"graph mode must be one of {', '.join(GRAPH_MODES)}; got {mode!r}")
+        self.mode = mode
+        self.name = f"node graph ({mode})"
+        self.echo = echo
         self._lock = threading.Lock()
         self._stopped = threading.Event()
         self._domains = random.SystemRandom().sample(range(1, 101), 100)
@@ -61,7 +70,10 @@ class GraphRunner:
             matcher_params=matcher,
             seed=config.seed,
             n_envs=config.n_envs,
+            mode=self.mode,
+            params_dir=spec.out_dir,
         )
+        main = main_process(commands)
         env = isolated_ros_env({**os.environ, "ROS_DOMAIN_ID": str(self._domain())})
         graph = Graph(spec.out_dir / "logs", env)
         with spec.log_path.open("a") as log:
@@ -71,19 +83,35 @@ class GraphRunner:
                 log.flush()
 
             try:
-                nodes = start_graph(graph, commands, say, log_paths={"learner_node": spec.log_path})
-                learner_node = nodes["learner_node"]
-                while learner_node.alive():
+                offset = spec.log_path.stat().st_size if spec.log_path.exists() else 0
+                nodes = start_graph(graph, commands, say, log_paths={main: spec.log_path})
+                trainer = nodes[main]
+                while trainer.alive():
                     if self._stopped.is_set():
                         return 130
-                    graph.check_alive(except_for=["learner_node"])
-                    time.sleep(1.0)
-                return int(learner_node.process.returncode)
+                    graph.check_alive(except_for=[main])
+                    offset = self._echo(spec.log_path, offset)
+                    time.sleep(0.5 if self.echo else 1.0)
+                self._echo(spec.log_path, offset)
+                return int(trainer.process.returncode)
             except GraphError as error:
                 say(f"failed: {error}")
                 return 1
             finally:
                 graph.stop()
+
+    def _echo(self, log_path: Path, offset: int) -> int:
+        """Pass the learner's new progress and error lines to ``echo``; the new offset."""
+        if self.echo is None or not log_path.exists():
+            return offset
+        with log_path.open("rb") as f:
+            f.seek(offset)
+            data = f.read()
+        complete = data[: data.rfind(b"\n") + 1]
+        for line in complete.decode(errors="replace").splitlines():
+            if "[train]" in line or "[eval]" in line or "ERROR" in line or "FATAL" in line:
+                self.echo(line.split("]: ", 1)[-1])
+        return offset + len(complete)
 
     def stop(self) -> None:
         """Stop every graph (each run resumes from its checkpoint next time)."""

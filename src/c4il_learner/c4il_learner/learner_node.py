@@ -17,21 +17,26 @@ import ast
 import dataclasses
 import inspect
 import itertools
+import json
 import sys
 import textwrap
 from collections.abc import Sequence
 from functools import cache
+from pathlib import Path
 from typing import Any
 
-import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import Executor
 from rclpy.node import Node
 
 from c4il_learner.errors import LearnerError
 from c4il_learner.rewards import RewardMix
 from c4il_learner.ros_env import LinkConfig, RosVecEnv
 from c4il_learner.training import TrainConfig, train
+from c4il_sim.node_runtime import run_node
+
+#: Written into the run folder after training: the step latency through the graph.
+STEP_LATENCY_FILE = "step_latency.json"
 
 # TrainConfig fields that the ROS path does not use: the matcher computes the correspondence.
 MATCHER_SIDE = ("expert_bag", "expert_robot", "learner_robot", "alignment", "preset", "tau", "n_envs")
@@ -125,39 +130,54 @@ class LearnerNode(Node):
         ]
 
 
-def main(args: Sequence[str] | None = None) -> int:
-    rclpy.init(args=args)
-    node: LearnerNode | None = None
+def train_on_graph(node: LearnerNode, executor: Executor | None = None) -> int:
+    """Train with ``node``'s parameters on the simulators it names; the exit status (1: failed).
+
+    :param executor: spun while waiting for steps (composed mode: the one that also runs this
+        process' simulators and matchers); default a new one for the node.
+    """
+    log = node.get_logger()
     try:
-        node = LearnerNode()
         config = node.train_config()
         reward = RewardMix(config.reward_mode, config.w_env, config.w_corr)
         links = node.links()
-        log = node.get_logger()
-        log.info(
-            f"training {config.env_id} with reward {config.reward_mode} on {[c.namespace for c in links]} "
-            f"for {config.total_timesteps} steps into {config.out_dir}"
-        )
-        built = node
-
-        def make_env() -> RosVecEnv:
-            return RosVecEnv(built, config.env_id, reward, links, seed=config.seed)
-
-        result = train(config, make_env, log=lambda line: log.info(line))
-        log.info(f"finished: {result.num_timesteps} steps; results in {config.out_dir}")
-        return 0
-    except (KeyboardInterrupt, ExternalShutdownException):
-        return 130
     except LearnerError as error:
-        if node is not None:
-            node.get_logger().error(str(error))
-        else:
-            print(f"learner_node: {error}", file=sys.stderr)
+        log.fatal(f"cannot start: {error}")
+        return 2
+    log.info(
+        f"training {config.env_id} with reward {config.reward_mode} on {[c.namespace for c in links]} "
+        f"for {config.total_timesteps} steps into {config.out_dir}"
+    )
+
+    made: list[RosVecEnv] = []
+
+    def make_env() -> RosVecEnv:
+        made.append(RosVecEnv(node, config.env_id, reward, links, seed=config.seed, executor=executor))
+        return made[-1]
+
+    try:
+        result = train(config, make_env, log=lambda line: log.info(line))
+    except LearnerError as error:
+        log.error(str(error))
         return 1
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    if made:
+        # How long the graph took per step (c4il bench-graph reports it).
+        latency = made[-1].latency_summary()
+        (Path(config.out_dir) / STEP_LATENCY_FILE).write_text(json.dumps(latency, indent=2) + "\n")
+    log.info(f"finished: {result.num_timesteps} steps; results in {config.out_dir}")
+    return 0
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    """Entry point of ``learner_node``: 0 when training finished, 130 when interrupted, 2 on bad
+    parameters, 1 when training failed."""
+    return run_node(
+        "learner_node",
+        LearnerNode,
+        args,
+        start_errors=(LearnerError,),
+        work=lambda node, _executor: train_on_graph(node),
+    )
 
 
 if __name__ == "__main__":

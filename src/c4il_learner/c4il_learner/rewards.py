@@ -22,15 +22,18 @@ each mode does not matter, only the ratio inside ``combined``.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
-from typing import Any, Final, Protocol, SupportsFloat
+from typing import Any, Final, Protocol, SupportsFloat, cast
 
 import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
 from c4il_learner.errors import ConfigError, ExpertDataError
+from c4il_matcher import expert_alignment as _alignment
+from c4il_matcher.expert_alignment import NEAREST_RESOLUTION, next_episode_index
 
 REWARD_MODES: Final[tuple[str, ...]] = ("env", "correspondence", "combined")
 ALIGNMENTS: Final[tuple[str, ...]] = ("time", "nearest")
@@ -92,93 +95,34 @@ class RewardModel(Protocol):
 
     def reward(self, q_learner: Any, q_expert: Any) -> float: ...
 
-    def reward_batch(self, q_learner: Any, q_expert: Any) -> Any: ...
+    def distance_batch(self, q_learner: Any, q_expert: Any) -> Any: ...
 
 
-@dataclass(frozen=True)
-class ExpertTrajectories:
-    """Expert joint positions per episode, in a fixed joint order.
+@contextmanager
+def _as_learner_error() -> Iterator[None]:
+    try:
+        yield
+    except _alignment.ExpertDataError as exc:
+        raise ExpertDataError(str(exc)) from exc
 
-    :param joint_names: the n joint names, the column order of every episode.
-    :param episodes: one (T_i + 1, n) array per episode: the sample after the reset (index 0) and
-        the one after every step (index t after the t-th step), as the recorder writes them.
-    """
 
-    joint_names: tuple[str, ...]
-    episodes: tuple[FloatArray, ...]
+class ExpertTrajectories(_alignment.ExpertTrajectories):
+    """c4il_matcher's `~c4il_matcher.expert_alignment.ExpertTrajectories` (the one alignment both
+    training paths use), raising c4il_learner's `ExpertDataError`."""
 
     def __post_init__(self) -> None:
-        if not self.episodes:
-            raise ExpertDataError("the expert demonstration has no episodes")
-        n = len(self.joint_names)
-        for i, e in enumerate(self.episodes):
-            if e.ndim != 2 or e.shape[1] != n or e.shape[0] == 0:
-                raise ExpertDataError(f"expert episode {i} has shape {e.shape}; expected (T>0, {n})")
-            if not np.isfinite(e).all():
-                raise ExpertDataError(f"expert episode {i} holds non-finite joint positions")
+        with _as_learner_error():
+            super().__post_init__()
 
     @classmethod
     def from_demonstration(cls, demo: Any, joint_names: Sequence[str]) -> ExpertTrajectories:
-        """Take the columns ``joint_names`` (the expert robot's joints, in its order) of a
-        `c4il_sim.bags.Demonstration`.
-
-        :raises ExpertDataError: a joint of the expert robot is missing from the demonstration.
-        """
-        have = list(demo.joint_names)
-        missing = [n for n in joint_names if n not in have]
-        if missing:
-            raise ExpertDataError(
-                f"joints {missing} of the expert robot are missing from the demonstration "
-                f"{getattr(demo, 'path', '')}; it has {have}"
-            )
-        cols = [have.index(n) for n in joint_names]
-        episodes = tuple(
-            np.ascontiguousarray(np.asarray(e.positions, dtype=np.float64)[:, cols]) for e in demo.episodes
-        )
-        return cls(joint_names=tuple(joint_names), episodes=episodes)
+        with _as_learner_error():
+            return cast(ExpertTrajectories, super().from_demonstration(demo, joint_names))
 
     @classmethod
-    def load(cls, bag: str, joint_names: Sequence[str]) -> ExpertTrajectories:
-        """Read a demonstration bag (`c4il_sim.bags.read_demonstration`) and keep ``joint_names``."""
-        from c4il_sim.bags import read_demonstration
-        from c4il_sim.errors import SimError
-
-        try:
-            demo = read_demonstration(bag)
-        except SimError as exc:
-            raise ExpertDataError(f"cannot read the expert demonstration {bag}: {exc}") from exc
-        return cls.from_demonstration(demo, joint_names)
-
-    @property
-    def n_samples(self) -> int:
-        return sum(len(e) for e in self.episodes)
-
-    def time_index(self, episode: int, step: int) -> tuple[int, int]:
-        """(expert episode, sample) for learner step ``step`` of learner episode ``episode``.
-
-        The expert episode cycles with the learner's episode count; the sample is the same step of
-        that episode, clamped to its last sample (an expert episode that ended early holds its last
-        state).
-        """
-        e = episode % len(self.episodes)
-        return e, min(max(step, 0), len(self.episodes[e]) - 1)
-
-    def all_samples(self, resolution: float = 0.0) -> tuple[FloatArray, NDArray[np.intp]]:
-        """Every sample stacked, (N, n), and for each its (episode, sample) index, (N, 2).
-
-        :param resolution: > 0 keeps one sample (the first) per cell of a grid of this size in
-            joint space (radians / metres), so that near-duplicate states of a demonstration that
-            hovers around one pose are compared once.
-        """
-        stacked = np.concatenate(self.episodes, axis=0)
-        index = np.concatenate(
-            [np.stack([np.full(len(e), i), np.arange(len(e))], axis=1) for i, e in enumerate(self.episodes)]
-        ).astype(np.intp)
-        if resolution > 0:
-            _, first = np.unique(np.round(stacked / resolution), axis=0, return_index=True)
-            keep = np.sort(first)
-            stacked, index = stacked[keep], index[keep]
-        return stacked, index
+    def load(cls, bag: str, joint_names: Sequence[str], topic: str | None = None) -> ExpertTrajectories:
+        with _as_learner_error():
+            return cast(ExpertTrajectories, super().load(bag, joint_names, topic))
 
 
 JointReader = Callable[[], FloatArray]
@@ -217,17 +161,10 @@ class CorrespondenceRewardWrapper(gym.Wrapper[Any, Any, Any, Any]):
     ``mix.combine(r_env, r_corr)``. ``info`` gains `INFO_R_ENV`, `INFO_R_CORR`,
     `INFO_EXPERT_EPISODE` and `INFO_EXPERT_SAMPLE`.
 
-    Alignment:
-
-    - ``time``: step t (t = 1 after the first action, as ``StepResult.step_id``) of the learner's
-      k-th episode (k = 0, 1, ... counted by this wrapper) is compared with sample t of expert
-      episode k mod E, clamped to that episode's last sample (sample 0 is the expert's reset state).
-      A reset with an explicit seed restarts the count at k = 0.
-    - ``nearest``: the expert sample (over all episodes) with the highest reward for this q_L.
-      Candidates are the expert's distinct states at ``nearest_resolution`` (default 1e-3 rad or
-      m: the shipped demonstration's 5,005 samples reduce to 78, which makes the search about as
-      cheap as a time-aligned step; a joint offset below the resolution changes d_C by less than
-      about 1e-3 times the robot's reach).
+    Alignment (``time`` or ``nearest``) is `c4il_matcher.expert_alignment`, the same as the node
+    graph's: the learner's episode index k is counted by this wrapper as the simulator counts it
+    (0 at a seeded reset, one more at every other), step t is SimCore's step id (1 after the first
+    action), and the reward of the chosen sample is computed by the same single-pair call.
 
     :param env: the learner environment (Gymnasium API).
     :param model: the correspondence model; its reward takes q_L in ``learner_joints`` order and
@@ -236,7 +173,8 @@ class CorrespondenceRewardWrapper(gym.Wrapper[Any, Any, Any, Any]):
     :param mix: the reward mode and weights.
     :param alignment: ``time`` or ``nearest``.
     :param learner_joints: the learner robot's joint names, the order ``model`` expects.
-    :param nearest_resolution: grid size of the ``nearest`` candidates (0: every sample).
+    :param nearest_resolution: grid size of the ``nearest`` candidates (0: every sample; the
+        default is the matcher's).
     :param joint_reader: returns q_L in ``learner_joints`` order; default: the env's own
         ``joint_positions()``/``joint_names`` when it has them (`c4il_learner.sim_env.SimCoreEnv`),
         else read from the MuJoCo model by name.
@@ -251,7 +189,7 @@ class CorrespondenceRewardWrapper(gym.Wrapper[Any, Any, Any, Any]):
         *,
         alignment: str = "time",
         learner_joints: Sequence[str],
-        nearest_resolution: float = 1e-3,
+        nearest_resolution: float = NEAREST_RESOLUTION,
         joint_reader: JointReader | None = None,
     ) -> None:
         super().__init__(env)
@@ -263,10 +201,9 @@ class CorrespondenceRewardWrapper(gym.Wrapper[Any, Any, Any, Any]):
         self.alignment = alignment
         self.learner_joints = tuple(learner_joints)
         self._read = joint_reader or _default_reader(env, self.learner_joints)
-        self.episode = -1  # index of the current learner episode (0 after the first reset)
+        self.nearest_resolution = nearest_resolution
+        self.episode = -1  # episode index of the current learner episode (0 after the first reset)
         self.step_in_episode = 0
-        if alignment == "nearest":
-            self._all, self._all_index = expert.all_samples(nearest_resolution)
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -275,7 +212,7 @@ class CorrespondenceRewardWrapper(gym.Wrapper[Any, Any, Any, Any]):
         # A seeded reset starts a new sequence: the expert cycle restarts at episode 0, so that
         # reset(seed=s) followed by the same actions gives the same rewards (Gymnasium's
         # determinism contract). SB3 seeds only the first reset, so training still cycles.
-        self.episode = 0 if seed is not None else self.episode + 1
+        self.episode = next_episode_index(self.episode, seeded=seed is not None)
         self.step_in_episode = 0
         return obs, info
 
@@ -284,12 +221,9 @@ class CorrespondenceRewardWrapper(gym.Wrapper[Any, Any, Any, Any]):
         (episode, sample) it was compared with."""
         if self.alignment == "time":
             e, t = self.expert.time_index(max(self.episode, 0), self.step_in_episode)
-            return float(self.model.reward(q_learner, self.expert.episodes[e][t])), e, t
-        rewards = np.asarray(
-            self.model.reward_batch(np.broadcast_to(q_learner, (len(self._all), len(q_learner))), self._all)
-        )
-        best = int(np.argmax(rewards))
-        return float(rewards[best]), int(self._all_index[best, 0]), int(self._all_index[best, 1])
+        else:
+            e, t = self.expert.nearest_index(q_learner, self.model.distance_batch, self.nearest_resolution)
+        return float(self.model.reward(q_learner, self.expert.sample(e, t))), e, t
 
     def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
         obs, r_env, terminated, truncated, info = self.env.step(action)

@@ -22,6 +22,7 @@ carries ``r_env`` and ``r_corr`` apart.
 from __future__ import annotations
 
 import time
+from array import array
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import partial
@@ -32,21 +33,14 @@ import numpy as np
 from c4il_msgs.msg import Action, CorrespondenceReward, StepResult
 from c4il_msgs.srv import Reset
 from numpy.typing import NDArray
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.executors import Executor
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvObs, VecEnvStepReturn
 
 from c4il_learner.errors import LearnerError
 from c4il_learner.rewards import INFO_R_CORR, INFO_R_ENV, RewardMix
+from c4il_sim.node_runtime import STEP_QOS, make_executor
 
-# Lock-step traffic must not be dropped: reliable, and deep enough for a burst of N simulators.
-STEP_QOS: Final = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=100,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.VOLATILE,
-)
 # Results older than this many steps are dropped from the buffers (they can no longer be awaited).
 _KEEP_STEPS: Final = 64
 
@@ -205,12 +199,17 @@ class SimLink:
 
 
 class RosGraph:
-    """A node and its executor, spun by the caller while it waits (no background thread)."""
+    """A node and its executor, spun by the caller while it waits (no background thread).
 
-    def __init__(self, node: Node) -> None:
+    :param executor: the executor to spin (composed mode: the one that also runs the simulators
+        and matchers of this process); default a new one (`c4il_sim.node_runtime.make_executor`).
+    """
+
+    def __init__(self, node: Node, executor: Executor | None = None) -> None:
         self.node = node
-        self.executor = SingleThreadedExecutor(context=node.context)
-        self.executor.add_node(node)
+        self.executor = executor or make_executor(node.context)
+        if node not in self.executor.get_nodes():
+            self.executor.add_node(node)
 
     def spin_until(self, done: Callable[[], bool], timeout: float) -> bool:
         """Process callbacks until ``done()`` or ``timeout`` seconds passed; returns ``done()``."""
@@ -334,11 +333,18 @@ class RosEnv(gym.Env[FloatArray, FloatArray]):
 
     metadata: dict[str, Any] = {"render_modes": []}  # noqa: RUF012 (Gymnasium's class attribute)
 
-    def __init__(self, node: Node, env_id: str, reward: RewardMix, link: LinkConfig | None = None) -> None:
+    def __init__(
+        self,
+        node: Node,
+        env_id: str,
+        reward: RewardMix,
+        link: LinkConfig | None = None,
+        executor: Executor | None = None,
+    ) -> None:
         super().__init__()
         self.reward_mix = reward
         self.observation_space, self.action_space = _spaces(env_id)
-        self.graph = RosGraph(node)
+        self.graph = RosGraph(node, executor)
         self.link = SimLink(node, link or LinkConfig(), needs_reward=reward.needs_correspondence)
         self.graph.wait_for_subscribers([self.link], self.link.config.service_timeout)
         zero = np.zeros(self.action_space.shape, dtype=np.float64)
@@ -368,23 +374,33 @@ class RosVecEnv(VecEnv):
     :param reward: how the training reward is made.
     :param links: one `LinkConfig` per simulator.
     :param seed: base seed; simulator i is reset first with ``seed + i``.
+    :param executor: the executor to spin while waiting (default: a new one for ``node``).
     """
 
     def __init__(
-        self, node: Node, env_id: str, reward: RewardMix, links: Sequence[LinkConfig], seed: int | None = None
+        self,
+        node: Node,
+        env_id: str,
+        reward: RewardMix,
+        links: Sequence[LinkConfig],
+        seed: int | None = None,
+        executor: Executor | None = None,
     ) -> None:
         if not links:
             raise ValueError("RosVecEnv needs at least one simulator link")
         obs_space, act_space = _spaces(env_id)
         super().__init__(len(links), obs_space, act_space)
         self.reward_mix = reward
-        self.graph = RosGraph(node)
+        self.graph = RosGraph(node, executor)
         self.links = [SimLink(node, cfg, needs_reward=reward.needs_correspondence) for cfg in links]
         timeout = max(cfg.service_timeout for cfg in links)
         self.graph.wait_for_subscribers(self.links, timeout)
         handshake(self.graph, self.links, np.zeros(act_space.shape, dtype=np.float64), timeout)
         self._seeds: list[int | None] = [None if seed is None else seed + i for i in range(len(links))]
         self._actions: NDArray[Any] | None = None
+        self._sent_ns = 0
+        #: Seconds from sending a vector step's actions to having every result (and reward).
+        self.latencies_s = array("d")
 
     def _reset_links(self, indices: Sequence[int]) -> dict[int, FloatArray]:
         indices = list(indices)
@@ -399,11 +415,13 @@ class RosVecEnv(VecEnv):
 
     def step_async(self, actions: NDArray[Any]) -> None:
         self._actions = np.asarray(actions)
+        self._sent_ns = time.perf_counter_ns()
         for link, action in zip(self.links, self._actions, strict=True):
             link.send_action(action)
 
     def step_wait(self) -> VecEnvStepReturn:
         steps = _run_step(self.graph, self.links)
+        self.latencies_s.append((time.perf_counter_ns() - self._sent_ns) * 1e-9)
         obs = np.stack([s.observation for s in steps]).astype(np.float32)
         rewards = np.array([self.reward_mix.combine(s.r_env, s.r_corr) for s in steps], dtype=np.float32)
         dones = np.array([s.terminated or s.truncated for s in steps])
@@ -420,6 +438,15 @@ class RosVecEnv(VecEnv):
     def seed(self, seed: int | None = None) -> Sequence[int | None]:
         self._seeds = [None if seed is None else seed + i for i in range(self.num_envs)]
         return list(self._seeds)
+
+    def latency_summary(self) -> dict[str, float | int]:
+        """Step latency over the run: count, median and 99th percentile in milliseconds."""
+        lat = np.frombuffer(self.latencies_s, dtype=np.float64) if self.latencies_s else np.zeros(1)
+        return {
+            "steps": len(self.latencies_s),
+            "median_ms": float(np.median(lat) * 1e3),
+            "p99_ms": float(np.percentile(lat, 99) * 1e3),
+        }
 
     def close(self) -> None:
         pass

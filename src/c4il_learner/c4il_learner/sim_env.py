@@ -58,11 +58,20 @@ class SimCoreEnv(gym.Env[NDArray[np.float64], NDArray[np.float64]]):
     ) -> tuple[NDArray[np.float64], dict[str, Any]]:
         super().reset(seed=seed)
         obs = self.core.reset(seed=seed)
-        return obs, {"episode_id": self.core.episode_id, "step_id": 0}
+        return obs, {
+            "episode_id": self.core.episode_id,
+            "episode_index": self.core.episode_index,
+            "step_id": 0,
+        }
 
     def step(self, action: Any) -> tuple[NDArray[np.float64], SupportsFloat, bool, bool, dict[str, Any]]:
         out = self.core.step(np.asarray(action, dtype=np.float64).reshape(self.core.action_dim))
-        info = {**out.info, "episode_id": self.core.episode_id, "step_id": self.core.step_id}
+        info = {
+            **out.info,
+            "episode_id": self.core.episode_id,
+            "episode_index": self.core.episode_index,
+            "step_id": self.core.step_id,
+        }
         return out.observation, out.reward, out.terminated, out.truncated, info
 
     def close(self) -> None:

@@ -73,6 +73,13 @@ def configure(parser: argparse.ArgumentParser) -> None:
         default=None,
         help="do not normalise observations and rewards",
     )
+    parser.add_argument(
+        "--graph",
+        choices=["separate", "composed"],
+        default=None,
+        help="train through the ROS node graph instead of in process: a process per node (separate) "
+        "or every node in one process (composed); the expert bag is read by the matcher",
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress output")
 
 
@@ -122,6 +129,8 @@ def run(args: argparse.Namespace) -> int:
             + (f" (w_env {config.w_env}, w_corr {config.w_corr})" if config.reward_mode == "combined" else "")
             + f", {config.total_timesteps} steps, seed {config.seed}, out {config.out_dir}"
         )
+    if args.graph:
+        return _train_on_graph(config, args.graph, None if args.quiet else log)
     try:
         train(
             config,
@@ -133,3 +142,20 @@ def run(args: argparse.Namespace) -> int:
         print(f"c4il train: error: {exc}", file=sys.stderr)
         return 2
     return 0
+
+
+def _train_on_graph(config: Any, mode: str, log: Any) -> int:
+    """The same training through the node graph (`c4il_learner.graph_runner`); its exit status."""
+    from c4il_learner.experiment import RunSpec
+    from c4il_learner.graph_runner import GraphRunner
+
+    out = Path(config.out_dir).resolve()
+    spec = RunSpec(mode=config.reward_mode, seed=config.seed, out_dir=out, config=config.to_dict())
+    try:
+        status = GraphRunner(mode, echo=log)(spec)
+    except LearnerError as exc:
+        print(f"c4il train: error: {exc}", file=sys.stderr)
+        return 2
+    if status != 0:
+        print(f"c4il train: the graph's training exited with {status}; see {spec.log_path}", file=sys.stderr)
+    return status

@@ -63,7 +63,6 @@ from typing import Any
 import rclpy
 import rclpy.exceptions
 import rclpy.logging
-from builtin_interfaces.msg import Time
 from c4il_msgs.msg import Correspondence, CorrespondenceReward, NodePair, StepResult
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import (
@@ -73,21 +72,15 @@ from rcl_interfaces.msg import (
     SetParametersResult,
 )
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import (
-    DurabilityPolicy,
-    HistoryPolicy,
-    QoSProfile,
-    ReliabilityPolicy,
-    qos_profile_sensor_data,
-)
+from rclpy.qos import qos_profile_sensor_data
 from rclpy.task import Future
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from c4il_matcher.errors import MatcherError, ParameterError
+from c4il_matcher.expert_alignment import ExpertTrajectories
 from c4il_matcher.graph import EmbodimentGraph
 from c4il_matcher.matching import SOLVERS
 from c4il_matcher.presets import DEFAULT_PRESET, PRESETS
@@ -101,24 +94,17 @@ from c4il_matcher.reward_stream import (
     StreamConfig,
 )
 from c4il_matcher.robots import load_robot, load_robot_from_urdf_string
+from c4il_sim.bags import Demonstration, read_demonstration
+from c4il_sim.conventions import stamp_ns, stamp_of
+from c4il_sim.errors import SimError
+from c4il_sim.node_runtime import LATCHED_QOS, STEP_QOS, run_node
 
 __all__ = ["JOINT_STATE_QOS", "MatcherNode", "MatcherNodeConfig", "MatcherStartError", "main"]
 
 #: Values of the ``joint_state_qos`` parameter.
 JOINT_STATE_QOS = ("reliable", "sensor_data")
 
-RELIABLE_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=100,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.VOLATILE,
-)
-LATCHED_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=1,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.TRANSIENT_LOCAL,
-)
+RELIABLE_QOS = STEP_QOS
 SIDES = ("learner", "expert")
 # Parameters that define the correspondence or the reward: a change re-solves.
 MATCH_PARAMETERS = (
@@ -161,6 +147,9 @@ class MatcherNodeConfig:
     expert_description_topic: str
     description_timeout: float
     """Seconds to wait for a robot_description before failing."""
+    expert_bag: str
+    """'' = expert samples from expert_topic; else the demonstration they come from."""
+    expert_bag_topic: str
     learner_topic: str
     expert_topic: str
     learner_step_topic: str
@@ -180,14 +169,6 @@ def _floats(lo: float, hi: float) -> dict[str, Any]:
 
 def _ints(lo: int, hi: int) -> dict[str, Any]:
     return {"integer_range": [IntegerRange(from_value=lo, to_value=hi)]}
-
-
-def _stamp_ns(stamp: Time) -> int:
-    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
-
-
-def _time(ns: int) -> Time:
-    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
 def _array(value: Any) -> list[float] | None:
@@ -210,6 +191,14 @@ class MatcherNode(Node):
             self.destroy_node()
             raise
         cfg = self.config
+        self.demonstration: Demonstration | None = None
+        if cfg.expert_bag:
+            try:
+                self.demonstration = read_demonstration(cfg.expert_bag, topic=cfg.expert_bag_topic or None)
+            except SimError as exc:
+                self.destroy_node()
+                raise MatcherStartError(f"cannot read expert_bag {cfg.expert_bag!r}: {exc}") from None
+            self.get_logger().info(f"expert samples from {cfg.expert_bag}: {self.demonstration.summary()}")
         self.graphs: dict[str, EmbodimentGraph | None] = dict.fromkeys(SIDES)
         self.model: CorrespondenceModel | None = None
         self.stream: RewardStream | None = None
@@ -292,6 +281,11 @@ class MatcherNode(Node):
              "expert URDF (std_msgs/String, transient local) when expert_robot is ''", ro, {}),
             ("description_timeout", 10.0, "seconds to wait for a robot_description before failing", ro,
              _floats(0.1, 3600.0)),
+            ("expert_bag", "",
+             "take expert samples from this demonstration bag (no expert topic); '' = from expert_topic",
+             ro, {}),
+            ("expert_bag_topic", "", "the JointState topic of expert_bag ('' = its only / recorded one)",
+             ro, {}),
             ("learner_topic", "/learner/joint_states", "learner sensor_msgs/JointState topic", ro, {}),
             ("expert_topic", "/expert/joint_states", "expert sensor_msgs/JointState topic", ro, {}),
             ("learner_step_topic", "/learner/step_result",
@@ -379,6 +373,8 @@ class MatcherNode(Node):
         except MatcherError as exc:
             raise MatcherStartError(str(exc)) from None
         return MatcherNodeConfig(
+            expert_bag=str(get("expert_bag")),
+            expert_bag_topic=str(get("expert_bag_topic")),
             learner_robot=str(get("learner_robot")),
             expert_robot=str(get("expert_robot")),
             learner_description_topic=str(get("learner_description_topic")),
@@ -538,7 +534,15 @@ class MatcherNode(Node):
         """Solve with both graphs and (re)create the reward stream and the subscriptions."""
         model = self._build(self.params)
         learner, expert = model.learner, model.expert
-        stream = RewardStream(learner.joint_names, expert.joint_names, ModelScorer(model), self.config.stream)
+        demonstration = None
+        try:
+            if self.demonstration is not None:
+                demonstration = ExpertTrajectories.from_demonstration(self.demonstration, expert.joint_names)
+            stream = RewardStream(
+                learner.joint_names, expert.joint_names, ModelScorer(model), self.config.stream, demonstration
+            )
+        except MatcherError as exc:
+            raise MatcherStartError(str(exc)) from None
         if self.stream is not None:
             # A new description: counters go on, waiting pieces of the old robots are gone.
             stream.counts = self.stream.counts
@@ -572,7 +576,10 @@ class MatcherNode(Node):
     def _make_subscriptions(self) -> None:
         cfg = self.config
         js_qos = RELIABLE_QOS if cfg.joint_state_qos == "reliable" else qos_profile_sensor_data
-        for topic, callback in ((cfg.expert_topic, self._on_expert), (cfg.learner_topic, self._on_learner)):
+        inputs = [(cfg.learner_topic, self._on_learner)]
+        if self.demonstration is None:
+            inputs.insert(0, (cfg.expert_topic, self._on_expert))
+        for topic, callback in inputs:
             events = SubscriptionEventCallbacks(
                 incompatible_qos=lambda _ev, topic=topic: self._incompatible(topic)
             )
@@ -589,7 +596,12 @@ class MatcherNode(Node):
         self.get_logger().info(
             f"alignment {cfg.stream.alignment}: learner {self.resolve_topic_name(cfg.learner_topic)}"
             + (f" + {self.resolve_topic_name(cfg.learner_step_topic)}" if cfg.learner_step_topic else "")
-            + f", expert {self.resolve_topic_name(cfg.expert_topic)} ({cfg.joint_state_qos}) -> "
+            + (
+                f", expert {cfg.expert_bag}"
+                if self.demonstration is not None
+                else f", expert {self.resolve_topic_name(cfg.expert_topic)} ({cfg.joint_state_qos})"
+            )
+            + " -> "
             + self.resolve_topic_name(cfg.reward_topic)
         )
 
@@ -606,7 +618,7 @@ class MatcherNode(Node):
     def _publish(self, outs: list[RewardOut]) -> None:
         msg = self._reward_msg
         for out in outs:
-            msg.header.stamp = _time(out.stamp_ns)
+            msg.header.stamp = stamp_of(out.stamp_ns)
             msg.episode_id = out.episode_id
             msg.step_id = out.step_id
             msg.reward = out.reward
@@ -632,7 +644,7 @@ class MatcherNode(Node):
     def _on_expert(self, msg: JointState) -> None:
         assert self.stream is not None
         try:
-            stamp = _stamp_ns(msg.header.stamp)
+            stamp = stamp_ns(msg.header.stamp)
             self._publish(self.stream.on_expert(stamp, msg.name, msg.position, msg.header.frame_id))
         except SampleError as err:
             self._skipped(err)
@@ -642,7 +654,7 @@ class MatcherNode(Node):
     def _on_learner(self, msg: JointState) -> None:
         assert self.stream is not None
         try:
-            self._publish(self.stream.on_learner_state(_stamp_ns(msg.header.stamp), msg.name, msg.position))
+            self._publish(self.stream.on_learner_state(stamp_ns(msg.header.stamp), msg.name, msg.position))
         except SampleError as err:
             self._skipped(err)
         except Exception as exc:
@@ -652,7 +664,9 @@ class MatcherNode(Node):
         assert self.stream is not None
         try:
             self._publish(
-                self.stream.on_learner_step(_stamp_ns(msg.header.stamp), msg.episode_id, msg.step_id)
+                self.stream.on_learner_step(
+                    stamp_ns(msg.header.stamp), msg.episode_id, msg.step_id, msg.episode_index
+                )
             )
         except SampleError as err:
             self._skipped(err)
@@ -705,7 +719,7 @@ class MatcherNode(Node):
             )
         if self.stream is not None:
             topics = {
-                "expert": cfg.stream.expert_topic,
+                "expert": cfg.stream.expert_topic if self.demonstration is None else "",
                 "learner": cfg.stream.learner_topic,
                 "learner_step": self.resolve_topic_name(cfg.learner_step_topic)
                 if cfg.learner_step_topic
@@ -771,26 +785,7 @@ class MatcherNode(Node):
 
 def main(args: Sequence[str] | None = None) -> int:
     """Entry point of ``matcher_node``: 0 on a clean shutdown (SIGINT/SIGTERM), 2 when it cannot start."""
-    rclpy.init(args=list(args) if args is not None else None)
-    node: MatcherNode | None = None
-    code = 0
-    try:
-        node = MatcherNode()
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        executor.spin_until_future_complete(node.failure)
-        if node.failure.done():
-            raise node.failure.result()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except MatcherError as exc:
-        rclpy.logging.get_logger("matcher_node").fatal(f"cannot start: {exc}")
-        code = 2
-    finally:
-        if node is not None:
-            node.close()
-        rclpy.try_shutdown()
-    return code
+    return run_node("matcher_node", MatcherNode, args, start_errors=(MatcherError,))
 
 
 if __name__ == "__main__":

@@ -33,7 +33,6 @@ Counters (``counts[role]``, roles ``expert``, ``learner``, ``learner_step``, ``r
 from __future__ import annotations
 
 import math
-import re
 from array import array
 from collections import Counter, OrderedDict, deque
 from collections.abc import Sequence
@@ -44,10 +43,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from c4il_matcher.errors import MatcherError, ParameterError
+from c4il_matcher.expert_alignment import ExpertTrajectories
 from c4il_matcher.reward import CorrespondenceModel
+from c4il_sim.conventions import parse_episode_tag
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
+#: A learner step's (episode_id, step_id, episode_index); zeros for a robot without steps.
+Ids = tuple[int, int, int]
 
 ALIGNMENTS = ("time", "nearest", "latest")
 ROLES = ("expert", "learner", "learner_step", "reward")
@@ -60,7 +63,6 @@ DUPLICATE_JOINT = "duplicate_joint"
 DUPLICATE_STAMP = "duplicate_stamp"
 NON_FINITE_REWARD = "non_finite_reward"
 
-_EPISODE_TAG = re.compile(r"^episode_(\d+)(?:[/:.]sample_(\d+))?$")
 # Name lists seen per topic are few (usually one); the cache only guards against a publisher that
 # changes its list with every message.
 _SELECTOR_CACHE = 64
@@ -215,18 +217,6 @@ class JointSelector:
         return q
 
 
-def parse_episode_tag(frame_id: str) -> tuple[int, int | None] | None:
-    """(episode, sample index or None) from a frame id ``episode_<k>`` (or ``episode_<k>/sample_<i>``).
-
-    Demonstration bags tag every JointState with its episode (c4il_sim.bags); other sources give
-    None.
-    """
-    m = _EPISODE_TAG.match(frame_id)
-    if m is None:
-        return None
-    return int(m.group(1)), (int(m.group(2)) if m.group(2) is not None else None)
-
-
 class TimeAlignment:
     """The expert sample with the learner state's stamp; samples wait (bounded) for their learner.
 
@@ -246,7 +236,7 @@ class TimeAlignment:
             self._by_stamp.popitem(last=False)
             self.dropped += 1
 
-    def match(self, stamp_ns: int, q_l: FloatArray, scorer: Scorer) -> ExpertSample | None:
+    def match(self, stamp_ns: int, q_l: FloatArray, ids: Ids, scorer: Scorer) -> ExpertSample | None:
         return self._by_stamp.pop(stamp_ns, None)
 
     def prune(self, before_ns: int) -> int:
@@ -288,7 +278,7 @@ class NearestAlignment:
         self._next = (self._next + 1) % self.capacity
         self._size = min(self._size + 1, self.capacity)
 
-    def match(self, stamp_ns: int, q_l: FloatArray, scorer: Scorer) -> ExpertSample | None:
+    def match(self, stamp_ns: int, q_l: FloatArray, ids: Ids, scorer: Scorer) -> ExpertSample | None:
         if self._size == 0:
             return None
         # The buffer's first _size rows are filled (ring order does not matter for a minimum).
@@ -315,7 +305,7 @@ class LatestAlignment:
     def add(self, sample: ExpertSample) -> None:
         self._last = sample
 
-    def match(self, stamp_ns: int, q_l: FloatArray, scorer: Scorer) -> ExpertSample | None:
+    def match(self, stamp_ns: int, q_l: FloatArray, ids: Ids, scorer: Scorer) -> ExpertSample | None:
         return self._last
 
     def prune(self, before_ns: int) -> int:
@@ -325,7 +315,44 @@ class LatestAlignment:
         return 0 if self._last is None else 1
 
 
-Alignment = TimeAlignment | NearestAlignment | LatestAlignment
+class DemonstrationAlignment:
+    """Expert samples taken from a whole demonstration the matcher holds (no expert topic):
+    `c4il_matcher.expert_alignment`, the alignment ``c4il train`` uses in process.
+
+    ``time`` needs the learner's step ids (the sample follows the StepResult's ``episode_index``
+    and ``step_id``); ``nearest`` searches the demonstration's distinct states.
+
+    :param expert: the demonstration, in the expert graph's joint order.
+    :param alignment: ``time`` or ``nearest``.
+    """
+
+    def __init__(self, expert: ExpertTrajectories, alignment: str) -> None:
+        if alignment not in ("time", "nearest"):
+            raise ParameterError(
+                f"alignment {alignment!r} cannot take samples from a demonstration; use time or nearest"
+            )
+        self.name = alignment
+        self.expert = expert
+        self.dropped = 0
+
+    def add(self, sample: ExpertSample) -> None:
+        raise MatcherError("expert samples come from the demonstration, not from a topic")
+
+    def match(self, stamp_ns: int, q_l: FloatArray, ids: Ids, scorer: Scorer) -> ExpertSample | None:
+        if self.name == "time":
+            e, t = self.expert.time_index(ids[2], ids[1])
+        else:
+            e, t = self.expert.nearest_index(q_l, scorer.distances)
+        return ExpertSample(stamp_ns, self.expert.sample(e, t), self.expert.numbers[e], t, 0)
+
+    def prune(self, before_ns: int) -> int:
+        return 0
+
+    def __len__(self) -> int:
+        return self.expert.n_samples
+
+
+Alignment = TimeAlignment | NearestAlignment | LatestAlignment | DemonstrationAlignment
 
 
 @dataclass(frozen=True)
@@ -366,7 +393,7 @@ class _Pending:
 
     def __init__(self) -> None:
         self.q: FloatArray | None = None
-        self.ids: tuple[int, int] | None = None
+        self.ids: Ids | None = None
 
 
 class RewardStream:
@@ -376,6 +403,8 @@ class RewardStream:
     :param expert_joints: the expert graph's joint names (n_e,).
     :param scorer: the correspondence model (replace it with :meth:`set_scorer` after a re-solve).
     :param config: pairing and alignment settings.
+    :param demonstration: take the expert samples from this demonstration (in ``expert_joints``
+        order) instead of from expert messages (`DemonstrationAlignment`).
     """
 
     def __init__(
@@ -384,6 +413,7 @@ class RewardStream:
         expert_joints: Sequence[str],
         scorer: Scorer,
         config: StreamConfig | None = None,
+        demonstration: ExpertTrajectories | None = None,
     ) -> None:
         self.config = config = config or StreamConfig()
         config.validate()
@@ -391,7 +421,19 @@ class RewardStream:
         self.learner = JointSelector(learner_joints, config.learner_topic)
         self.expert = JointSelector(expert_joints, config.expert_topic)
         self.alignment: Alignment
-        if config.alignment == "time":
+        if demonstration is not None:
+            if tuple(demonstration.joint_names) != tuple(expert_joints):
+                raise ParameterError(
+                    f"the demonstration's joints {list(demonstration.joint_names)} are not the expert "
+                    f"robot's {list(expert_joints)}"
+                )
+            if config.alignment == "time" and not config.use_steps:
+                raise ParameterError(
+                    "time alignment against a demonstration needs the learner's step results "
+                    "(learner_step_topic) to know each state's episode and step"
+                )
+            self.alignment = DemonstrationAlignment(demonstration, config.alignment)
+        elif config.alignment == "time":
             self.alignment = TimeAlignment(config.max_pending)
         elif config.alignment == "nearest":
             self.alignment = NearestAlignment(config.nearest_capacity, len(self.expert.joint_names))
@@ -474,7 +516,7 @@ class RewardStream:
         if not self._by_stamp:
             entry = _Pending()
             entry.q = q
-            entry.ids = (0, 0)
+            entry.ids = (0, 0, 0)
             out = self._try_complete(stamp_ns, entry)
             if not out and len(self.alignment) == 0:
                 self._drop(entry)
@@ -483,14 +525,16 @@ class RewardStream:
         entry.q = q.copy()
         return self._try_complete(stamp_ns, entry)
 
-    def on_learner_step(self, stamp_ns: int, episode_id: int, step_id: int) -> list[RewardOut]:
-        """A learner StepResult; returns the rewards it completes."""
+    def on_learner_step(
+        self, stamp_ns: int, episode_id: int, step_id: int, episode_index: int = 0
+    ) -> list[RewardOut]:
+        """A learner StepResult (its ids and episode index); returns the rewards it completes."""
         self.counts["learner_step"]["received"] += 1
         if not self.config.use_steps:
             return []
         stamp_ns = int(stamp_ns)
         entry = self._entry(stamp_ns, "learner_step")
-        entry.ids = (int(episode_id), int(step_id))
+        entry.ids = (int(episode_id), int(step_id), int(episode_index))
         return self._try_complete(stamp_ns, entry)
 
     # -- pairing -----------------------------------------------------------------------------
@@ -534,7 +578,7 @@ class RewardStream:
     def _try_complete(self, stamp_ns: int, entry: _Pending) -> list[RewardOut]:
         if entry.q is None or entry.ids is None:
             return []
-        sample = self.alignment.match(stamp_ns, entry.q, self.scorer)
+        sample = self.alignment.match(stamp_ns, entry.q, entry.ids, self.scorer)
         if sample is None:
             return []
         if self._by_stamp:

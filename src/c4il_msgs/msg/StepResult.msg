@@ -20,3 +20,7 @@ float64 reward
 # (a time limit or a reset forced by a diverging simulation).
 bool terminated
 bool truncated
+
+# The learner's episode count that expert alignment cycles by: 0 for an episode started by a reset
+# with a seed, one more for every episode started without (c4il_sim.conventions.next_episode_index).
+uint64 episode_index

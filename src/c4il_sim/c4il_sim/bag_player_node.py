@@ -7,8 +7,9 @@ Modes (the choice of sample is `c4il_sim.playback`):
 - ``realtime``: the samples at their recorded spacing (times ``rate``), episode after episode,
   looping when ``loop`` is true; stamped with the time of publishing.
 - ``lockstep``: for every c4il_msgs/StepResult on ``step_result_topic`` (the learner's steps),
-  expert sample ``min(step_id, len - 1)`` of expert episode ``(episode_id - 1) mod n_episodes``,
-  stamped with the StepResult's own stamp so that a consumer can pair the two.
+  expert sample ``min(step_id, len - 1)`` of expert episode ``episode_index mod n_episodes``
+  (`c4il_sim.playback.lockstep_sample`, the alignment of both training paths), stamped with the
+  StepResult's own stamp so that a consumer can pair the two.
 
 Published messages carry ``header.frame_id = episode_<k>/sample_<i>`` (the expert episode and
 the sample's index in it, see `c4il_sim.bags`). The demonstration's description (JSON in
@@ -23,33 +24,26 @@ import sys
 import time
 from collections.abc import Sequence
 
-import rclpy
 from c4il_msgs.msg import StepResult
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from c4il_sim.bags import DEFAULT_TOPIC, BagError, Demonstration, episode_tag, read_demonstration
+from c4il_sim.bags import DEFAULT_TOPIC, Demonstration, read_demonstration
+from c4il_sim.conventions import episode_tag
 from c4il_sim.errors import SimError
+from c4il_sim.node_runtime import LATCHED_QOS, STEP_QOS, STREAM_QOS, run_node
 from c4il_sim.playback import RealtimeSchedule, lockstep_sample
 
 MODES = ("realtime", "lockstep")
 
-# Lock-step pairs every learner step with one expert sample: nothing may be dropped.
-_LOCKSTEP_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=100)
-# Real time is a stream (like `ros2 bag play`): reliable so that both reliable and best-effort
-# subscribers receive it, shallow so that a slow one does not hold old samples.
-_REALTIME_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=10)
-_LATCHED_QOS = QoSProfile(
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.TRANSIENT_LOCAL,
-    history=HistoryPolicy.KEEP_LAST,
-    depth=1,
-)
+# Lock-step pairs every learner step with one expert sample: nothing may be dropped. Real time is
+# a stream (like `ros2 bag play`): reliable so that both reliable and best-effort subscribers
+# receive it, shallow so that a slow one does not hold old samples.
+_LOCKSTEP_QOS = STEP_QOS
+_REALTIME_QOS = STREAM_QOS
 
 
 def _text(description: str) -> ParameterDescriptor:
@@ -103,7 +97,7 @@ class BagPlayerNode(Node):
 
         qos = _LOCKSTEP_QOS if mode == "lockstep" else _REALTIME_QOS
         self._pub = self.create_publisher(JointState, topic, qos)
-        self._info_pub = self.create_publisher(String, info_topic, _LATCHED_QOS)
+        self._info_pub = self.create_publisher(String, info_topic, LATCHED_QOS)
         self._info_pub.publish(String(data=json.dumps(self._describe())))
 
         if mode == "lockstep":
@@ -146,7 +140,7 @@ class BagPlayerNode(Node):
         msg = JointState()
         msg.header.stamp = stamp
         # Episode and sample index: the matcher reports which expert sample each reward used.
-        msg.header.frame_id = f"{episode_tag(self.demo.episodes[position].index)}/sample_{index}"
+        msg.header.frame_id = episode_tag(self.demo.episodes[position].index, index)
         msg.name = self._names
         msg.position = pos
         msg.velocity = vel
@@ -155,7 +149,7 @@ class BagPlayerNode(Node):
 
     def _on_step_result(self, step: StepResult) -> None:
         try:
-            position, index = lockstep_sample(self._lengths, int(step.episode_id), int(step.step_id))
+            position, index = lockstep_sample(self._lengths, int(step.episode_index), int(step.step_id))
             self._pub.publish(self._message(position, index, step.header.stamp))
             self.published += 1
         except Exception as err:  # a bad message is logged and counted, never fatal
@@ -178,23 +172,8 @@ class BagPlayerNode(Node):
 
 
 def main(args: Sequence[str] | None = None) -> int:
-    """Entry point of ``ros2 run c4il_sim bag_player`` (exit status 1 when the bag cannot be played)."""
-    rclpy.init(args=args)
-    node: BagPlayerNode | None = None
-    try:
-        node = BagPlayerNode()
-        rclpy.spin(node)
-    except (BagError, SimError, ParameterException) as err:
-        print(f"bag_player: {err}", file=sys.stderr)
-        return 1
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-    return 0
+    """Entry point of ``ros2 run c4il_sim bag_player`` (exit status 2 when the bag cannot be played)."""
+    return run_node("bag_player", BagPlayerNode, args, start_errors=(SimError, ParameterException))
 
 
 if __name__ == "__main__":

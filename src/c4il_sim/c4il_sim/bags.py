@@ -35,7 +35,6 @@ import itertools
 import json
 import math
 import os
-import re
 import shutil
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -47,6 +46,7 @@ from numpy.typing import NDArray
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
+from c4il_sim.conventions import episode_tag, parse_episode_tag
 from c4il_sim.errors import SimError
 
 JOINT_STATE_TYPE = "sensor_msgs/msg/JointState"
@@ -58,8 +58,6 @@ Storage = Literal["mcap", "sqlite3"]
 STORAGES: tuple[Storage, ...] = ("mcap", "sqlite3")
 
 _PLUGINS = {"mcap": StoragePlugin.MCAP, "sqlite3": StoragePlugin.SQLITE3}
-# ``episode_<k>``, optionally with the sample index (``episode_<k>/sample_<i>``) as others write it.
-_EPISODE_TAG = re.compile(r"^episode_(\d+)(?:[/:.]sample_\d+)?$")
 _TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 _JointState = _TYPESTORE.types[JOINT_STATE_TYPE]
 _Header = _TYPESTORE.types["std_msgs/msg/Header"]
@@ -68,11 +66,6 @@ _Time = _TYPESTORE.types["builtin_interfaces/msg/Time"]
 
 class BagError(SimError):
     """A bag is missing, incomplete, corrupt or not a demonstration; or a bag cannot be written."""
-
-
-def episode_tag(index: int) -> str:
-    """The ``header.frame_id`` that marks a sample of episode ``index`` (1-based)."""
-    return f"episode_{index}"
 
 
 @dataclass(frozen=True)
@@ -572,9 +565,9 @@ def _episode_slices(
                     return "metadata", slices
         except (ValueError, TypeError, KeyError):
             pass  # unusable metadata: fall back to the tags, which every message carries
-    matches = [_EPISODE_TAG.match(t) for t in tags]
-    if matches and all(m is not None for m in matches):
-        numbers = [int(m.group(1)) for m in matches if m is not None]
+    parsed = [parse_episode_tag(t) for t in tags]
+    if parsed and all(p is not None for p in parsed):
+        numbers = [p[0] for p in parsed if p is not None]
         slices = []
         start = 0
         for i in range(1, count + 1):

@@ -39,6 +39,7 @@ import mujoco
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from c4il_sim.conventions import next_episode_index
 from c4il_sim.errors import ActionError, SimError, UnknownEnvError
 
 __all__ = ["SUPPORTED_ENVS", "SimCore", "SimError", "StepOutcome"]
@@ -123,7 +124,9 @@ class SimCore:
     :raises SimError: for a negative seed or a non-positive ``max_episode_steps``.
 
     Ids: ``episode_id`` is 0 before the first reset and increases by one at every reset;
-    ``step_id`` is 0 after a reset and t after the t-th step of the episode.
+    ``step_id`` is 0 after a reset and t after the t-th step of the episode; ``episode_index`` is
+    0 after a reset with a seed (the constructor's counts) and one more after every other (the
+    learner's episode count that the expert alignment cycles by, `c4il_sim.conventions.next_episode_index`).
     """
 
     def __init__(self, env_id: str, seed: int | None = None, max_episode_steps: int | None = None) -> None:
@@ -191,6 +194,7 @@ class SimCore:
 
         self._pending_seed: int | None = seed
         self.episode_id: int = 0
+        self.episode_index: int = -1
         self.step_id: int = 0
         self._done: bool = True
         self._observation: NDArray[np.float64] = np.zeros(self.observation_dim, dtype=np.float64)
@@ -250,6 +254,7 @@ class SimCore:
         if not (np.isfinite(obs).all() and np.isfinite(self._data.qpos).all()):
             raise SimError(f"{self.env_id}: reset produced a non-finite state")
         self.episode_id += 1
+        self.episode_index = next_episode_index(self.episode_index, seeded=seed is not None)
         self.step_id = 0
         self._done = False
         self._observation = obs

@@ -2,9 +2,10 @@
 
 Two ways to replay a `Demonstration`:
 
-- lock-step: the learner's step ``t`` of its episode ``e`` (ids as in c4il_msgs/StepResult:
-  episodes from 1, steps from 0 after a reset) gets expert sample ``min(t, len - 1)`` of expert
-  episode ``(e - 1) mod n_episodes``: `lockstep_sample`;
+- lock-step: the learner's step ``t`` of its episode with index ``k`` (c4il_msgs/StepResult's
+  ``episode_index``: 0 after a seeded reset, +1 after every other; steps from 0 after a reset)
+  gets expert sample ``min(t, len - 1)`` of expert episode ``k mod n_episodes``: `lockstep_sample`,
+  the time alignment of both training paths (c4il_matcher.expert_alignment uses it too);
 - real time: the samples at their recorded spacing (scaled by a rate), episode after episode,
   looping: `RealtimeSchedule`.
 """
@@ -21,11 +22,11 @@ from c4il_sim.bags import BagError, Demonstration
 _FALLBACK_DT_NS = 20_000_000
 
 
-def lockstep_sample(lengths: Sequence[int], episode_id: int, step_id: int) -> tuple[int, int]:
-    """(expert episode position, sample index) for the learner's ``step_id`` of ``episode_id``.
+def lockstep_sample(lengths: Sequence[int], episode_index: int, step_id: int) -> tuple[int, int]:
+    """(expert episode position, sample index) for the learner's ``step_id`` of ``episode_index``.
 
     :param lengths: number of samples of each expert episode (all >= 1).
-    :param episode_id: the learner's episode id (1-based; 0 maps to the last expert episode).
+    :param episode_index: the learner's episode index (0-based, cycles through the expert's).
     :param step_id: the learner's step in its episode (0 after a reset). Past the end of the expert
         episode the last expert sample is held.
     """
@@ -33,7 +34,9 @@ def lockstep_sample(lengths: Sequence[int], episode_id: int, step_id: int) -> tu
         raise BagError(f"a demonstration needs non-empty episodes; got lengths {list(lengths)}")
     if step_id < 0:
         raise BagError(f"step_id must be non-negative, got {step_id}")
-    position = (int(episode_id) - 1) % len(lengths)
+    if episode_index < 0:
+        raise BagError(f"episode_index must be non-negative, got {episode_index}")
+    position = int(episode_index) % len(lengths)
     return position, min(int(step_id), lengths[position] - 1)
 
 

@@ -57,17 +57,15 @@ from rcl_interfaces.msg import (
     ParameterDescriptor,
     SetParametersResult,
 )
-from rclpy._rclpy_pybind11 import RCLError
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from c4il_sim.bags import episode_tag
+from c4il_sim.conventions import episode_tag
 from c4il_sim.env_core import SUPPORTED_ENVS, SimCore, StepOutcome
 from c4il_sim.errors import SimError
+from c4il_sim.node_runtime import LATCHED_QOS, STEP_QOS, run_node
 from c4il_sim.policy import Policy, load_policy
 
 __all__ = ["MODES", "STEP_QOS", "SimNode", "SimNodeConfig", "main"]
@@ -75,19 +73,7 @@ __all__ = ["MODES", "STEP_QOS", "SimNode", "SimNodeConfig", "main"]
 MODES = ("lockstep", "realtime")
 REJECT_LOG_PERIOD = 1.0  # seconds between two log lines about the same kind of rejected action
 
-# Every step message matters in lock-step; reliable also matches best-effort subscribers.
-STEP_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=100,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.VOLATILE,
-)
-STATUS_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=1,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.TRANSIENT_LOCAL,
-)
+STATUS_QOS = LATCHED_QOS
 
 
 @dataclass(frozen=True)
@@ -303,6 +289,7 @@ class SimNode(Node):
         sr.header.stamp = stamp
         sr.episode_id = core.episode_id
         sr.step_id = core.step_id
+        sr.episode_index = core.episode_index
         sr.observation = array("d", observation.tobytes())
         sr.reward = reward
         sr.terminated = terminated
@@ -440,26 +427,7 @@ class SimNode(Node):
 
 def main(args: Sequence[str] | None = None) -> int:
     """Entry point of ``sim_node``: 0 on a clean shutdown (SIGINT/SIGTERM), 2 on a bad configuration."""
-    rclpy.init(args=list(args) if args is not None else None)
-    node: SimNode | None = None
-    code = 0
-    try:
-        node = SimNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except RCLError:
-        # A signal shut the context down while a callback was publishing: a normal stop.
-        if node is None or node.context.ok():
-            raise
-    except SimError as exc:
-        rclpy.logging.get_logger("sim_node").fatal(f"cannot start: {exc}")
-        code = 2
-    finally:
-        if node is not None:
-            node.close()
-        rclpy.try_shutdown()
-    return code
+    return run_node("sim_node", SimNode, args, start_errors=(SimError,))
 
 
 if __name__ == "__main__":

@@ -1,0 +1,148 @@
+"""What every C4IL node shares with rclpy: QoS profiles, the executor, the spin loop, and ``main()``.
+
+Executors (``C4IL_EXECUTOR``): ``events`` (default), rclpy's C++ ``EventsExecutor``, spends about
+half the CPU of the Python ``SingleThreadedExecutor`` per message (it does not rebuild a wait set
+and Task objects on every wake-up); ``single`` is the Python one. Both are spun with a finite
+timeout (`spin`): the EventsExecutor spun without one busy-loops and never serves a service, and
+with one it also sees a shutdown (SIGINT) within that timeout.
+
+Exit codes of every node's ``main()`` (`run_node`): 0 after a clean stop (SIGINT, SIGTERM, or the
+node's work finished), 2 when the node cannot start (bad ``--ros-args``, a bad parameter, a bad
+robot description or bag; one line says what), 1 when it failed while running.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from collections.abc import Callable, Sequence
+from typing import Final
+
+import rclpy
+import rclpy.logging
+from rclpy._rclpy_pybind11 import RCLError
+from rclpy.context import Context
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.task import Future
+
+#: Lock-step traffic (actions, step results, joint states, rewards): nothing may be lost, and a
+#: burst of several simulators must fit. A reliable publisher also serves best-effort readers.
+STEP_QOS: Final = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=100,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+#: A real-time stream (like ``ros2 bag play``): shallow, so that a slow reader is not fed old data.
+STREAM_QOS: Final = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=10,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+#: The last value for late joiners (status, correspondence, robot_description).
+LATCHED_QOS: Final = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+
+EXECUTORS: Final = ("events", "single")
+EXECUTOR_ENV: Final = "C4IL_EXECUTOR"
+#: The longest a spin waits before it looks at the context (and a stop condition) again.
+SPIN_PERIOD_S: Final = 0.1
+
+# Raised by a node's constructor when it cannot start (each package's error base class).
+StartErrors = tuple[type[BaseException], ...]
+
+
+class StartError(Exception):
+    """A node cannot start; the message says what was wrong and what was expected."""
+
+
+def executor_kind() -> str:
+    """The executor chosen by ``C4IL_EXECUTOR`` (default ``events``)."""
+    kind = os.environ.get(EXECUTOR_ENV, "events") or "events"
+    if kind not in EXECUTORS:
+        raise StartError(f"{EXECUTOR_ENV} must be one of {', '.join(EXECUTORS)}; got {kind!r}")
+    return kind
+
+
+def make_executor(context: Context | None = None, kind: str | None = None) -> Executor:
+    """A new executor of ``kind`` (default: `executor_kind`) on ``context``."""
+    kind = kind or executor_kind()
+    if kind == "events":
+        from rclpy.experimental import EventsExecutor
+
+        return EventsExecutor(context=context)
+    return SingleThreadedExecutor(context=context)
+
+
+def spin(executor: Executor, context: Context, until: Future | None = None) -> None:
+    """Run callbacks until the context shuts down (a signal) or ``until`` is done."""
+    while context.ok() and (until is None or not until.done()):
+        executor.spin_once(timeout_sec=SPIN_PERIOD_S)
+
+
+def _close(node: Node) -> None:
+    close = getattr(node, "close", None)
+    if callable(close):
+        close()
+    else:
+        node.destroy_node()
+
+
+def run_node(
+    name: str,
+    build: Callable[[], Node],
+    args: Sequence[str] | None,
+    start_errors: StartErrors = (),
+    work: Callable[[Node, Executor], int] | None = None,
+) -> int:
+    """The ``main()`` of a node: init, build, spin (or ``work``), and one exit-code policy.
+
+    :param name: the executable's name (prefix of its one-line errors).
+    :param build: makes the node (raises one of ``start_errors`` when it cannot start).
+    :param args: the command line (None: ``sys.argv``).
+    :param start_errors: exception types that mean "cannot start" (exit status 2).
+    :param work: what to do with the node instead of spinning it (e.g. train); returns the exit
+        status. By default the node is spun until a signal, or until its ``failure`` future (when
+        it has one) is done; a failure holding an exception is raised as a start error.
+    """
+    try:
+        rclpy.init(args=list(args) if args is not None else None)
+    except (RCLError, ValueError, RuntimeError) as exc:
+        print(f"{name}: cannot start: bad command line ({exc}); expected --ros-args -p name:=value",
+              file=sys.stderr)  # fmt: skip
+        return 2
+    cannot_start: tuple[type[BaseException], ...] = (*start_errors, StartError)
+    node: Node | None = None
+    code = 0
+    try:
+        executor = make_executor(kind=executor_kind())
+        node = build()
+        if work is not None:
+            code = work(node, executor)
+        else:
+            executor.add_node(node)
+            failure = getattr(node, "failure", None)
+            spin(executor, node.context, failure if isinstance(failure, Future) else None)
+            if isinstance(failure, Future) and failure.done() and isinstance(failure.result(), BaseException):
+                raise failure.result()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        code = 0 if work is None else 130
+    except RCLError:
+        # A signal shut the context down while a callback was publishing: a normal stop.
+        if rclpy.ok():
+            raise
+    except cannot_start as exc:
+        rclpy.logging.get_logger(name).fatal(f"cannot start: {exc}")
+        code = 2
+    finally:
+        if node is not None:
+            _close(node)
+        rclpy.try_shutdown()
+    return code

@@ -1,0 +1,94 @@
+"""One alignment for both training paths: the same actions driven through `c4il train`'s
+environment (in process) and through the node graph give the same r_corr at every step.
+
+In process: `c4il_learner.sim_env.make_env_factory`, exactly what ``c4il train`` trains on. Through
+the graph: a real lock-step ``sim_node`` and ``matcher_node`` (reading the demonstration itself, or
+fed by ``bag_player``), stepped by `RosVecEnv` as ``learner_node`` steps them. Random actions make
+episodes short, so the run crosses many episodes and cycles through every expert episode.
+"""
+
+from __future__ import annotations
+
+from contextlib import ExitStack
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from c4il_learner.rewards import INFO_R_CORR, RewardMix
+from c4il_learner.ros_env import LinkConfig, RosVecEnv
+from c4il_learner.sim_env import make_env_factory
+from c4il_learner.training import TrainConfig
+from ros_procs import ros_client, start_node
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+IDP = "InvertedDoublePendulum-v5"
+BAG = Path(__file__).resolve().parents[1] / "bags" / "inverted_pendulum_expert"
+STEPS = 160
+SEED = 5
+
+
+@pytest.mark.timeout(240)
+@pytest.mark.parametrize(
+    ("alignment", "source"), [("time", "matcher"), ("nearest", "matcher"), ("time", "bag_player")]
+)
+def test_the_same_actions_get_the_same_correspondence_reward_on_both_paths(
+    alignment: str, source: str
+) -> None:
+    ns = f"/t_align_{alignment}_{source}"
+    reward_topic = f"{ns}/correspondence/reward"
+    expert_topic = f"{ns}/expert/joint_states"
+    matcher = {
+        "alignment": alignment,
+        "learner_topic": f"{ns}/joint_states",
+        "learner_step_topic": f"{ns}/step_result",
+        "reward_topic": reward_topic,
+        "matching_topic": f"{ns}/correspondence/matching",
+        "expert_topic": expert_topic,
+    }
+    if source == "matcher":
+        matcher["expert_bag"] = str(BAG)
+    player = {"bag": str(BAG), "mode": "lockstep", "step_result_topic": f"{ns}/step_result"}
+    player |= {"topic": expert_topic, "info_topic": f"{ns}/expert/info"}
+
+    config = TrainConfig(reward_mode="correspondence", expert_bag=str(BAG), alignment=alignment, seed=SEED)
+    local = make_env_factory(config)()
+    local.seed(SEED)
+    local.reset()
+
+    rng = np.random.default_rng(3)
+    actions = rng.uniform(-1.0, 1.0, size=(STEPS, 1, 1))
+    with ExitStack() as stack:
+        # The simulator's own seed differs: the learner's seeded reset is what both paths share.
+        sim = stack.enter_context(
+            start_node("sim_node", ns=ns, params={"env_id": IDP, "mode": "lockstep", "seed": 99})
+        )
+        match = stack.enter_context(start_node("matcher_node", params=matcher))
+        if source == "bag_player":
+            stack.enter_context(start_node("bag_player", params=player))
+        client = stack.enter_context(ros_client(f"t_align{ns.replace('/', '_')}"))
+        link = LinkConfig(namespace=ns, reward_topic=reward_topic, service_timeout=30.0)
+        graph = RosVecEnv(client.node, IDP, RewardMix("correspondence"), [link], seed=SEED)
+        graph.reset()
+        in_process, through_graph, ends = [], [], 0
+        for action in actions:
+            _, _, done_local, info_local = local.step(action)
+            _, _, done_graph, info_graph = graph.step(action)
+            in_process.append(info_local[0][INFO_R_CORR])
+            through_graph.append(info_graph[0][INFO_R_CORR])
+            assert bool(done_local[0]) == bool(done_graph[0]), (
+                f"episode ends differ at step {len(in_process)}"
+            )
+            ends += int(done_local[0])
+        assert sim.alive() and match.alive()
+    local.close()
+    # Exactly equal: the same alignment core picks the same expert sample, and the same call
+    # computes the reward from float64 positions that DDS carries unchanged.
+    differing = [i for i, (a, b) in enumerate(zip(in_process, through_graph, strict=True)) if a != b]
+    assert not differing, (
+        f"{len(differing)} of {STEPS} steps differ, first at step {differing[0]}: "
+        f"{in_process[differing[0]]} in process vs {through_graph[differing[0]]} through the graph"
+    )
+    assert ends >= 6, "the run should span more episodes than the demonstration has (5)"
+    assert np.ptp(in_process) > 1e-3  # the rewards do move

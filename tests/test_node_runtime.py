@@ -1,0 +1,77 @@
+"""c4il_sim.node_runtime: every node under either executor stops on SIGINT promptly and cleanly,
+and a node that cannot start says why in one line with exit status 2 (never a traceback).
+
+Real processes: each executable of the graph, started as a user starts it, with ``C4IL_EXECUTOR``
+choosing the executor.
+"""
+
+from __future__ import annotations
+
+import signal
+import time
+from pathlib import Path
+
+import pytest
+
+from c4il_sim.conventions import episode_tag, next_episode_index, parse_episode_tag, stamp_ns, stamp_of
+from c4il_sim.node_runtime import EXECUTORS
+from ros_procs import start_node, wait_for
+
+pytestmark = pytest.mark.ros
+
+BAG = Path(__file__).resolve().parents[1] / "bags" / "inverted_pendulum_expert"
+
+# Each executable with parameters that keep it running, and a line that says it is up.
+NODES = {
+    "sim_node": ({"env_id": "InvertedDoublePendulum-v5", "mode": "realtime"}, "in realtime mode"),
+    "matcher_node": ({"expert_bag": str(BAG)}, "alignment time"),
+    "bag_player": ({"bag": str(BAG), "mode": "realtime"}, "realtime x1"),
+    # With no simulator to talk to, these wait (spinning) for one.
+    "learner_node": ({"namespaces": ["/t_nobody"], "reward_mode": "env"}, "training InvertedDoublePendulum"),
+    "composed_graph": ({"reward_mode": "env"}, "training InvertedDoublePendulum"),
+}
+
+
+def test_conventions_round_trip() -> None:
+    assert parse_episode_tag(episode_tag(3)) == (3, None)
+    assert parse_episode_tag(episode_tag(3, 17)) == (3, 17)
+    assert parse_episode_tag("episode_3:sample_2") == (3, 2)
+    assert parse_episode_tag("base_link") is None
+    for ns in (0, 1, 999_999_999, 1_000_000_000, 1_797_000_000_123_456_789):
+        assert stamp_ns(stamp_of(ns)) == ns
+    assert [next_episode_index(4, seeded) for seeded in (True, False)] == [0, 5]
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(240)
+@pytest.mark.parametrize("executor", EXECUTORS)
+@pytest.mark.parametrize("executable", sorted(NODES))
+def test_sigint_stops_every_node_promptly_under_either_executor(
+    executable: str, executor: str, tmp_path: Path
+) -> None:
+    params, ready = NODES[executable]
+    if executable in ("learner_node", "composed_graph"):
+        params = {**params, "out_dir": str(tmp_path / "run")}
+    with start_node(executable, params=params, env={"C4IL_EXECUTOR": executor}) as proc:
+        wait_for(lambda: ready in proc.output(), 60.0, f"{executable} to start", proc=proc)
+        sent = time.monotonic()
+        proc.popen.send_signal(signal.SIGINT)
+        code = proc.popen.wait(timeout=30.0)
+        took = time.monotonic() - sent
+        output = proc.output()
+    # The spin loop looks at the context every 0.1 s; a second is the promise, and this machine is
+    # shared, so the bound checked is looser than what it takes (well under half a second here).
+    assert took < 3.0, f"{executable} took {took:.2f} s to stop under {executor}:\n{output}"
+    interrupted = 130 if executable in ("learner_node", "composed_graph") else 0
+    assert code == interrupted, output
+    assert "Traceback" not in output, output
+
+
+@pytest.mark.parametrize("executable", ["sim_node", "matcher_node", "bag_player", "learner_node"])
+def test_a_bad_command_line_is_one_line_and_status_2(executable: str) -> None:
+    # `-p name:=` with nothing after := is what bash makes of `-p name:=''`; rcl refuses it.
+    with start_node(executable, "-p", "bag:=", "-p") as proc:
+        code = proc.wait(timeout=60.0)
+        output = proc.output()
+    assert code == 2, output
+    assert "Traceback" not in output and "cannot start" in output, output
