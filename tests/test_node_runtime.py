@@ -10,6 +10,7 @@ from __future__ import annotations
 import signal
 import time
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -22,7 +23,7 @@ pytestmark = pytest.mark.ros
 BAG = Path(__file__).resolve().parents[1] / "bags" / "inverted_pendulum_expert"
 
 # Each executable with parameters that keep it running, and a line that says it is up.
-NODES = {
+NODES: dict[str, tuple[dict[str, Any], str]] = {
     "sim_node": ({"env_id": "InvertedDoublePendulum-v5", "mode": "realtime"}, "in realtime mode"),
     "matcher_node": ({"expert_bag": str(BAG)}, "alignment time"),
     "bag_player": ({"bag": str(BAG), "mode": "realtime"}, "realtime x1"),
