@@ -10,9 +10,10 @@ the wake-up of four processes on every step.
 
 Parameters come the usual ROS way: a ``--params-file`` with a section per node (``/learner_node``,
 ``/learner/sim_node``, ``/learner/matcher_node``, or ``/**`` for all), and ``-p`` for all nodes.
-The container sets what ties a namespace's nodes together: each sim_node runs in lock-step, and
-each matcher reads the learner topics of its namespace and publishes the learner's reward topic
-for it. Everything else (robots, ``expert_bag``, the sim's ``env_id`` and ``seed``) is the file's.
+The container sets what ties a namespace's nodes together: each sim_node runs in lock-step (with
+``auto_reset`` as the learner's ``sim_auto_reset`` says), and each matcher reads the learner
+topics of its namespace and publishes the learner's reward topic for it. Everything else (robots,
+``expert_bag``, the sim's ``env_id`` and ``seed``) is the file's.
 
 Exit status as ``learner_node``'s: 0 when training finished, 2 when a node cannot start, 1 when
 training failed, 130 when interrupted.

@@ -126,7 +126,7 @@ def graph_commands(
         }
         if expert_source == "matcher":
             matcher["expert_bag"] = str(bag)
-        sim = {"env_id": LEARNER_ENV, "mode": "lockstep", "seed": seed + i}
+        sim = {"env_id": LEARNER_ENV, "mode": "lockstep", "seed": seed + i, "auto_reset": True}
         if expert_source == "bag_player":
             commands[f"bag_player{suffix}"] = [
                 executable("bag_player"),
@@ -144,7 +144,13 @@ def graph_commands(
             ]
         namespaces.append(ns)
         reward_topics.append(reward_topic)
-    learner = {"seed": seed, "namespaces": namespaces, "reward_topics": reward_topics, **learner_params}
+    learner = {
+        "seed": seed,
+        "namespaces": namespaces,
+        "reward_topics": reward_topics,
+        "sim_auto_reset": True,  # a reset service round trip less per episode
+        **learner_params,
+    }
     if mode == "composed":
         assert params_dir is not None
         params["/learner_node"] = learner

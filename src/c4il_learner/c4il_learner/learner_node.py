@@ -85,6 +85,15 @@ class LearnerNode(Node):
             ),
         )
         self.declare_parameter(
+            "sim_auto_reset",
+            False,
+            ParameterDescriptor(
+                description="the simulators start their next episode by themselves (sim_node "
+                "auto_reset:=true): take its first step instead of calling reset",
+                read_only=True,
+            ),
+        )
+        self.declare_parameter(
             "step_timeout",
             5.0,
             ParameterDescriptor(description="seconds to wait for a step's result and reward", read_only=True),
@@ -124,7 +133,11 @@ class LearnerNode(Node):
             raise LearnerError("step_timeout and service_timeout must be > 0 seconds")
         return [
             LinkConfig(
-                namespace=ns, reward_topic=topic, step_timeout=step_timeout, service_timeout=service_timeout
+                namespace=ns,
+                reward_topic=topic,
+                step_timeout=step_timeout,
+                service_timeout=service_timeout,
+                auto_reset=bool(self.value("sim_auto_reset")),
             )
             for ns, topic in zip(namespaces, topics, strict=True)
         ]

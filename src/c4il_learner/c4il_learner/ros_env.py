@@ -61,12 +61,16 @@ class LinkConfig:
     :param step_timeout: seconds to wait for a step's result (and its reward) before re-sending
         once and then failing.
     :param service_timeout: seconds to wait for the reset service to appear and to answer.
+    :param auto_reset: the simulator starts its next episode by itself when one ends (sim_node
+        ``auto_reset:=true``): after a final step `RosVecEnv` takes the new episode's step 0 from
+        ``step_result`` instead of calling ``reset``.
     """
 
     namespace: str = "/learner"
     reward_topic: str = "/correspondence/reward"
     step_timeout: float = 5.0
     service_timeout: float = 20.0
+    auto_reset: bool = False
 
     def topic(self, name: str) -> str:
         return f"{self.namespace.rstrip('/')}/{name}"
@@ -147,6 +151,24 @@ class SimLink:
         self._last_action = None
         self._forget_old()
         return np.asarray(response.observation, dtype=np.float64)
+
+    def _next_episode_key(self) -> tuple[int, int] | None:
+        later = [key for key in self._results if key[1] == 0 and key[0] > self.episode_id]
+        return min(later) if later else None
+
+    def next_episode_ready(self) -> bool:
+        """True when the step 0 of an episode after the current one has arrived (auto reset)."""
+        return self._next_episode_key() is not None
+
+    def take_next_episode(self) -> FloatArray:
+        """Move on to the episode the simulator started by itself; its first observation."""
+        key = self._next_episode_key()
+        assert key is not None, "take_next_episode() before next_episode_ready()"
+        result = self._results.pop(key)
+        self.episode_id, self.step_id = key
+        self._last_action = None
+        self._forget_old()
+        return np.asarray(result.observation, dtype=np.float64)
 
     # -- step ----------------------------------------------------------------------------------
 
@@ -430,10 +452,27 @@ class RosVecEnv(VecEnv):
         for i in finished:
             infos[i]["terminal_observation"] = obs[i].copy()
             infos[i]["TimeLimit.truncated"] = steps[i].truncated and not steps[i].terminated
-        if finished:
-            for i, first in self._reset_links(finished).items():
+        # Simulators that started their next episode themselves (auto reset) only need its step 0;
+        # the others, and a first reset still to be seeded, are reset through the service.
+        automatic = [i for i in finished if self.links[i].config.auto_reset and self._seeds[i] is None]
+        if automatic:
+            self._await_next_episodes([self.links[i] for i in automatic])
+            for i in automatic:
+                obs[i] = self.links[i].take_next_episode()
+        called = [i for i in finished if i not in automatic]
+        if called:
+            for i, first in self._reset_links(called).items():
                 obs[i] = first
         return obs, rewards, dones, infos
+
+    def _await_next_episodes(self, links: Sequence[SimLink]) -> None:
+        timeout = max(link.config.step_timeout for link in links)
+        if not self.graph.spin_until(lambda: all(link.next_episode_ready() for link in links), timeout):
+            late = [link.config.topic("step_result") for link in links if not link.next_episode_ready()]
+            raise RosTimeoutError(
+                f"no first step of a new episode on {', '.join(late)} within {timeout:.1f} s after an "
+                "episode ended: does sim_node run with auto_reset:=true, as this learner expects?"
+            )
 
     def seed(self, seed: int | None = None) -> Sequence[int | None]:
         self._seeds = [None if seed is None else seed + i for i in range(self.num_envs)]

@@ -108,7 +108,7 @@ def run(args: argparse.Namespace) -> int:
     print("per-step reward r = exp(-d_C / tau)")
     for label, pairs, t1, tb in rows:
         print(f"  {label:28s} one call {t1 * us:8.2f} us   batched {tb * us:7.3f} us/step   ({pairs} pairs)")
-    print("  targets: pendulum <= 15 us a call, 30-node <= 60 us; batched much less")
+    print("  targets: pendulum <= 10 us a call, 30-node <= 60 us; batched much less")
     print()
 
     # The default preset's whole solve (affinities, solver, Hungarian, rule) at the sizes.

@@ -52,23 +52,15 @@ and republishes it.
 
 from __future__ import annotations
 
-import dataclasses
 import sys
 import time
 from collections import Counter
 from collections.abc import Sequence
-from dataclasses import dataclass
 from typing import Any
 
-import rclpy
-import rclpy.exceptions
-import rclpy.logging
 from c4il_msgs.msg import Correspondence, CorrespondenceReward, NodePair, StepResult
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import (
-    FloatingPointRange,
-    IntegerRange,
-    ParameterDescriptor,
     SetParametersResult,
 )
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
@@ -79,19 +71,25 @@ from rclpy.task import Future
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from c4il_matcher.errors import MatcherError, ParameterError
+from c4il_matcher.errors import MatcherError
 from c4il_matcher.expert_alignment import ExpertTrajectories
 from c4il_matcher.graph import EmbodimentGraph
-from c4il_matcher.matching import SOLVERS
-from c4il_matcher.presets import DEFAULT_PRESET, PRESETS
-from c4il_matcher.reward import GRAPH_RULES, ROTATION_MODES, CorrespondenceModel, MatchParams
+from c4il_matcher.matcher_config import (
+    JOINT_STATE_QOS,
+    MATCH_PARAMETERS,
+    SIDES,
+    MatcherNodeConfig,
+    MatcherStartError,
+    declare_matcher_parameters,
+    match_params,
+)
+from c4il_matcher.matcher_diagnostics import MatcherDiagnostics
+from c4il_matcher.reward import CorrespondenceModel, MatchParams
 from c4il_matcher.reward_stream import (
-    ALIGNMENTS,
     ModelScorer,
     RewardOut,
     RewardStream,
     SampleError,
-    StreamConfig,
 )
 from c4il_matcher.robots import load_robot, load_robot_from_urdf_string
 from c4il_sim.bags import Demonstration, read_demonstration
@@ -101,82 +99,7 @@ from c4il_sim.node_runtime import LATCHED_QOS, STEP_QOS, run_node
 
 __all__ = ["JOINT_STATE_QOS", "MatcherNode", "MatcherNodeConfig", "MatcherStartError", "main"]
 
-#: Values of the ``joint_state_qos`` parameter.
-JOINT_STATE_QOS = ("reliable", "sensor_data")
-
 RELIABLE_QOS = STEP_QOS
-SIDES = ("learner", "expert")
-# Parameters that define the correspondence or the reward: a change re-solves.
-MATCH_PARAMETERS = (
-    "graph",
-    "w_rot",
-    "rotation",
-    "type_mask",
-    "directed_edges",
-    "sigma_e",
-    "sigma_v",
-    "sigma_s",
-    "tau",
-    "normalise",
-    "base_offset",
-    "scale_by_reach",
-    "from_root",
-    "learner_axes",
-    "expert_axes",
-    "learner_reference",
-    "expert_reference",
-    "solver",
-    "fgw_alpha",
-    "shape_weight",
-)
-
-
-class MatcherStartError(MatcherError):
-    """The node cannot start (bad parameter, bad robot description, no description in time)."""
-
-
-@dataclass(frozen=True)
-class MatcherNodeConfig:
-    """The node's read-only parameters, validated."""
-
-    learner_robot: str
-    """Built-in robot name or URDF/MJCF path; '' = take learner_description_topic."""
-    expert_robot: str
-    """Built-in robot name or URDF/MJCF path; '' = take expert_description_topic."""
-    learner_description_topic: str
-    expert_description_topic: str
-    description_timeout: float
-    """Seconds to wait for a robot_description before failing."""
-    expert_bag: str
-    """'' = expert samples from expert_topic; else the demonstration they come from."""
-    expert_bag_topic: str
-    learner_topic: str
-    expert_topic: str
-    learner_step_topic: str
-    """'' = no step results (a real robot): ids 0."""
-    reward_topic: str
-    matching_topic: str
-    joint_state_qos: str
-    """One of JOINT_STATE_QOS."""
-    stream: StreamConfig
-    status_period: float
-    log_period: float
-
-
-def _floats(lo: float, hi: float) -> dict[str, Any]:
-    return {"floating_point_range": [FloatingPointRange(from_value=lo, to_value=hi)]}
-
-
-def _ints(lo: int, hi: int) -> dict[str, Any]:
-    return {"integer_range": [IntegerRange(from_value=lo, to_value=hi)]}
-
-
-def _array(value: Any) -> list[float] | None:
-    """A DOUBLE_ARRAY parameter's value; None when not set (empty)."""
-    if value is None:
-        return None
-    values = [float(v) for v in value]
-    return values or None
 
 
 class MatcherNode(Node):
@@ -185,8 +108,8 @@ class MatcherNode(Node):
     def __init__(self, node_name: str = "matcher_node", **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)
         try:
-            self.config = self._declare_parameters()
-            self.params = self._match_params({})
+            self.config, self._preset = declare_matcher_parameters(self)
+            self.params = match_params(self, self._preset, {})
         except BaseException:
             self.destroy_node()
             raise
@@ -209,7 +132,7 @@ class MatcherNode(Node):
         self._last_log_totals: tuple[int, ...] = ()
         self._subscriptions_made = False
         self._description_error = ""  # why the last robot_description was rejected
-        self._diag_trouble: dict[str, tuple[int, int]] = {}  # (skipped, dropped) at the last diagnostics
+        self._diagnostics = MatcherDiagnostics(self.get_name(), self.get_fully_qualified_name())
 
         self._reward_msg = CorrespondenceReward()
         # Every event handler is one more waitable the Python executor walks on every wake-up
@@ -249,188 +172,6 @@ class MatcherNode(Node):
 
     # -- configuration -----------------------------------------------------------------------
 
-    def _declare_parameters(self) -> MatcherNodeConfig:
-        D = Parameter.Type.DOUBLE_ARRAY
-        ro, rw = True, False
-        one_of = "one of "
-        try:
-            preset_name = self.declare_parameter(
-                "preset",
-                DEFAULT_PRESET,
-                ParameterDescriptor(
-                    description="correspondence preset: the defaults of every matching parameter below",
-                    read_only=True,
-                    additional_constraints=one_of + ", ".join(sorted(PRESETS)),
-                ),
-            ).value
-        except rclpy.exceptions.ParameterException as exc:
-            raise MatcherStartError(f"bad parameter: {exc}") from None
-        if preset_name not in PRESETS:
-            raise MatcherStartError(
-                f"preset must be one of {', '.join(sorted(PRESETS))}; got {preset_name!r}"
-            )
-        pre = self._preset = PRESETS[preset_name]
-        declared: list[tuple[str, Any, str, bool, dict[str, Any]]] = [
-            ("learner_robot", "inverted_double_pendulum",
-             "learner robot: built-in name, URDF or MJCF path; '' = its description topic", ro, {}),
-            ("expert_robot", "inverted_pendulum",
-             "expert robot: built-in name, URDF or MJCF path; '' = its description topic", ro, {}),
-            ("learner_description_topic", "/learner/robot_description",
-             "learner URDF (std_msgs/String, transient local) when learner_robot is ''", ro, {}),
-            ("expert_description_topic", "/expert/robot_description",
-             "expert URDF (std_msgs/String, transient local) when expert_robot is ''", ro, {}),
-            ("description_timeout", 10.0, "seconds to wait for a robot_description before failing", ro,
-             _floats(0.1, 3600.0)),
-            ("expert_bag", "",
-             "take expert samples from this demonstration bag (no expert topic); '' = from expert_topic",
-             ro, {}),
-            ("expert_bag_topic", "", "the JointState topic of expert_bag ('' = its only / recorded one)",
-             ro, {}),
-            ("learner_topic", "/learner/joint_states", "learner sensor_msgs/JointState topic", ro, {}),
-            ("expert_topic", "/expert/joint_states", "expert sensor_msgs/JointState topic", ro, {}),
-            ("learner_step_topic", "/learner/step_result",
-             "learner c4il_msgs/StepResult, paired by stamp for the ids; '' = none (ids 0)", ro, {}),
-            ("reward_topic", "/correspondence/reward", "c4il_msgs/CorrespondenceReward output", ro, {}),
-            ("matching_topic", "/correspondence/matching", "c4il_msgs/Correspondence (latched)", ro, {}),
-            ("joint_state_qos", "reliable",
-             "reliable: lossless, matches reliable publishers; sensor_data: best effort, matches all", ro,
-             {"additional_constraints": one_of + ", ".join(JOINT_STATE_QOS)}),
-            ("alignment", "time",
-             "time: expert sample stamped like the learner state; nearest: closest; latest: most recent", ro,
-             {"additional_constraints": one_of + ", ".join(ALIGNMENTS)}),
-            ("max_pending", 1000, "learner stamps (and time-aligned expert samples) kept waiting", ro,
-             _ints(1, 1_000_000)),
-            ("stale_after", 10.0, "drop a waiting piece this many stamp seconds behind the newest learner",
-             ro, _floats(0.001, 86400.0)),
-            ("nearest_buffer", 10000, "expert samples searched by nearest alignment (the most recent)", ro,
-             _ints(1, 10_000_000)),
-            ("status_period", 1.0, "seconds between /diagnostics messages", ro, _floats(0.05, 3600.0)),
-            ("log_period", 5.0, "seconds between one-line progress logs", ro, _floats(0.1, 86400.0)),
-            # Matching and reward: may change at run time (re-solves).
-            ("graph", pre.graph, "node rule: body (bends and end points) or joint (the thesis')", rw,
-             {"additional_constraints": one_of + ", ".join(GRAPH_RULES)}),
-            ("w_rot", float(pre.w_rot), "rotation weight of d_R, length per radian (0 = positions only)", rw,
-             _floats(0.0, 1000.0)),
-            ("rotation", pre.rotation, "relative: rotations away from the reference posture; absolute", rw,
-             {"additional_constraints": one_of + ", ".join(ROTATION_MODES)}),
-            ("type_mask", pre.type_mask, "pair roots, joints and end points each with their kind", rw, {}),
-            ("directed_edges", pre.directed_edges, "K: edges parent -> child only (False: Eq. 3.4)", rw,
-             {}),
-            ("sigma_e", float(pre.sigma_e or 0.0),
-             "edge affinity width of K^e (length^2); 0 = from the robots' scale", rw, _floats(0.0, 1e6)),
-            ("sigma_v", float(pre.sigma_v or 0.0),
-             "node affinity width of K^v (length^2); 0 = from the robots' scale", rw, _floats(0.0, 1e6)),
-            ("sigma_s", float(pre.sigma_s or 0.0),
-             "width of the structural (degree, depth) term of K^v; 0 = none", rw, _floats(0.0, 1e6)),
-            ("tau", float(pre.tau), "reward temperature, r = exp(-d/tau)", rw, _floats(1e-9, 1e9)),
-            ("normalise", pre.normalise, "d_C as the mean over pairs instead of their sum", rw, {}),
-            ("scale_by_reach", pre.scale_by_reach, "divide positions by each robot's reach (shapes compared)",
-             rw, {}),
-            ("base_offset", list(pre.base_offset),
-             "[x, y, z] of the expert's base in the learner's base frame", rw, {}),
-            ("from_root", pre.from_root, "positions measured from each robot's root node", rw, {}),
-            ("learner_axes", pre.learner_axes, "learner base frame's forward,up axes (REP 103: x,z)", rw, {}),
-            ("expert_axes", pre.expert_axes, "expert base frame's forward,up axes (REP 103: x,z)", rw, {}),
-            ("learner_reference", D, "learner reference configuration, joint order (unset = zeros)", rw, {}),
-            ("expert_reference", D, "expert reference configuration, joint order (unset = zeros)", rw, {}),
-            ("solver", pre.solver, "graph matching solver", rw,
-             {"additional_constraints": one_of + ", ".join(sorted(SOLVERS))}),
-            ("fgw_alpha", float(pre.fgw_alpha), "weight of structure against node costs in fgw/srfgw", rw,
-             _floats(0.0, 1.0)),
-            ("shape_weight", float(pre.shape_weight), "weight of tree shape in the fgw/srfgw node cost", rw,
-             _floats(0.0, 1e6)),
-        ]  # fmt: skip
-        try:
-            for name, default, description, read_only, extra in declared:
-                descriptor = ParameterDescriptor(description=description, read_only=read_only, **extra)
-                self.declare_parameter(name, default, descriptor)
-        except rclpy.exceptions.ParameterException as exc:
-            raise MatcherStartError(f"bad parameter: {exc}") from None
-        except rclpy.exceptions.InvalidParameterTypeException as exc:
-            raise MatcherStartError(
-                f"bad parameter type: {exc} (write arrays of floats as [0.0, 1.0])"
-            ) from None
-
-        def get(name: str) -> Any:
-            return self.get_parameter(name).value
-
-        qos = str(get("joint_state_qos"))
-        if qos not in JOINT_STATE_QOS:
-            raise MatcherStartError(
-                f"joint_state_qos must be one of {', '.join(JOINT_STATE_QOS)}; got {qos!r}"
-            )
-        stream = StreamConfig(
-            alignment=str(get("alignment")),
-            use_steps=bool(get("learner_step_topic")),
-            max_pending=int(get("max_pending")),
-            stale_after_ns=int(float(get("stale_after")) * 1e9),
-            nearest_capacity=int(get("nearest_buffer")),
-            expert_topic=self.resolve_topic_name(str(get("expert_topic"))),
-            learner_topic=self.resolve_topic_name(str(get("learner_topic"))),
-        )
-        try:
-            stream.validate()
-        except MatcherError as exc:
-            raise MatcherStartError(str(exc)) from None
-        return MatcherNodeConfig(
-            expert_bag=str(get("expert_bag")),
-            expert_bag_topic=str(get("expert_bag_topic")),
-            learner_robot=str(get("learner_robot")),
-            expert_robot=str(get("expert_robot")),
-            learner_description_topic=str(get("learner_description_topic")),
-            expert_description_topic=str(get("expert_description_topic")),
-            description_timeout=float(get("description_timeout")),
-            learner_topic=str(get("learner_topic")),
-            expert_topic=str(get("expert_topic")),
-            learner_step_topic=str(get("learner_step_topic")),
-            reward_topic=str(get("reward_topic")),
-            matching_topic=str(get("matching_topic")),
-            joint_state_qos=qos,
-            stream=stream,
-            status_period=float(get("status_period")),
-            log_period=float(get("log_period")),
-        )
-
-    def _match_params(self, changed: dict[str, Any]) -> MatchParams:
-        """MatchParams from the current parameters overlaid with ``changed`` (validated)."""
-
-        def get(name: str) -> Any:
-            if name in changed:
-                return changed[name]
-            try:
-                return self.get_parameter(name).value
-            except rclpy.exceptions.ParameterUninitializedException:
-                return None  # an array declared without a default and not set
-
-        offset = _array(get("base_offset")) or [0.0, 0.0, 0.0]
-        if len(offset) != 3:
-            raise ParameterError(f"base_offset must be [x, y, z] (3 numbers); got {offset}")
-        # On top of the preset: a field no parameter names keeps the preset's value.
-        params = dataclasses.replace(
-            self._preset,
-            graph=str(get("graph")),
-            w_rot=float(get("w_rot")),
-            rotation=str(get("rotation")),
-            type_mask=bool(get("type_mask")),
-            directed_edges=bool(get("directed_edges")),
-            sigma_e=float(get("sigma_e")) or None,
-            sigma_v=float(get("sigma_v")) or None,
-            sigma_s=float(get("sigma_s")) or None,
-            tau=float(get("tau")),
-            normalise=bool(get("normalise")),
-            base_offset=(offset[0], offset[1], offset[2]),
-            scale_by_reach=bool(get("scale_by_reach")),
-            from_root=bool(get("from_root")),
-            learner_axes=str(get("learner_axes")),
-            expert_axes=str(get("expert_axes")),
-            learner_reference=_array(get("learner_reference")),
-            expert_reference=_array(get("expert_reference")),
-            solver=str(get("solver")),
-            fgw_alpha=float(get("fgw_alpha")),
-            shape_weight=float(get("shape_weight")),
-        )
-        return params.validate()
-
     def _check_parameters(self, params: list[Parameter]) -> SetParametersResult:
         # Ranges, types and read-only flags are enforced by rclpy before this runs. Here: the
         # method's own validation, and a trial solve, so that an accepted change always works.
@@ -438,7 +179,7 @@ class MatcherNode(Node):
         if not changed:
             return SetParametersResult(successful=True)
         try:
-            checked = self._match_params(changed)
+            checked = match_params(self, self._preset, changed)
             model = self._build(checked) if all(self.graphs.values()) else None
         except MatcherError as exc:
             self.get_logger().warning(f"parameter change rejected: {exc}")
@@ -681,73 +422,23 @@ class MatcherNode(Node):
             return {}
         return {role: dict(c) for role, c in self.stream.counts.items()}
 
-    def _status(self, name: str, level: bytes, message: str, values: dict[str, Any]) -> DiagnosticStatus:
-        return DiagnosticStatus(
-            level=level,
-            name=f"{self.get_name()}: {name}",
-            message=message,
-            hardware_id=self.get_fully_qualified_name(),
-            values=[KeyValue(key=k, value=str(v)) for k, v in values.items()],
-        )
-
     def _publish_diagnostics(self) -> None:
         cfg = self.config
-        statuses = []
-        if self.model is None:
-            missing = [self._description_topic(s) for s in SIDES if self.graphs[s] is None]
-            waiting = "waiting for " + ", ".join(missing)
-            statuses.append(
-                self._status("correspondence", DiagnosticStatus.WARN, waiting, {"state": "waiting"})
-            )
-        else:
-            corr = self.model.correspondence
-            statuses.append(
-                self._status(
-                    "correspondence",
-                    DiagnosticStatus.OK,
-                    f"{len(corr.pairs)} pairs, solved in {corr.solve_seconds * 1e3:.2f} ms",
-                    {
-                        "state": "ready",
-                        "solver": corr.solver,
-                        "solve_seconds": f"{corr.solve_seconds:.6f}",
-                        "pairs": " ".join(f"{a}:{b}" for a, b in corr.named_pairs()),
-                        "alignment": cfg.stream.alignment,
-                        "errors": sum(self.errors.values()),
-                        **{f"errors.{k}": v for k, v in sorted(self.errors.items())},
-                    },
-                )
-            )
-        if self.stream is not None:
-            topics = {
+        resolve = self.resolve_topic_name
+        statuses = self._diagnostics.statuses(
+            model=self.model,
+            waiting_for=[self._description_topic(s) for s in SIDES if self.graphs[s] is None],
+            alignment=cfg.stream.alignment,
+            errors=self.errors,
+            stream=self.stream,
+            topics={
                 "expert": cfg.stream.expert_topic if self.demonstration is None else "",
                 "learner": cfg.stream.learner_topic,
-                "learner_step": self.resolve_topic_name(cfg.learner_step_topic)
-                if cfg.learner_step_topic
-                else "",
-                "reward": self.resolve_topic_name(cfg.reward_topic),
-            }
-            for role, topic in topics.items():
-                if not topic:
-                    continue
-                c = self.stream.counts[role]
-                values: dict[str, Any] = {"topic": topic}
-                values.update({k: c[k] for k in ("received", "skipped", "published", "dropped")})
-                values.update({k: v for k, v in sorted(c.items()) if "." in k or k == "used"})
-                if role == "reward":
-                    values["pending"] = self.stream.n_pending
-                    values["expert_buffered"] = self.stream.n_expert_buffered
-                    if self._last is not None:
-                        values["last_reward"] = f"{self._last.reward:.6g}"
-                        values["last_distance"] = f"{self._last.distance:.6g}"
-                # WARN while samples are being skipped or dropped, OK again once they are not.
-                trouble = (c["skipped"], c["dropped"])
-                changed = trouble != self._diag_trouble.get(role, (0, 0))
-                self._diag_trouble[role] = trouble
-                level = DiagnosticStatus.WARN if changed else DiagnosticStatus.OK
-                message = ", ".join(
-                    f"{k} {values[k]}" for k in ("received", "skipped", "published", "dropped")
-                )
-                statuses.append(self._status(f"{role} {topic}", level, message, values))
+                "learner_step": resolve(cfg.learner_step_topic) if cfg.learner_step_topic else "",
+                "reward": resolve(cfg.reward_topic),
+            },
+            last=self._last,
+        )
         array = DiagnosticArray(status=statuses)
         array.header.stamp = self.get_clock().now().to_msg()
         self._diag_pub.publish(array)

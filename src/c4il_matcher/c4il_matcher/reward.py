@@ -396,32 +396,6 @@ def _single(chain: KinematicChain, q: Configuration, where: str) -> FloatArray:
     return arr
 
 
-def _rotation_terms() -> tuple[NDArray[np.intp], NDArray[np.intp], FloatArray]:
-    """The 27 products of two flat rotations a, b (9,) that give tr(A^T B) and vee(A^T B - B^T A).
-
-    Returns index arrays ia, ib (27,) and S (27, 4) with (a[ia] * b[ib]) @ S = [tr, vx, vy, vz].
-    (A^T B)_uv = sum_k A[k, u] B[k, v], so tr = sum_ku A[k, u] B[k, u] and e.g.
-    vx = (A^T B)_21 - (A^T B)_12.
-    """
-    ia: list[int] = []
-    ib: list[int] = []
-    rows: list[list[float]] = []
-    for k in range(3):
-        for u in range(3):
-            ia.append(3 * k + u)
-            ib.append(3 * k + u)
-            rows.append([1.0, 0.0, 0.0, 0.0])
-    for out, (u, v) in enumerate(((2, 1), (0, 2), (1, 0)), start=1):
-        for k in range(3):
-            for sign, (x, y) in ((1.0, (u, v)), (-1.0, (v, u))):
-                ia.append(3 * k + x)
-                ib.append(3 * k + y)
-                row = [0.0, 0.0, 0.0, 0.0]
-                row[out] = sign
-                rows.append(row)
-    return np.array(ia, dtype=np.intp), np.array(ib, dtype=np.intp), np.array(rows)
-
-
 def _as_slice(index: NDArray[np.intp]) -> slice | NDArray[np.intp]:
     """A contiguous ascending index as a slice (cheaper to assign through), else the index itself."""
     if len(index) and np.array_equal(index, np.arange(index[0], index[0] + len(index))):
@@ -430,15 +404,19 @@ def _as_slice(index: NDArray[np.intp]) -> slice | NDArray[np.intp]:
 
 
 _ONES3 = np.ones(3)
-_VEE_MASK = np.array([0.0, 1.0, 1.0, 1.0])
+_ONES9 = np.ones(9)
+# ||R_l - R_e||_F = 2 sqrt(2) sin(theta / 2): the angle from nine differences (well conditioned
+# near 0, where rewards are decided; within 1e-8 rad near pi).
+_HALF_CHORD = 1.0 / (2.0 * math.sqrt(2.0))
 
 
 class _FastPath:
     """d_C for one configuration pair through a shared MuJoCo model of both robots.
 
     Every array it touches is a view into MuJoCo's memory or precomputed, so a call is one
-    ``mj_kinematics`` and about a dozen small numpy operations (``take`` on flat views, one product
-    and one matrix product for the rotation terms).
+    ``mj_kinematics`` and about a dozen small numpy operations (``take`` on flat views; the
+    rotation angle from the Frobenius distance of the two rotation matrices, the same angle as
+    the trace form of the batched path).
     """
 
     def __init__(self, learner: _Side, expert: _Side, w_rot: float) -> None:
@@ -467,30 +445,39 @@ class _FastPath:
         # One take per array: row 0 the learner's entries, row 1 the expert's.
         xyz = np.arange(3)
         self.pos_idx = np.stack([sites_l[:, None] * 3 + xyz, sites_e[:, None] * 3 + xyz])
-        ia, ib, self.form = _rotation_terms()
-        self.rot_idx = np.stack([sites_l[:, None] * 9 + ia, sites_e[:, None] * 9 + ib])
+        nine = np.arange(9)
+        self.rot_idx = np.stack([sites_l[:, None] * 9 + nine, sites_e[:, None] * 9 + nine])
         self.w_rot = w_rot
         self.qscale = self.mj.qscale if self.mj.needs_qscale else None
+        # Scales per side, written with the configuration in one multiply when both are slices.
+        self.scale_l: FloatArray | None = None
+        self.scale_e: FloatArray = np.ones(0)
+        if self.qscale is not None and isinstance(self.index_l, slice) and isinstance(self.index_e, slice):
+            self.scale_l, self.scale_e = self.qscale[self.index_l].copy(), self.qscale[self.index_e].copy()
+            self.view_l, self.view_e = self.qpos[self.index_l], self.qpos[self.index_e]
         self.model = self.mj.model
         self.data = data
         self.kinematics = self.mj._kinematics
 
     def distance(self, ql: FloatArray, qe: FloatArray) -> float:
-        qpos = self.qpos
-        qpos[self.index_l] = ql
-        qpos[self.index_e] = qe
-        if self.qscale is not None:
-            np.multiply(qpos, self.qscale, out=qpos)
+        if self.scale_l is not None:
+            np.multiply(ql, self.scale_l, out=self.view_l)
+            np.multiply(qe, self.scale_e, out=self.view_e)
+        else:
+            qpos = self.qpos
+            qpos[self.index_l] = ql
+            qpos[self.index_e] = qe
+            if self.qscale is not None:
+                np.multiply(qpos, self.qscale, out=qpos)
         self.kinematics(self.model, self.data)
         p = self.xpos.take(self.pos_idx)
         dp = p[0] - p[1]
         total = sum(np.sqrt((dp * dp) @ _ONES3).tolist())
         if self.w_rot != 0.0:
             r = self.xmat.take(self.rot_idx)
-            o = (r[0] * r[1]) @ self.form
-            # angle = atan2(sin, cos) with sin = ||vee|| / 2, cos = (tr - 1) / 2; the 1/2 cancels
-            sin = np.sqrt((o * o) @ _VEE_MASK)
-            total += self.w_rot * sum(np.arctan2(sin, o[:, 0] - 1.0).tolist())
+            dr = r[0] - r[1]
+            half_sin = np.minimum(np.sqrt((dr * dr) @ _ONES9) * _HALF_CHORD, 1.0)
+            total += 2.0 * self.w_rot * sum(np.arcsin(half_sin).tolist())
         return total
 
 

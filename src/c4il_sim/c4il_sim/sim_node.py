@@ -22,7 +22,9 @@ Modes:
 
 - ``lockstep``: steps only when an action arrives whose (episode_id, step_id) is the step the
   simulator is at; anything else is rejected, logged (throttled) and counted. After an episode ends
-  it waits for the ``reset`` service.
+  it waits for the ``reset`` service, or with ``auto_reset`` starts the next episode at once
+  (unseeded, as a vectorised Gymnasium env does) and publishes its step 0 right after the last
+  step of the one that ended.
 - ``realtime``: steps on a timer every dt / realtime_factor seconds, holding the last valid action
   (zeros at first; action ids are not checked) or, with ``policy``, the policy's action, and
   resets by itself when an episode ends. With a policy the node drives itself (the expert); a
@@ -94,6 +96,8 @@ class SimNodeConfig:
     """Time limit in steps (parameter 0: the environment's default)."""
     status_period: float
     """Seconds between ~/status messages."""
+    auto_reset: bool = False
+    """Lock-step: start the next episode at once when one ends (no reset call needed)."""
 
 
 def _descriptor(description: str, *, read_only: bool = True, constraints: str = "", **ranges: Any) -> Any:
@@ -206,6 +210,14 @@ class SimNode(Node):
                     floating_point_range=[FloatingPointRange(from_value=0.05, to_value=3600.0)],
                 ),
             ),
+            (
+                "auto_reset",
+                False,
+                _descriptor(
+                    "lockstep: when an episode ends, start the next at once (no seed) and publish its "
+                    "step 0, as a vectorised env does; the reset service still works"
+                ),
+            ),
         ]
         try:
             for name, default, descriptor in declared:
@@ -235,6 +247,7 @@ class SimNode(Node):
             realtime_factor=float(get("realtime_factor")),
             max_episode_steps=max_steps or None,
             status_period=float(get("status_period")),
+            auto_reset=bool(get("auto_reset")),
         )
 
     def _load_policy(self, path: str) -> Policy:
@@ -363,6 +376,12 @@ class SimNode(Node):
             self._reject("invalid", str(exc))
             return
         self.counts["actions_accepted"] += 1
+        if core.done and self.config.auto_reset:
+            # Saves the learner a service round trip per episode; the random stream continues.
+            try:
+                self._reset(None)
+            except SimError as exc:
+                self.get_logger().error(f"auto reset failed: {exc}; waiting for a reset call")
 
     def _tick(self) -> None:
         core = self.core

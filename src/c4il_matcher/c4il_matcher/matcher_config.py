@@ -1,0 +1,280 @@
+"""matcher_node's parameters: their table (names, defaults, descriptions, ranges), the read-only
+configuration they give, and the matching parameters on top of a preset. The node only wires.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any
+
+import rclpy.exceptions
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from c4il_matcher.errors import MatcherError, ParameterError
+from c4il_matcher.matching import SOLVERS
+from c4il_matcher.presets import DEFAULT_PRESET, PRESETS
+from c4il_matcher.reward import GRAPH_RULES, ROTATION_MODES, MatchParams
+from c4il_matcher.reward_stream import ALIGNMENTS, StreamConfig
+
+#: Values of the ``joint_state_qos`` parameter.
+JOINT_STATE_QOS = ("reliable", "sensor_data")
+
+SIDES = ("learner", "expert")
+# Parameters that define the correspondence or the reward: a change re-solves.
+MATCH_PARAMETERS = (
+    "graph",
+    "w_rot",
+    "rotation",
+    "type_mask",
+    "directed_edges",
+    "sigma_e",
+    "sigma_v",
+    "sigma_s",
+    "tau",
+    "normalise",
+    "base_offset",
+    "scale_by_reach",
+    "from_root",
+    "learner_axes",
+    "expert_axes",
+    "learner_reference",
+    "expert_reference",
+    "solver",
+    "fgw_alpha",
+    "shape_weight",
+)
+
+
+class MatcherStartError(MatcherError):
+    """The node cannot start (bad parameter, bad robot description, no description in time)."""
+
+
+@dataclass(frozen=True)
+class MatcherNodeConfig:
+    """The node's read-only parameters, validated."""
+
+    learner_robot: str
+    """Built-in robot name or URDF/MJCF path; '' = take learner_description_topic."""
+    expert_robot: str
+    """Built-in robot name or URDF/MJCF path; '' = take expert_description_topic."""
+    learner_description_topic: str
+    expert_description_topic: str
+    description_timeout: float
+    """Seconds to wait for a robot_description before failing."""
+    expert_bag: str
+    """'' = expert samples from expert_topic; else the demonstration they come from."""
+    expert_bag_topic: str
+    learner_topic: str
+    expert_topic: str
+    learner_step_topic: str
+    """'' = no step results (a real robot): ids 0."""
+    reward_topic: str
+    matching_topic: str
+    joint_state_qos: str
+    """One of JOINT_STATE_QOS."""
+    stream: StreamConfig
+    status_period: float
+    log_period: float
+
+
+def _floats(lo: float, hi: float) -> dict[str, Any]:
+    return {"floating_point_range": [FloatingPointRange(from_value=lo, to_value=hi)]}
+
+
+def _ints(lo: int, hi: int) -> dict[str, Any]:
+    return {"integer_range": [IntegerRange(from_value=lo, to_value=hi)]}
+
+
+def _array(value: Any) -> list[float] | None:
+    """A DOUBLE_ARRAY parameter's value; None when not set (empty)."""
+    if value is None:
+        return None
+    values = [float(v) for v in value]
+    return values or None
+
+
+def declare_matcher_parameters(node: Node) -> tuple[MatcherNodeConfig, MatchParams]:
+    """Declare every parameter of matcher_node on ``node``; its read-only configuration and the
+    preset the matching parameters start from.
+
+    :raises MatcherStartError: a parameter has a bad value or type.
+    """
+    D = Parameter.Type.DOUBLE_ARRAY
+    ro, rw = True, False
+    one_of = "one of "
+    try:
+        preset_name = node.declare_parameter(
+            "preset",
+            DEFAULT_PRESET,
+            ParameterDescriptor(
+                description="correspondence preset: the defaults of every matching parameter below",
+                read_only=True,
+                additional_constraints=one_of + ", ".join(sorted(PRESETS)),
+            ),
+        ).value
+    except rclpy.exceptions.ParameterException as exc:
+        raise MatcherStartError(f"bad parameter: {exc}") from None
+    if preset_name not in PRESETS:
+        raise MatcherStartError(f"preset must be one of {', '.join(sorted(PRESETS))}; got {preset_name!r}")
+    pre = PRESETS[preset_name]
+    declared: list[tuple[str, Any, str, bool, dict[str, Any]]] = [
+        ("learner_robot", "inverted_double_pendulum",
+         "learner robot: built-in name, URDF or MJCF path; '' = its description topic", ro, {}),
+        ("expert_robot", "inverted_pendulum",
+         "expert robot: built-in name, URDF or MJCF path; '' = its description topic", ro, {}),
+        ("learner_description_topic", "/learner/robot_description",
+         "learner URDF (std_msgs/String, transient local) when learner_robot is ''", ro, {}),
+        ("expert_description_topic", "/expert/robot_description",
+         "expert URDF (std_msgs/String, transient local) when expert_robot is ''", ro, {}),
+        ("description_timeout", 10.0, "seconds to wait for a robot_description before failing", ro,
+         _floats(0.1, 3600.0)),
+        ("expert_bag", "",
+         "take expert samples from this demonstration bag (no expert topic); '' = from expert_topic",
+         ro, {}),
+        ("expert_bag_topic", "", "the JointState topic of expert_bag ('' = its only / recorded one)",
+         ro, {}),
+        ("learner_topic", "/learner/joint_states", "learner sensor_msgs/JointState topic", ro, {}),
+        ("expert_topic", "/expert/joint_states", "expert sensor_msgs/JointState topic", ro, {}),
+        ("learner_step_topic", "/learner/step_result",
+         "learner c4il_msgs/StepResult, paired by stamp for the ids; '' = none (ids 0)", ro, {}),
+        ("reward_topic", "/correspondence/reward", "c4il_msgs/CorrespondenceReward output", ro, {}),
+        ("matching_topic", "/correspondence/matching", "c4il_msgs/Correspondence (latched)", ro, {}),
+        ("joint_state_qos", "reliable",
+         "reliable: lossless, matches reliable publishers; sensor_data: best effort, matches all", ro,
+         {"additional_constraints": one_of + ", ".join(JOINT_STATE_QOS)}),
+        ("alignment", "time",
+         "time: expert sample stamped like the learner state; nearest: closest; latest: most recent", ro,
+         {"additional_constraints": one_of + ", ".join(ALIGNMENTS)}),
+        ("max_pending", 1000, "learner stamps (and time-aligned expert samples) kept waiting", ro,
+         _ints(1, 1_000_000)),
+        ("stale_after", 10.0, "drop a waiting piece this many stamp seconds behind the newest learner",
+         ro, _floats(0.001, 86400.0)),
+        ("nearest_buffer", 10000, "expert samples searched by nearest alignment (the most recent)", ro,
+         _ints(1, 10_000_000)),
+        ("status_period", 1.0, "seconds between /diagnostics messages", ro, _floats(0.05, 3600.0)),
+        ("log_period", 5.0, "seconds between one-line progress logs", ro, _floats(0.1, 86400.0)),
+        # Matching and reward: may change at run time (re-solves).
+        ("graph", pre.graph, "node rule: body (bends and end points) or joint (the thesis')", rw,
+         {"additional_constraints": one_of + ", ".join(GRAPH_RULES)}),
+        ("w_rot", float(pre.w_rot), "rotation weight of d_R, length per radian (0 = positions only)", rw,
+         _floats(0.0, 1000.0)),
+        ("rotation", pre.rotation, "relative: rotations away from the reference posture; absolute", rw,
+         {"additional_constraints": one_of + ", ".join(ROTATION_MODES)}),
+        ("type_mask", pre.type_mask, "pair roots, joints and end points each with their kind", rw, {}),
+        ("directed_edges", pre.directed_edges, "K: edges parent -> child only (False: Eq. 3.4)", rw,
+         {}),
+        ("sigma_e", float(pre.sigma_e or 0.0),
+         "edge affinity width of K^e (length^2); 0 = from the robots' scale", rw, _floats(0.0, 1e6)),
+        ("sigma_v", float(pre.sigma_v or 0.0),
+         "node affinity width of K^v (length^2); 0 = from the robots' scale", rw, _floats(0.0, 1e6)),
+        ("sigma_s", float(pre.sigma_s or 0.0),
+         "width of the structural (degree, depth) term of K^v; 0 = none", rw, _floats(0.0, 1e6)),
+        ("tau", float(pre.tau), "reward temperature, r = exp(-d/tau)", rw, _floats(1e-9, 1e9)),
+        ("normalise", pre.normalise, "d_C as the mean over pairs instead of their sum", rw, {}),
+        ("scale_by_reach", pre.scale_by_reach, "divide positions by each robot's reach (shapes compared)",
+         rw, {}),
+        ("base_offset", list(pre.base_offset),
+         "[x, y, z] of the expert's base in the learner's base frame", rw, {}),
+        ("from_root", pre.from_root, "positions measured from each robot's root node", rw, {}),
+        ("learner_axes", pre.learner_axes, "learner base frame's forward,up axes (REP 103: x,z)", rw, {}),
+        ("expert_axes", pre.expert_axes, "expert base frame's forward,up axes (REP 103: x,z)", rw, {}),
+        ("learner_reference", D, "learner reference configuration, joint order (unset = zeros)", rw, {}),
+        ("expert_reference", D, "expert reference configuration, joint order (unset = zeros)", rw, {}),
+        ("solver", pre.solver, "graph matching solver", rw,
+         {"additional_constraints": one_of + ", ".join(sorted(SOLVERS))}),
+        ("fgw_alpha", float(pre.fgw_alpha), "weight of structure against node costs in fgw/srfgw", rw,
+         _floats(0.0, 1.0)),
+        ("shape_weight", float(pre.shape_weight), "weight of tree shape in the fgw/srfgw node cost", rw,
+         _floats(0.0, 1e6)),
+    ]  # fmt: skip
+    try:
+        for name, default, description, read_only, extra in declared:
+            descriptor = ParameterDescriptor(description=description, read_only=read_only, **extra)
+            node.declare_parameter(name, default, descriptor)
+    except rclpy.exceptions.ParameterException as exc:
+        raise MatcherStartError(f"bad parameter: {exc}") from None
+    except rclpy.exceptions.InvalidParameterTypeException as exc:
+        raise MatcherStartError(f"bad parameter type: {exc} (write arrays of floats as [0.0, 1.0])") from None
+
+    def get(name: str) -> Any:
+        return node.get_parameter(name).value
+
+    qos = str(get("joint_state_qos"))
+    if qos not in JOINT_STATE_QOS:
+        raise MatcherStartError(f"joint_state_qos must be one of {', '.join(JOINT_STATE_QOS)}; got {qos!r}")
+    stream = StreamConfig(
+        alignment=str(get("alignment")),
+        use_steps=bool(get("learner_step_topic")),
+        max_pending=int(get("max_pending")),
+        stale_after_ns=int(float(get("stale_after")) * 1e9),
+        nearest_capacity=int(get("nearest_buffer")),
+        expert_topic=node.resolve_topic_name(str(get("expert_topic"))),
+        learner_topic=node.resolve_topic_name(str(get("learner_topic"))),
+    )
+    try:
+        stream.validate()
+    except MatcherError as exc:
+        raise MatcherStartError(str(exc)) from None
+    config = MatcherNodeConfig(
+        expert_bag=str(get("expert_bag")),
+        expert_bag_topic=str(get("expert_bag_topic")),
+        learner_robot=str(get("learner_robot")),
+        expert_robot=str(get("expert_robot")),
+        learner_description_topic=str(get("learner_description_topic")),
+        expert_description_topic=str(get("expert_description_topic")),
+        description_timeout=float(get("description_timeout")),
+        learner_topic=str(get("learner_topic")),
+        expert_topic=str(get("expert_topic")),
+        learner_step_topic=str(get("learner_step_topic")),
+        reward_topic=str(get("reward_topic")),
+        matching_topic=str(get("matching_topic")),
+        joint_state_qos=qos,
+        stream=stream,
+        status_period=float(get("status_period")),
+        log_period=float(get("log_period")),
+    )
+    return config, pre
+
+
+def match_params(node: Node, preset: MatchParams, changed: dict[str, Any]) -> MatchParams:
+    """MatchParams from the current parameters overlaid with ``changed`` (validated)."""
+
+    def get(name: str) -> Any:
+        if name in changed:
+            return changed[name]
+        try:
+            return node.get_parameter(name).value
+        except rclpy.exceptions.ParameterUninitializedException:
+            return None  # an array declared without a default and not set
+
+    offset = _array(get("base_offset")) or [0.0, 0.0, 0.0]
+    if len(offset) != 3:
+        raise ParameterError(f"base_offset must be [x, y, z] (3 numbers); got {offset}")
+    # On top of the preset: a field no parameter names keeps the preset's value.
+    params = dataclasses.replace(
+        preset,
+        graph=str(get("graph")),
+        w_rot=float(get("w_rot")),
+        rotation=str(get("rotation")),
+        type_mask=bool(get("type_mask")),
+        directed_edges=bool(get("directed_edges")),
+        sigma_e=float(get("sigma_e")) or None,
+        sigma_v=float(get("sigma_v")) or None,
+        sigma_s=float(get("sigma_s")) or None,
+        tau=float(get("tau")),
+        normalise=bool(get("normalise")),
+        base_offset=(offset[0], offset[1], offset[2]),
+        scale_by_reach=bool(get("scale_by_reach")),
+        from_root=bool(get("from_root")),
+        learner_axes=str(get("learner_axes")),
+        expert_axes=str(get("expert_axes")),
+        learner_reference=_array(get("learner_reference")),
+        expert_reference=_array(get("expert_reference")),
+        solver=str(get("solver")),
+        fgw_alpha=float(get("fgw_alpha")),
+        shape_weight=float(get("shape_weight")),
+    )
+    return params.validate()
