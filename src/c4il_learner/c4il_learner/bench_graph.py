@@ -43,6 +43,15 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--bag", help="expert demonstration (default: the shipped one)")
     parser.add_argument("--n-envs", default="1", help="simulator counts to measure, e.g. 1,2,4 (default 1)")
     parser.add_argument("--modes", default="separate,composed", help="graph modes (default both)")
+    parser.add_argument(
+        "--expert-source",
+        default="matcher",
+        choices=["matcher", "bag_player"],
+        help="separate graphs: the matcher reads the bag (default), or bag_player replays it to the matcher",
+    )
+    parser.add_argument(
+        "--no-auto-reset", action="store_true", help="reset through the service every episode"
+    )
     parser.add_argument("--json", action="store_true", help="print the figures as one JSON object")
     parser.add_argument("--quick", action="store_true", help="a smoke run: 600 steps, n = 1")
     parser.add_argument("--out", type=Path, help="keep every run here (default: a temporary folder)")
@@ -127,7 +136,7 @@ def _follow(graph: Graph, main: NodeProcess, window: CpuWindow) -> int:
 
 
 def through_graph(
-    out: Path, bag: Path, reward: str, timesteps: int, n_envs: int, mode: str = "separate"
+    out: Path, bag: Path, reward: str, timesteps: int, n_envs: int, mode: str = "separate", **options: Any
 ) -> dict[str, Any]:
     config = _config(out / "learner", bag, reward, timesteps, n_envs)
     budget = {
@@ -167,13 +176,23 @@ def _ints(text: str) -> list[int]:
 
 
 def measure(
-    root: Path, bag: Path, reward: str, timesteps: int, counts: Sequence[int], modes: Sequence[str], say: Any
+    root: Path,
+    bag: Path,
+    reward: str,
+    timesteps: int,
+    counts: Sequence[int],
+    modes: Sequence[str],
+    say: Any,
+    expert_source: str = "matcher",
+    auto_reset: bool = True,
 ) -> dict[str, Any]:
     results: dict[str, Any] = {
         "env_id": LEARNER_ENV,
         "reward": reward,
         "timesteps": timesteps,
         "executor": os.environ.get("C4IL_EXECUTOR", "events"),
+        "expert_source": expert_source,
+        "auto_reset": auto_reset,
         "cpus": os.cpu_count(),
         "runs": [],
     }
@@ -182,7 +201,17 @@ def measure(
         say(f"n={n} in process: {local['steps_per_s']:.0f} steps/s")
         row: dict[str, Any] = {"n_envs": n, "in_process": local}
         for mode in modes:
-            graph = through_graph(root / f"n{n}" / mode, bag, reward, timesteps, n, mode)
+            source = expert_source if mode == "separate" else "matcher"
+            graph = through_graph(
+                root / f"n{n}" / mode,
+                bag,
+                reward,
+                timesteps,
+                n,
+                mode,
+                expert_source=source,
+                auto_reset=auto_reset,
+            )
             graph["ratio"] = graph["steps_per_s"] / local["steps_per_s"]
             row[mode] = graph
             say(f"n={n} {mode}: {graph['steps_per_s']:.0f} steps/s, ratio {graph['ratio']:.2f}")
@@ -193,7 +222,8 @@ def measure(
 def table(results: dict[str, Any], modes: Sequence[str]) -> str:
     lines = [
         f"{results['env_id']}, reward {results['reward']}, {results['timesteps']} steps per run, "
-        f"executor {results['executor']}, {results['cpus']} CPUs",
+        f"executor {results['executor']}, expert samples from the {results['expert_source']}, "
+        f"auto reset {'on' if results['auto_reset'] else 'off'}, {results['cpus']} CPUs",
         "",
         "| n | in process steps/s | " + " | ".join(f"{m} steps/s (ratio)" for m in modes) + " |",
         "| --- | --- | " + " | ".join("---" for _ in modes) + " |",
@@ -232,7 +262,9 @@ def run(args: argparse.Namespace) -> int:
     started = time.monotonic()
     with tempfile.TemporaryDirectory(prefix="c4il-bench-graph-") as tmp:
         root = (args.out or Path(tmp)).resolve()
-        results = measure(root, bag, args.reward, timesteps, counts, modes, say)
+        results = measure(
+            root, bag, args.reward, timesteps, counts, modes, say, args.expert_source, not args.no_auto_reset
+        )
     results["wall_s"] = time.monotonic() - started
     if args.json:
         print(json.dumps(results, indent=2))

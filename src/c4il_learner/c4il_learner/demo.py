@@ -72,6 +72,7 @@ def graph_commands(
     expert_source: str = "matcher",
     mode: str = "separate",
     params_dir: Path | None = None,
+    auto_reset: bool = True,
 ) -> dict[str, list[str]]:
     """The command lines of the graph: per learner simulator the simulator and its matcher (and,
     with ``expert_source="bag_player"``, a bag player in lock-step); one learner for all of them.
@@ -80,6 +81,9 @@ def graph_commands(
     take the sample of every learner step (one hop less per step); ``bag_player`` replays it on
     ``/expert/joint_states`` for the matcher (and anyone else) to subscribe to. Both pair the same
     samples (`c4il_matcher.expert_alignment`).
+
+    ``auto_reset``: the simulators start their next episode by themselves (one reset service round
+    trip less per episode).
 
     ``mode``: ``separate`` (default) runs every node as its own process; ``composed`` runs them all
     in one ``composed_graph`` process (`c4il_learner.composed`), configured by a params file
@@ -126,7 +130,7 @@ def graph_commands(
         }
         if expert_source == "matcher":
             matcher["expert_bag"] = str(bag)
-        sim = {"env_id": LEARNER_ENV, "mode": "lockstep", "seed": seed + i, "auto_reset": True}
+        sim = {"env_id": LEARNER_ENV, "mode": "lockstep", "seed": seed + i, "auto_reset": auto_reset}
         if expert_source == "bag_player":
             commands[f"bag_player{suffix}"] = [
                 executable("bag_player"),
@@ -148,7 +152,7 @@ def graph_commands(
         "seed": seed,
         "namespaces": namespaces,
         "reward_topics": reward_topics,
-        "sim_auto_reset": True,  # a reset service round trip less per episode
+        "sim_auto_reset": auto_reset,
         **learner_params,
     }
     if mode == "composed":
@@ -209,7 +213,10 @@ def demo_commands(
     budget: dict[str, int],
     n_envs: int = 1,
     mode: str = "separate",
+    **graph: Any,
 ) -> dict[str, list[str]]:
+    """The demo's graph (`graph_commands`) with a training budget; ``graph`` passes
+    ``expert_source`` and ``auto_reset`` on."""
     learner = {
         "reward_mode": reward,
         "total_timesteps": budget["timesteps"],

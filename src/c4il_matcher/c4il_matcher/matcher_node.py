@@ -4,11 +4,17 @@ Run: ``ros2 run c4il_matcher matcher_node --ros-args -p alignment:=time`` (or ``
 
 A thin rclpy adapter: messages become plain values for :class:`c4il_matcher.reward_stream.RewardStream`
 (pairing, alignment, skipping and counting) and :class:`c4il_matcher.reward.CorrespondenceModel`
-(the correspondence and the reward); this module wires topics, parameters and diagnostics.
+(the correspondence and the reward); the parameter table is `c4il_matcher.matcher_config`, the
+diagnostics `c4il_matcher.matcher_diagnostics`; this module wires topics to them.
 
 Topics (parameters; absolute defaults, so ``-r /learner/joint_states:=/robot/joint_states`` works
 as well as ``-p learner_topic:=...``):
 
+- with ``expert_bag`` set, the node reads that demonstration itself and takes the expert sample
+  of every learner step from it (`c4il_matcher.expert_alignment`: ``time`` by the StepResult's
+  ``episode_index`` and ``step_id``, ``nearest`` over the whole demonstration), the same samples
+  ``c4il train`` uses in process; it then subscribes to no expert topic. ``expert_bag_topic``
+  picks the JointState topic of a bag with several.
 - subscribes ``expert_topic`` (``/expert/joint_states``) and ``learner_topic``
   (``/learner/joint_states``), sensor_msgs/JointState; and ``learner_step_topic``
   (``/learner/step_result``, c4il_msgs/StepResult; ``''`` for a robot without steps: the reward then
