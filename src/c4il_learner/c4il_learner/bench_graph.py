@@ -148,7 +148,7 @@ def through_graph(
     window = CpuWindow()
     with launched(out / "logs", isolated_ros_env()) as graph:
         commands = demo_commands(
-            bag=bag, out=out, reward=reward, seed=0, budget=budget, n_envs=n_envs, mode=mode
+            bag=bag, out=out, reward=reward, seed=0, budget=budget, n_envs=n_envs, mode=mode, **options
         )
         nodes = start_graph(graph, commands, say=lambda _text: None)
         main = nodes[main_process(commands)]

@@ -234,6 +234,7 @@ def demo_commands(
         n_envs=n_envs,
         mode=mode,
         params_dir=out,
+        **graph,
     )
 
 
