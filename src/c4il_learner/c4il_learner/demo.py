@@ -2,11 +2,11 @@
 
 Starts, as separate processes (the graph of ARCHITECTURE.md):
 
-- ``bag_player``: the shipped expert demonstration (InvertedPendulum-v5), in lock-step with the
-  learner (expert sample t for learner step t);
 - ``sim_node`` in ``/learner``: InvertedDoublePendulum-v5 in lock-step mode;
 - ``matcher_node``: the correspondence of the two embodiment graphs and the reward of every
-  learner step;
+  learner step, against the shipped expert demonstration (InvertedPendulum-v5) that it reads
+  itself (expert sample t for learner step t; ``graph_commands`` can put a ``bag_player`` in
+  between instead);
 - ``learner_node``: PPO with the combined reward (0.5 r_env + 0.5 r_corr).
 
 When the learner has finished (or on Ctrl-C) every process is stopped, and the run folder holds
