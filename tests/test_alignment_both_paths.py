@@ -31,12 +31,19 @@ SEED = 5
 
 @pytest.mark.timeout(240)
 @pytest.mark.parametrize(
-    ("alignment", "source"), [("time", "matcher"), ("nearest", "matcher"), ("time", "bag_player")]
+    ("alignment", "source", "auto_reset"),
+    [
+        ("time", "matcher", False),
+        ("nearest", "matcher", False),
+        ("time", "bag_player", False),
+        ("time", "matcher", True),
+    ],
 )
 def test_the_same_actions_get_the_same_correspondence_reward_on_both_paths(
-    alignment: str, source: str
+    alignment: str, source: str, auto_reset: bool
 ) -> None:
-    ns = f"/t_align_{alignment}_{source}"
+    """``auto_reset``: the simulator starts each next episode itself, as a vectorised env does."""
+    ns = f"/t_align_{alignment}_{source}_{int(auto_reset)}"
     reward_topic = f"{ns}/correspondence/reward"
     expert_topic = f"{ns}/expert/joint_states"
     matcher = {
@@ -62,13 +69,19 @@ def test_the_same_actions_get_the_same_correspondence_reward_on_both_paths(
     with ExitStack() as stack:
         # The simulator's own seed differs: the learner's seeded reset is what both paths share.
         sim = stack.enter_context(
-            start_node("sim_node", ns=ns, params={"env_id": IDP, "mode": "lockstep", "seed": 99})
+            start_node(
+                "sim_node",
+                ns=ns,
+                params={"env_id": IDP, "mode": "lockstep", "seed": 99, "auto_reset": auto_reset},
+            )
         )
         match = stack.enter_context(start_node("matcher_node", params=matcher))
         if source == "bag_player":
             stack.enter_context(start_node("bag_player", params=player))
         client = stack.enter_context(ros_client(f"t_align{ns.replace('/', '_')}"))
-        link = LinkConfig(namespace=ns, reward_topic=reward_topic, service_timeout=30.0)
+        link = LinkConfig(
+            namespace=ns, reward_topic=reward_topic, service_timeout=30.0, auto_reset=auto_reset
+        )
         graph = RosVecEnv(client.node, IDP, RewardMix("correspondence"), [link], seed=SEED)
         graph.reset()
         in_process, through_graph, ends = [], [], 0

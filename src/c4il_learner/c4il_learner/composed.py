@@ -46,9 +46,8 @@ def peers(learner: LearnerNode) -> list[Node]:
     try:
         for link in learner.links():
             ns = link.namespace
-            nodes.append(
-                SimNode("sim_node", namespace=ns, parameter_overrides=[Parameter("mode", value="lockstep")])
-            )
+            lockstep = [Parameter("mode", value="lockstep"), Parameter("auto_reset", value=link.auto_reset)]
+            nodes.append(SimNode("sim_node", namespace=ns, parameter_overrides=lockstep))
             wiring = {
                 "learner_topic": link.topic("joint_states"),
                 "learner_step_topic": link.topic("step_result"),
@@ -64,6 +63,7 @@ def peers(learner: LearnerNode) -> list[Node]:
 
 
 def close(nodes: Sequence[Node]) -> None:
+    """Close (sim_node, matcher_node: log their counters) or destroy each node, last first."""
     for node in reversed(nodes):
         node.close() if hasattr(node, "close") else node.destroy_node()
 
