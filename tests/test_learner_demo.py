@@ -27,15 +27,20 @@ def gone(pid: int) -> bool:
 
 
 @pytest.mark.timeout(600)
-def test_quick_demo_runs_the_graph_end_to_end_and_stops_every_process(tmp_path: Path) -> None:
+@pytest.mark.parametrize("graph", ["separate", "composed"])
+def test_quick_demo_runs_the_graph_end_to_end_and_stops_every_process(tmp_path: Path, graph: str) -> None:
     out = tmp_path / "demo"
     run = subprocess.run(
-        [C4IL, "demo", "--quick", "--out", str(out)], capture_output=True, text=True, timeout=540
+        [C4IL, "demo", "--quick", "--graph", graph, "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=540,
     )
     assert run.returncode == 0, f"demo failed:\n{run.stdout[-4000:]}\n{run.stderr[-2000:]}"
     started = dict(re.findall(r"started (\w+)\s+pid (\d+)", run.stdout))
     # The matcher reads the demonstration itself (no bag_player hop in the training graph).
-    assert sorted(started) == ["learner_node", "matcher_node", "sim_node"]
+    expected = ["learner_node", "matcher_node", "sim_node"] if graph == "separate" else ["composed_graph"]
+    assert sorted(started) == expected
     assert all(gone(int(pid)) for pid in started.values()), f"processes left running: {started}"
 
     summary = json.loads((out / "summary.json").read_text())

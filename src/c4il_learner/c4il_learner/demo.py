@@ -1,6 +1,7 @@
 """`c4il demo`: the whole node graph, the double pendulum learning from the single pendulum.
 
-Starts, as separate processes (the graph of ARCHITECTURE.md):
+Starts, as separate processes (the graph of ARCHITECTURE.md; ``--graph composed``: all of them in
+one ``composed_graph`` process):
 
 - ``sim_node`` in ``/learner``: InvertedDoublePendulum-v5 in lock-step mode;
 - ``matcher_node``: the correspondence of the two embodiment graphs and the reward of every
@@ -44,6 +45,12 @@ QUICK = {"timesteps": 3_000, "eval_every": 1_500, "eval_episodes": 2}
 
 def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quick", action="store_true", help="a smoke test of about a minute")
+    parser.add_argument(
+        "--graph",
+        choices=GRAPH_MODES,
+        default="separate",
+        help="separate: a process per node (default); composed: every node in one process",
+    )
     parser.add_argument("--timesteps", type=int, help=f"training steps (default {FULL['timesteps']:,})")
     parser.add_argument("--reward", default="combined", choices=["env", "correspondence", "combined"])
     parser.add_argument("--seed", type=int, default=0, help="seed of the learner and its simulator")
@@ -381,13 +388,16 @@ def run(args: argparse.Namespace) -> int:
     started = time.monotonic()
     try:
         with launched(out / "logs", env) as graph:
-            commands = demo_commands(bag=bag, out=out, reward=args.reward, seed=args.seed, budget=budget)
+            commands = demo_commands(
+                bag=bag, out=out, reward=args.reward, seed=args.seed, budget=budget, mode=args.graph
+            )
             nodes = start_graph(graph, commands)
-            status = follow(graph, nodes["learner_node"])
+            trainer = nodes[main_process(commands)]
+            status = follow(graph, trainer)
             if status != 0:
                 raise GraphError(
-                    f"learner_node exited with status {status}; last lines of "
-                    f"{nodes['learner_node'].log_path}:\n{nodes['learner_node'].log_tail()}"
+                    f"{trainer.name} exited with status {status}; last lines of "
+                    f"{trainer.log_path}:\n{trainer.log_tail()}"
                 )
         _say("every process of the graph has stopped")
     except GraphError as error:
