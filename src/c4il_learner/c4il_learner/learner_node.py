@@ -4,11 +4,13 @@
 
 Every `TrainConfig` field is a ROS parameter of the same name (its docstring is the parameter's
 description), plus where the simulators and matchers are: ``namespaces`` (one lock-step sim_node
-each) and ``reward_topics`` (the matcher's reward topic for each). Training is `train()` of
-`c4il_learner.training`, the same as `c4il train`, with `RosVecEnv` as its environment; so are
-its outputs (checkpoints it resumes from, TensorBoard and CSV logs, evaluations, the final policy).
+each) and ``reward_topics`` (the matcher's reward topic for each), ``sim_auto_reset`` (the
+simulators run with ``auto_reset:=true``), ``step_timeout`` and ``service_timeout``. Training is
+`train()` of `c4il_learner.training`, the same as `c4il train`, with `RosVecEnv` as its
+environment; so are its outputs (checkpoints it resumes from, TensorBoard and CSV logs,
+evaluations, the final policy), plus ``step_latency.json`` (median and p99 of the step latency).
 Evaluation runs the plain environment in this process: the yardstick is the environment's own
-return, whatever the training reward.
+return, whatever the training reward. `train_on_graph` is also what ``composed_graph`` runs.
 """
 
 from __future__ import annotations
