@@ -32,7 +32,7 @@ from c4il_learner.ros_env import LinkConfig, RosVecEnv
 from c4il_learner.sim_env import make_env_factory
 from c4il_learner.training import TrainConfig
 from c4il_matcher.matcher_node import MatcherNode
-from c4il_sim.node_runtime import EXECUTORS, make_executor
+from c4il_sim.node_runtime import EXECUTORS, make_executor, release
 from c4il_sim.sim_node import SimNode
 
 BAG = str(Path(__file__).resolve().parents[1] / "bags" / "inverted_pendulum_expert")
@@ -92,6 +92,7 @@ def main() -> None:
     for name, w, c in (("in process:", local_wall, local_cpu), ("composed graph:", graph_wall, graph_cpu)):
         print(f"  {name:<16} {steps / w:7.0f} env steps/s  {c / steps * 1e6:6.0f} us CPU per step")
     print(f"  the topics cost  {(graph_cpu - local_cpu) / steps * 1e6:6.0f} us CPU per step")
+    release(executor)  # before the nodes go: an EventsExecutor left to the collector aborts
     rclpy.try_shutdown()
 
 

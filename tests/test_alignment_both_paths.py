@@ -82,7 +82,9 @@ def test_the_same_actions_get_the_same_correspondence_reward_on_both_paths(
         link = LinkConfig(
             namespace=ns, reward_topic=reward_topic, service_timeout=30.0, auto_reset=auto_reset
         )
-        graph = RosVecEnv(client.node, IDP, RewardMix("correspondence"), [link], seed=SEED)
+        graph = RosVecEnv(
+            client.node, IDP, RewardMix("correspondence"), [link], seed=SEED, executor=client.executor
+        )
         graph.reset()
         in_process, through_graph, ends = [], [], 0
         for action in actions:

@@ -32,7 +32,8 @@ def test_ros_env_passes_check_env_and_matches_the_simulator_in_process() -> None
         start_node("sim_node", ns="/t_env", params=sim_params()) as sim,
         ros_client("t_env_learner") as client,
     ):
-        env = RosEnv(client.node, IDP, RewardMix("env"), LinkConfig(namespace="/t_env"))
+        # The test's own (Python) executor: nothing of the env outlives the client.
+        env = RosEnv(client.node, IDP, RewardMix("env"), LinkConfig(namespace="/t_env"), client.executor)
         check_env(env)
         # The same seed and actions through the graph and in process give the same trajectory.
         core = SimCore(IDP)
@@ -58,7 +59,7 @@ def test_vec_env_steps_several_simulators_and_resets_finished_ones() -> None:
         ros_client("t_vec_learner") as client,
     ):
         links = [LinkConfig(namespace="/t_vec0"), LinkConfig(namespace="/t_vec1")]
-        venv = RosVecEnv(client.node, IDP, RewardMix("env"), links, seed=3)
+        venv = RosVecEnv(client.node, IDP, RewardMix("env"), links, seed=3, executor=client.executor)
         obs = venv.reset()
         assert obs.shape == (2, 9)
         np.testing.assert_allclose(obs[0], SimCore(IDP).reset(seed=3), rtol=1e-5)
@@ -76,7 +77,11 @@ def test_step_fails_with_the_topic_named_when_the_simulator_stops() -> None:
     with ros_client("t_stop_learner") as client:
         with start_node("sim_node", ns="/t_stop", params=sim_params()) as sim:
             env = RosEnv(
-                client.node, IDP, RewardMix("env"), LinkConfig(namespace="/t_stop", step_timeout=1.0)
+                client.node,
+                IDP,
+                RewardMix("env"),
+                LinkConfig(namespace="/t_stop", step_timeout=1.0),
+                client.executor,
             )
             env.reset(seed=0)
             env.step(np.zeros(1))

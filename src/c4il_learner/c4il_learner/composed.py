@@ -33,7 +33,7 @@ from c4il_learner.learner_node import LearnerNode, train_on_graph
 from c4il_matcher.errors import MatcherError
 from c4il_matcher.matcher_node import MatcherNode
 from c4il_sim.errors import SimError
-from c4il_sim.node_runtime import run_node
+from c4il_sim.node_runtime import release, run_node
 from c4il_sim.sim_node import SimNode
 
 
@@ -80,6 +80,7 @@ def _train_composed(learner: Node, executor: Executor) -> int:
             executor.add_node(node)
         return train_on_graph(learner, executor)
     finally:
+        release(executor, others)
         close(others)
 
 

@@ -191,7 +191,7 @@ def main(args: Sequence[str] | None = None) -> int:
         LearnerNode,
         args,
         start_errors=(LearnerError,),
-        work=lambda node, _executor: train_on_graph(node),
+        work=lambda node, executor: train_on_graph(node, executor),
     )
 
 

@@ -39,7 +39,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvObs, Vec
 
 from c4il_learner.errors import LearnerError
 from c4il_learner.rewards import INFO_R_CORR, INFO_R_ENV, RewardMix
-from c4il_sim.node_runtime import STEP_QOS, make_executor
+from c4il_sim.node_runtime import STEP_QOS, make_executor, release
 
 # Results older than this many steps are dropped from the buffers (they can no longer be awaited).
 _KEEP_STEPS: Final = 64
@@ -229,9 +229,15 @@ class RosGraph:
 
     def __init__(self, node: Node, executor: Executor | None = None) -> None:
         self.node = node
+        self._owns_executor = executor is None
         self.executor = executor or make_executor(node.context)
         if node not in self.executor.get_nodes():
             self.executor.add_node(node)
+
+    def close(self) -> None:
+        """Release an executor made here (before the node goes); a given one stays its owner's."""
+        if self._owns_executor:
+            release(self.executor)
 
     def spin_until(self, done: Callable[[], bool], timeout: float) -> bool:
         """Process callbacks until ``done()`` or ``timeout`` seconds passed; returns ``done()``."""
@@ -387,6 +393,10 @@ class RosEnv(gym.Env[FloatArray, FloatArray]):
         obs = step.observation.astype(self.observation_space.dtype)
         return obs, reward, step.terminated, step.truncated, _info(step)
 
+    def close(self) -> None:
+        self.graph.close()
+        super().close()
+
 
 class RosVecEnv(VecEnv):
     """Several lock-step simulators stepped concurrently, as an SB3 VecEnv (auto-reset on done).
@@ -488,7 +498,7 @@ class RosVecEnv(VecEnv):
         }
 
     def close(self) -> None:
-        pass
+        self.graph.close()
 
     def get_attr(self, attr_name: str, indices: Any = None) -> list[Any]:
         return [getattr(self, attr_name)] * len(self._indices(indices))

@@ -16,6 +16,7 @@ from __future__ import annotations
 import os
 import sys
 from collections.abc import Callable, Sequence
+from contextlib import suppress
 from typing import Final
 
 import rclpy
@@ -87,6 +88,21 @@ def spin(executor: Executor, context: Context, until: Future | None = None) -> N
         executor.spin_once(timeout_sec=SPIN_PERIOD_S)
 
 
+def release(executor: Executor, nodes: Sequence[Node] = ()) -> None:
+    """Take ``nodes`` (default: all) off ``executor`` and shut it down, before the nodes are destroyed.
+
+    The EventsExecutor aborts the process if it is destroyed while a node's callbacks are still
+    registered with it (a node destroyed first, a timer event still queued), so every executor is
+    released explicitly, never left to the garbage collector.
+    """
+    for node in list(nodes) or list(executor.get_nodes()):
+        with suppress(Exception):  # already removed, or the context already shut down
+            executor.remove_node(node)
+    if not nodes:
+        with suppress(Exception):
+            executor.shutdown()
+
+
 def _close(node: Node) -> None:
     close = getattr(node, "close", None)
     if callable(close):
@@ -120,6 +136,7 @@ def run_node(
         return 2
     cannot_start: tuple[type[BaseException], ...] = (*start_errors, StartError)
     node: Node | None = None
+    executor: Executor | None = None
     code = 0
     try:
         executor = make_executor(kind=executor_kind())
@@ -142,6 +159,8 @@ def run_node(
         rclpy.logging.get_logger(name).fatal(f"cannot start: {exc}")
         code = 2
     finally:
+        if executor is not None:
+            release(executor)
         if node is not None:
             _close(node)
         rclpy.try_shutdown()
