@@ -72,3 +72,12 @@ def test_bad_graph_options_are_refused(tmp_path: Path) -> None:
         graph_commands(**base, expert_source="radio")  # type: ignore[arg-type]
     with pytest.raises(LearnerError, match="composed graph"):
         graph_commands(**base, mode="composed", expert_source="bag_player", params_dir=tmp_path)  # type: ignore[arg-type]
+
+
+def test_without_an_expert_the_graph_is_the_simulator_and_the_learner(tmp_path: Path) -> None:
+    learner = {"reward_mode": "env", "env_id": "HalfCheetah-v5"}
+    commands = graph_commands(bag=None, learner_params=learner, matcher_params={}, seed=0)
+    assert sorted(commands) == ["learner_node", "sim_node"]
+    assert _param(commands["sim_node"], "env_id") == "HalfCheetah-v5"  # the learner's environment
+    with pytest.raises(LearnerError, match="needs an expert demonstration"):
+        graph_commands(bag=None, learner_params={"reward_mode": "combined"}, matcher_params={}, seed=0)

@@ -71,7 +71,7 @@ def _say(text: str) -> None:
 
 def graph_commands(
     *,
-    bag: Path,
+    bag: Path | None,
     learner_params: dict[str, Any],
     matcher_params: dict[str, Any],
     seed: int,
@@ -83,6 +83,8 @@ def graph_commands(
 ) -> dict[str, list[str]]:
     """The command lines of the graph: per learner simulator the simulator and its matcher (and,
     with ``expert_source="bag_player"``, a bag player in lock-step); one learner for all of them.
+
+    ``bag`` None (reward mode ``env`` only): no expert, so no matcher in separate mode.
 
     ``expert_source``: ``matcher`` (default) lets each matcher read the demonstration itself and
     take the sample of every learner step (one hop less per step); ``bag_player`` replays it on
@@ -106,6 +108,10 @@ def graph_commands(
         raise LearnerError("a composed graph takes its expert samples from the matcher, and needs params_dir")
     if n_envs < 1:
         raise LearnerError(f"n_envs must be >= 1; got {n_envs}")
+    if bag is None and learner_params.get("reward_mode", "env") != "env":
+        raise LearnerError(
+            f"reward mode {learner_params['reward_mode']!r} needs an expert demonstration (expert_bag)"
+        )
     if expert_source not in EXPERT_SOURCES:
         raise LearnerError(f"expert_source must be one of {', '.join(EXPERT_SOURCES)}; got {expert_source!r}")
     matcher_base = {
@@ -135,10 +141,11 @@ def graph_commands(
             "reward_topic": reward_topic,
             "matching_topic": reward_topic.rsplit("/", 1)[0] + "/matching",
         }
-        if expert_source == "matcher":
+        if expert_source == "matcher" and bag is not None:
             matcher["expert_bag"] = str(bag)
-        sim = {"env_id": LEARNER_ENV, "mode": "lockstep", "seed": seed + i, "auto_reset": auto_reset}
-        if expert_source == "bag_player":
+        env_id = learner_params.get("env_id", LEARNER_ENV)
+        sim = {"env_id": env_id, "mode": "lockstep", "seed": seed + i, "auto_reset": auto_reset}
+        if expert_source == "bag_player" and bag is not None:
             commands[f"bag_player{suffix}"] = [
                 executable("bag_player"),
                 *ros_args(params=player, name=f"bag_player{suffix}"),
@@ -146,13 +153,14 @@ def graph_commands(
         if mode == "composed":
             # The container wires each matcher to its namespace's topics itself.
             params[f"{ns}/sim_node"] = sim
-            params[f"{ns}/matcher_node"] = {**matcher_base, "expert_bag": str(bag)}
+            params[f"{ns}/matcher_node"] = {**matcher_base, "expert_bag": str(bag) if bag else ""}
         else:
             commands[f"sim_node{suffix}"] = [executable("sim_node"), *ros_args(ns, sim)]
-            commands[f"matcher_node{suffix}"] = [
-                executable("matcher_node"),
-                *ros_args(params=matcher, name=f"matcher_node{suffix}"),
-            ]
+            if bag is not None:  # without an expert (reward env) there is nothing to match
+                commands[f"matcher_node{suffix}"] = [
+                    executable("matcher_node"),
+                    *ros_args(params=matcher, name=f"matcher_node{suffix}"),
+                ]
         namespaces.append(ns)
         reward_topics.append(reward_topic)
     learner = {

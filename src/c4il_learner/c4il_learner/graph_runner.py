@@ -62,10 +62,8 @@ class GraphRunner:
         }
         if config.tau is not None:
             matcher["tau"] = float(config.tau)
-        if not config.expert_bag:
-            raise GraphError("a run through the graph needs an expert demonstration (expert_bag)")
         commands = graph_commands(
-            bag=Path(config.expert_bag),
+            bag=Path(config.expert_bag) if config.expert_bag else None,
             learner_params=learner,
             matcher_params=matcher,
             seed=config.seed,
