@@ -39,12 +39,6 @@ from c4il_sim.playback import RealtimeSchedule, lockstep_sample
 
 MODES = ("realtime", "lockstep")
 
-# Lock-step pairs every learner step with one expert sample: nothing may be dropped. Real time is
-# a stream (like `ros2 bag play`): reliable so that both reliable and best-effort subscribers
-# receive it, shallow so that a slow one does not hold old samples.
-_LOCKSTEP_QOS = STEP_QOS
-_REALTIME_QOS = STREAM_QOS
-
 
 def _text(description: str) -> ParameterDescriptor:
     return ParameterDescriptor(description=description, read_only=True)
@@ -95,14 +89,16 @@ class BagPlayerNode(Node):
         self.published = 0
         self.rejected = 0
 
-        qos = _LOCKSTEP_QOS if mode == "lockstep" else _REALTIME_QOS
+        # Lock-step: nothing may be dropped. Real time is a stream (like `ros2 bag play`): reliable so
+        # that reliable and best-effort subscribers receive it, shallow so a slow one gets no old data.
+        qos = STEP_QOS if mode == "lockstep" else STREAM_QOS
         self._pub = self.create_publisher(JointState, topic, qos)
         self._info_pub = self.create_publisher(String, info_topic, LATCHED_QOS)
         self._info_pub.publish(String(data=json.dumps(self._describe())))
 
         if mode == "lockstep":
             self._lengths = [len(e) for e in self.demo.episodes]
-            self.create_subscription(StepResult, step_topic, self._on_step_result, _LOCKSTEP_QOS)
+            self.create_subscription(StepResult, step_topic, self._on_step_result, STEP_QOS)
             self.get_logger().info(f"lockstep: {step_topic} -> {topic}; {self.demo.summary()}")
         else:
             self._schedule = RealtimeSchedule(self.demo, rate=rate, loop=loop)
