@@ -217,15 +217,65 @@ def test_no_joint_state_topic(tmp_path: Path) -> None:
         read_demonstration(bag)
 
 
-def test_non_finite_or_inconsistent_messages_are_refused(tmp_path: Path) -> None:
-    nan = [_js(10**9, ["a"], [1.0], []), _js(2 * 10**9, ["a"], [float("nan")], [])]
+def test_non_finite_positions_are_left_out_and_said_and_names_must_not_change(tmp_path: Path) -> None:
+    nan = [
+        _js(10**9, ["a"], [1.0], []),
+        _js(2 * 10**9, ["a"], [float("nan")], []),
+        _js(3 * 10**9, ["a"], [2.0], []),
+    ]
     _write_foreign(tmp_path / "nan", StoragePlugin.MCAP, {"/js": nan})
-    with pytest.raises(BagError, match=r"message 1 .* non-finite position"):
-        read_demonstration(tmp_path / "nan")
+    demo = read_demonstration(tmp_path / "nan")
+    np.testing.assert_array_equal(demo.episodes[0].positions[:, 0], [1.0, 2.0])
+    assert demo.notes == ("1 message(s) with non-finite positions left out",)
+    only_nan = [_js(10**9, ["a"], [float("inf")], [])]
+    _write_foreign(tmp_path / "only_nan", StoragePlugin.MCAP, {"/js": only_nan})
+    with pytest.raises(BagError, match=r"no message on /js .* has finite positions"):
+        read_demonstration(tmp_path / "only_nan")
     renamed = [_js(10**9, ["a"], [1.0], []), _js(2 * 10**9, ["z"], [1.0], [])]
     _write_foreign(tmp_path / "renamed", StoragePlugin.MCAP, {"/js": renamed})
-    with pytest.raises(BagError, match="joint names change"):
+    with pytest.raises(BagError, match=r"joint names change .* choose the joints to read with joint_names"):
         read_demonstration(tmp_path / "renamed")
+
+
+def test_a_broadcaster_stream_shuffled_extra_joints_nan_velocities(tmp_path: Path) -> None:
+    """What ros2_control's joint_state_broadcaster publishes: any order, joints we do not want,
+    NaN where a joint has no velocity interface."""
+    msgs = [
+        _js(10**9, ["gripper", "hinge", "slider"], [9.0, 0.1, 0.2], [float("nan"), 1.0, 2.0]),
+        _js(2 * 10**9, ["slider", "gripper", "hinge"], [0.4, 9.0, 0.3], [2.0, float("nan"), 1.0]),
+        _js(3 * 10**9, ["hinge"], [0.5], [1.0]),  # a second publisher on the topic: only one joint
+    ]
+    _write_foreign(tmp_path / "js", StoragePlugin.MCAP, {"/joint_states": msgs})
+    demo = read_demonstration(tmp_path / "js", joint_names=["slider", "hinge"])
+    assert demo.joint_names == ("slider", "hinge")
+    np.testing.assert_array_equal(demo.episodes[0].positions, [[0.2, 0.1], [0.4, 0.3]])
+    np.testing.assert_array_equal(demo.episodes[0].velocities, [[2.0, 1.0], [2.0, 1.0]])
+    assert demo.notes == ("1 message(s) without all of ['slider', 'hinge'] left out",)
+    everything = read_demonstration(tmp_path / "js", joint_names=["gripper", "hinge"])
+    assert everything.episodes[0].velocities is None  # NaN for the gripper: the field is left out
+    assert "velocity left out: not finite in 2 message(s)" in everything.notes
+    with pytest.raises(BagError, match="joint names change"):
+        read_demonstration(tmp_path / "js")
+
+
+def test_messages_without_names_need_joint_names(tmp_path: Path) -> None:
+    msgs = [_js(0, [], [0.1, 0.2], []), _js(0, [], [0.3, 0.4], [])]  # as some Humble drivers publish
+    _write_foreign(tmp_path / "nameless", StoragePlugin.SQLITE3, {"/joint_states": msgs})
+    with pytest.raises(BagError, match=r"carry no joint names .* joint_names"):
+        read_demonstration(tmp_path / "nameless")
+    demo = read_demonstration(tmp_path / "nameless", joint_names=["slider", "hinge"])
+    np.testing.assert_array_equal(demo.episodes[0].positions, [[0.1, 0.2], [0.3, 0.4]])
+    with pytest.raises(BagError, match="no names and 2 positions; joint_names gives 3"):
+        read_demonstration(tmp_path / "nameless", joint_names=["a", "b", "c"])
+
+
+def test_receive_times_are_kept_beside_the_header_stamps(tmp_path: Path) -> None:
+    msgs = [_js(0, ["a"], [float(i)], []) for i in range(3)]  # all-zero stamps, as real bags carry
+    _write_foreign(tmp_path / "zero", StoragePlugin.MCAP, {"/js": msgs})
+    episode = read_demonstration(tmp_path / "zero").episodes[0]
+    np.testing.assert_array_equal(episode.stamps_ns, [0, 0, 0])
+    assert episode.log_times_ns is not None
+    np.testing.assert_array_equal(episode.log_times_ns - episode.log_times_ns[0], [0, 10_000_000, 20_000_000])
 
 
 # --------------------------------------------------------------------------------------------

@@ -38,12 +38,24 @@ import os
 import shutil
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from io import BytesIO
 from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
+from rosbags.interfaces import (
+    Connection,
+    Qos,
+    QosDurability,
+    QosHistory,
+    QosLiveliness,
+    QosReliability,
+    QosTime,
+)
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer
+from rosbags.rosbag2.storage_mcap import Channel, McapWriter, write_channel, write_string
+from rosbags.rosbag2.storage_sqlite3 import Sqlite3Writer
 from rosbags.typesys import Stores, get_typestore
 
 from c4il_sim.conventions import episode_tag, parse_episode_tag
@@ -66,6 +78,67 @@ _Time = _TYPESTORE.types["builtin_interfaces/msg/Time"]
 
 class BagError(SimError):
     """A bag is missing, incomplete, corrupt or not a demonstration; or a bag cannot be written."""
+
+
+# --------------------------------------------------------------------------------------------
+# What rosbag2 (Jazzy) writes, so that our bags look like `ros2 bag record`'s to every tool
+
+#: ``ros_distro`` in metadata.yaml (rosbags writes ``rosbags``; `ros2 bag record` its distro).
+ROS_DISTRO = "jazzy"
+# rclpy's "infinite" duration, as rosbag2 writes it for deadline, lifespan and lease.
+_INFINITE = QosTime(sec=9223372036, nsec=854775807)
+#: The profile our publishers offer for joint states (c4il_sim.node_runtime.STREAM_QOS: reliable,
+#: volatile) as `ros2 bag record` stores an offered profile (history and depth are not offered,
+#: so rosbag2 writes ``unknown`` and 0); `ros2 bag play` republishes with it.
+OFFERED_QOS = Qos(
+    history=QosHistory.UNKNOWN,
+    depth=0,
+    reliability=QosReliability.RELIABLE,
+    durability=QosDurability.VOLATILE,
+    deadline=_INFINITE,
+    lifespan=_INFINITE,
+    liveliness=QosLiveliness.AUTOMATIC,
+    liveliness_lease_duration=_INFINITE,
+    avoid_ros_namespace_conventions=False,
+)
+
+
+def _as_jazzy(metadata: str) -> str:
+    return metadata.replace("ros_distro: rosbags", f"ros_distro: {ROS_DISTRO}")
+
+
+class _McapStorage(McapWriter):
+    """rosbags' MCAP writer, with rosbag2's channel metadata (``topic_type_hash`` as well as
+    ``offered_qos_profiles``) and its ``ros_distro`` in the embedded bag metadata."""
+
+    def add_connection(self, connection: Connection, offered_qos_profiles: str) -> None:
+        metadata = BytesIO()
+        write_string(metadata, "offered_qos_profiles")
+        write_string(metadata, offered_qos_profiles)
+        write_string(metadata, "topic_type_hash")
+        write_string(metadata, connection.digest)
+        channel = Channel(connection.id, connection.msgtype, connection.topic, "cdr", metadata.getvalue())
+        self.channels.append(channel)
+        self.channel_stats[connection.id] = 0
+        write_channel(self.chunk.bio, channel, self.schemas)
+
+    def close(self, version: int, metadata: str) -> None:
+        super().close(version, _as_jazzy(metadata))
+
+
+class _Sqlite3Storage(Sqlite3Writer):
+    def close(self, version: int, metadata: str) -> None:
+        super().close(version, _as_jazzy(metadata))
+
+
+class _Rosbag2Writer(Writer):
+    """A rosbags Writer whose bags carry what rosbag2 Jazzy writes (see `_McapStorage`)."""
+
+    STORAGE_PLUGINS = {StoragePlugin.MCAP: _McapStorage, StoragePlugin.SQLITE3: _Sqlite3Storage}  # noqa: RUF012
+
+    def close(self) -> None:
+        super().close()
+        self.metapath.write_text(_as_jazzy(self.metapath.read_text("utf8")), "utf8")
 
 
 @dataclass(frozen=True)
@@ -137,6 +210,8 @@ class Episode:
     :param velocities: (T, n) joint velocities, or None when the bag's messages carry none.
     :param efforts: (T, n) joint efforts, or None when the bag's messages carry none.
     :param stamps_ns: (T,) int64 header stamps in nanoseconds.
+    :param log_times_ns: (T,) int64 times the recorder received each message (the bag's own
+        timestamps, what `ros2 bag play` paces by); None when not known.
     :param seed: the reset seed of this episode, when the bag records it.
     :param total_return: the environment's return of this episode, when the bag records it.
     :param terminated: whether the episode ended in a terminal state, when the bag records it.
@@ -152,6 +227,7 @@ class Episode:
     total_return: float | None = None
     terminated: bool | None = None
     truncated: bool | None = None
+    log_times_ns: NDArray[np.int64] | None = None
 
     def __len__(self) -> int:
         return int(self.positions.shape[0])
@@ -173,6 +249,8 @@ class Demonstration:
     :param episode_source: where the episode boundaries came from: ``metadata`` (our custom
         data), ``frame_id`` (the ``episode_<k>`` tags) or ``single`` (no boundaries known: the
         whole topic is one episode).
+    :param notes: what the reader left out and why (messages without the chosen joints, velocity
+        or effort fields with NaN, as ros2_control publishes for joints without such an interface).
     """
 
     path: Path
@@ -182,6 +260,7 @@ class Demonstration:
     info: RecordingInfo = field(default_factory=RecordingInfo)
     custom_data: Mapping[str, str] = field(default_factory=dict)
     episode_source: EpisodeSource = "single"
+    notes: tuple[str, ...] = ()
 
     @property
     def n_samples(self) -> int:
@@ -304,9 +383,13 @@ class DemonstrationWriter:
         """Create the temporary bag; nothing exists at ``out`` until `close`."""
         self.out.parent.mkdir(parents=True, exist_ok=True)
         self._tmp = _prepare_partial(self.out)
-        self._writer = Writer(self._tmp / self.out.name, version=9, storage_plugin=_PLUGINS[self.storage])
+        self._writer = _Rosbag2Writer(
+            self._tmp / self.out.name, version=9, storage_plugin=_PLUGINS[self.storage]
+        )
         self._writer.open()
-        self._connection = self._writer.add_connection(self.topic, JOINT_STATE_TYPE, typestore=_TYPESTORE)
+        self._connection = self._writer.add_connection(
+            self.topic, JOINT_STATE_TYPE, typestore=_TYPESTORE, offered_qos_profiles=[OFFERED_QOS]
+        )
 
     def close(self) -> Path:
         """Finish the bag: store the metadata, close it, move it to ``out``. Returns ``out``."""
@@ -464,8 +547,9 @@ def _fail(path: Path, err: BaseException) -> BagError:
     return BagError(f"cannot read bag {path}: it is truncated or corrupt ({type(err).__name__}: {err})")
 
 
-def _raw_messages(path: Path, topic: str | None) -> tuple[str, dict[str, str], list[Any]]:
-    """Open the bag, choose the JointState topic, deserialize its messages in bag order."""
+def _raw_messages(path: Path, topic: str | None) -> tuple[str, dict[str, str], list[Any], list[int]]:
+    """Open the bag, choose the JointState topic, deserialize its messages in bag order; with the
+    bag's timestamp (receive time) of each."""
     try:
         reader = Reader(path)
         reader.open()
@@ -496,16 +580,18 @@ def _raw_messages(path: Path, topic: str | None) -> tuple[str, dict[str, str], l
         else:
             raise BagError(
                 f"{path} has several {JOINT_STATE_TYPE} topics {joint_topics}; choose one "
-                "(topic= / the bag_topic parameter)"
+                "(bag_player -p bag_topic:=..., c4il train / experiment --expert-topic ...)"
             )
         connections = [c for c in reader.connections if c.topic == chosen]
         messages = []
-        for i, (_conn, _t, data) in enumerate(reader.messages(connections=connections)):
+        log_times = []
+        for i, (_conn, t, data) in enumerate(reader.messages(connections=connections)):
             try:
                 messages.append(_TYPESTORE.deserialize_cdr(bytes(data), JOINT_STATE_TYPE))
             except Exception as err:
                 raise BagError(f"message {i} on {chosen} of {path} is not a valid JointState: {err}") from err
-        return chosen, custom, messages
+            log_times.append(int(t))
+        return chosen, custom, messages, log_times
     except BagError:
         raise
     except Exception as err:
@@ -516,38 +602,87 @@ def _raw_messages(path: Path, topic: str | None) -> tuple[str, dict[str, str], l
             reader.close()
 
 
-def _table(
-    messages: Sequence[Any], names: tuple[str, ...], attr: str, path: Path, topic: str
-) -> NDArray[np.float64] | None:
-    """Stack one field of every message into (N, n) in ``names`` order; None if all are empty."""
-    lengths = {len(getattr(m, attr)) for m in messages}
-    if lengths == {0}:
-        return None
-    n = len(names)
-    out = np.empty((len(messages), n), dtype=np.float64)
-    for i, m in enumerate(messages):
-        values = np.asarray(getattr(m, attr), dtype=np.float64)
-        if values.shape[0] != n:
+def _column_orders(
+    messages: Sequence[Any], joint_names: Sequence[str] | None, path: Path, topic: str
+) -> tuple[tuple[str, ...], list[NDArray[np.int64] | None], list[int], list[str]]:
+    """Which columns of each message give the joints, in the demonstration's order.
+
+    Returns (joint names, per kept message the column order (None: as they are), the kept
+    messages' indices, notes on what was left out).
+
+    :param joint_names: the joints to take; None: every joint of the first message. Given, a
+        message with these joints and others has the others ignored, one without all of them is
+        left out (and counted), and messages that carry no names at all (some drivers publish
+        JointState with an empty ``name``) are read as these joints in this order.
+    """
+    if joint_names is not None:
+        names = tuple(joint_names)
+        if not names or len(set(names)) != len(names):
+            raise BagError(f"joint_names must be non-empty and unique; got {list(names)}")
+    else:
+        names = tuple(messages[0].name)
+        if not names:
             raise BagError(
-                f"message {i} on {topic} of {path} has {values.shape[0]} {attr} values for {n} joints"
+                f"the messages on {topic} of {path} carry no joint names (an empty name field); "
+                "say which joints their positions are: joint_names (bag_player -p "
+                'joint_names:="[a, b]", c4il train --joint-names a,b)'
             )
-        order = _orders(m, names)
+        if len(set(names)) != len(names):
+            raise BagError(f"the first message on {topic} of {path} repeats joint names: {list(names)}")
+    orders: list[NDArray[np.int64] | None] = []
+    kept: list[int] = []
+    lacking = 0
+    for i, m in enumerate(messages):
+        got = tuple(m.name)
+        if got == names:
+            order = None
+        elif not got and joint_names is not None:
+            if len(m.position) != len(names):
+                raise BagError(
+                    f"message {i} on {topic} of {path} has no names and {len(m.position)} positions; "
+                    f"joint_names gives {len(names)} joints"
+                )
+            order = None
+        else:
+            index = {name: j for j, name in enumerate(got)}
+            if joint_names is None and (set(got) != set(names) or len(got) != len(names)):
+                raise BagError(
+                    f"joint names change inside {topic} of {path}: first {list(names)}, in message {i} "
+                    f"{list(got)}; choose the joints to read with joint_names"
+                )
+            if any(name not in index for name in names):
+                lacking += 1
+                continue
+            order = np.array([index[name] for name in names], dtype=np.int64)
+        if len(m.position) != len(got or names):
+            raise BagError(
+                f"message {i} on {topic} of {path} has {len(m.position)} positions for {len(got)} names"
+            )
+        orders.append(order)
+        kept.append(i)
+    notes = [f"{lacking} message(s) without all of {list(names)} left out"] if lacking else []
+    if not kept:
+        raise BagError(f"no message on {topic} of {path} carries all of the joints {list(names)}")
+    return names, orders, kept, notes
+
+
+def _field(
+    messages: Sequence[Any], orders: Sequence[NDArray[np.int64] | None], n: int, attr: str
+) -> tuple[NDArray[np.float64] | None, str | None]:
+    """Stack one field of the kept messages into (N, n) in joint order; None (and why) when a
+    message lacks it or it is not finite (velocity and effort are optional in JointState)."""
+    out = np.empty((len(messages), n), dtype=np.float64)
+    for i, (m, order) in enumerate(zip(messages, orders, strict=True)):
+        values = np.asarray(getattr(m, attr), dtype=np.float64)
+        short = values.shape[0] != n if order is None else values.shape[0] <= int(order.max())
+        if short:
+            empty = all(len(getattr(x, attr)) == 0 for x in messages)
+            return None, None if empty else f"{attr} left out: message {i} has {values.shape[0]} values"
         out[i] = values if order is None else values[order]
-    if not np.all(np.isfinite(out)):
-        bad = int(np.argwhere(~np.isfinite(out))[0][0])
-        raise BagError(f"message {bad} on {topic} of {path} has a non-finite {attr}")
-    return out
-
-
-def _orders(msg: Any, names: tuple[str, ...]) -> NDArray[np.int64] | None:
-    """Column order that maps this message's joints onto ``names`` (None when already equal)."""
-    got = tuple(msg.name)
-    if got == names:
-        return None
-    index = {name: i for i, name in enumerate(got)}
-    if set(got) != set(names) or len(got) != len(names):
-        raise BagError(f"joint names change inside the topic: first {list(names)}, later {list(got)}")
-    return np.array([index[name] for name in names], dtype=np.int64)
+    bad = ~np.all(np.isfinite(out), axis=1)
+    if bad.any():
+        return None, f"{attr} left out: not finite in {int(bad.sum())} message(s)"
+    return out, None
 
 
 def _episode_slices(
@@ -579,35 +714,53 @@ def _episode_slices(
     return "single", [(0, count, {"index": 1})]
 
 
-def read_demonstration(path: Path | str, topic: str | None = None) -> Demonstration:
+def read_demonstration(
+    path: Path | str, topic: str | None = None, joint_names: Sequence[str] | None = None
+) -> Demonstration:
     """Read a demonstration: a bag we wrote, or any rosbag2 bag (sqlite3 or MCAP) with JointState.
 
     :param path: a bag folder (with metadata.yaml), or a bare ``.mcap`` / ``.db3`` file.
     :param topic: the JointState topic to read. None: the one our metadata names, else the only
         JointState topic; with several and none chosen, a BagError lists them.
+    :param joint_names: the joints to read, in this order (others are ignored); needed for
+        messages without names. None: those of the first message.
     :raises BagError: missing path, half-written or interrupted recording, truncated or corrupt
-        bag, no (or no such) JointState topic, no messages, inconsistent or non-finite messages.
+        bag, no (or no such) JointState topic, no messages, no usable positions. Messages with
+        non-finite positions or without the chosen joints are left out and said in ``notes``.
     """
     path = Path(path)
     _check_readable(path)
-    chosen, custom, messages = _raw_messages(path, topic)
+    chosen, custom, messages, log_times = _raw_messages(path, topic)
     if not messages:
         raise BagError(f"topic {chosen} of {path} has no messages")
-    names = tuple(messages[0].name)
-    if not names or len(set(names)) != len(names):
-        raise BagError(
-            f"the first message on {chosen} of {path} has no or repeated joint names: {list(names)}"
-        )
-    positions = _table(messages, names, "position", path, chosen)
-    if positions is None:
-        raise BagError(f"messages on {chosen} of {path} carry no joint positions")
-    velocities = _table(messages, names, "velocity", path, chosen)
-    efforts = _table(messages, names, "effort", path, chosen)
+    names, orders, kept, notes = _column_orders(messages, joint_names, path, chosen)
+    n = len(names)
+    positions = np.empty((len(kept), n), dtype=np.float64)
+    for row, (i, order) in enumerate(zip(kept, orders, strict=True)):
+        values = np.asarray(messages[i].position, dtype=np.float64)
+        positions[row] = values if order is None else values[order]
+    finite = np.all(np.isfinite(positions), axis=1)
+    if not finite.all():
+        notes.append(f"{int((~finite).sum())} message(s) with non-finite positions left out")
+        if not finite.any():
+            raise BagError(f"no message on {chosen} of {path} has finite positions")
+        positions = positions[finite]
+        kept = [i for i, ok in zip(kept, finite, strict=True) if ok]
+        orders = [o for o, ok in zip(orders, finite, strict=True) if ok]
+    chosen_msgs = [messages[i] for i in kept]
+    velocities, why_v = _field(chosen_msgs, orders, n, "velocity")
+    efforts, why_e = _field(chosen_msgs, orders, n, "effort")
+    notes += [why for why in (why_v, why_e) if why]
     stamps = np.array(
-        [int(m.header.stamp.sec) * 1_000_000_000 + int(m.header.stamp.nanosec) for m in messages],
+        [int(m.header.stamp.sec) * 1_000_000_000 + int(m.header.stamp.nanosec) for m in chosen_msgs],
         dtype=np.int64,
     )
-    source, slices = _episode_slices(custom, [str(m.header.frame_id) for m in messages], len(messages))
+    received = np.array([log_times[i] for i in kept], dtype=np.int64)
+    # Episode boundaries from our metadata count every message; they hold only when none was left out.
+    usable_custom = custom if len(kept) == len(messages) else {}
+    source, slices = _episode_slices(
+        usable_custom, [str(m.header.frame_id) for m in chosen_msgs], len(chosen_msgs)
+    )
     episodes: list[Episode] = []
     for first, length, extra in slices:
         part = slice(first, first + length)
@@ -623,6 +776,7 @@ def read_demonstration(path: Path | str, topic: str | None = None) -> Demonstrat
                 total_return=float(ret) if isinstance(ret, int | float) else None,
                 terminated=extra.get("terminated") if isinstance(extra.get("terminated"), bool) else None,
                 truncated=extra.get("truncated") if isinstance(extra.get("truncated"), bool) else None,
+                log_times_ns=received[part],
             )
         )
     return Demonstration(
@@ -633,4 +787,5 @@ def read_demonstration(path: Path | str, topic: str | None = None) -> Demonstrat
         info=RecordingInfo.from_custom_data(custom),
         custom_data=custom,
         episode_source=source,
+        notes=tuple(notes),
     )
