@@ -148,3 +148,56 @@ def test_bad_starts_fail_with_a_clear_message(tmp_path: Path) -> None:
         with start_node("bag_player", params=params) as proc:
             assert proc.wait(timeout=30) == 2  # the one exit-code policy: cannot start
             assert message in proc.output()
+
+
+def _driver_bag(path: Path, n: int, spacing_ns: int) -> None:
+    """As a real robot's bag often is: header stamps all zero, no joint names; only the recorder's
+    receive times say when each sample came."""
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    js = ts.types["sensor_msgs/msg/JointState"]
+    header, stamp = ts.types["std_msgs/msg/Header"], ts.types["builtin_interfaces/msg/Time"]
+    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as w:
+        conn = w.add_connection("/joint_states", "sensor_msgs/msg/JointState", typestore=ts)
+        for i in range(n):
+            msg = js(
+                header=header(stamp=stamp(sec=0, nanosec=0), frame_id=""),
+                name=[],
+                position=np.array([0.01 * i, -0.02 * i], dtype=np.float64),
+                velocity=np.array([float("nan"), 1.0]),
+                effort=np.zeros(0),
+            )
+            w.write(
+                conn, 1_700_000_000 * 10**9 + i * spacing_ns, bytes(ts.serialize_cdr(msg, js.__msgtype__))
+            )
+
+
+def test_plays_a_driver_bag_once_paced_by_receive_times_to_a_late_subscriber(tmp_path: Path) -> None:
+    bag = tmp_path / "robot"
+    n, spacing_ns = 20, 50_000_000
+    _driver_bag(bag, n, spacing_ns)
+    got: list[JointState] = []
+    params = {"bag": str(bag), "loop": False, "joint_names": ["slider", "hinge"], **TOPICS}
+    with start_node("bag_player", params=params) as proc:
+        # However late the subscriber comes, nothing is played before it is there.
+        assert "waiting for 1 subscriber(s) on /bp/joint_states" in _wait_output(proc, "waiting for")
+        with ros_client("late_probe") as client:
+            client.node.create_subscription(JointState, "/bp/joint_states", got.append, RELIABLE)
+            client.spin_until(lambda: len(got) >= n, 30.0, f"{n} joint states", proc)
+            assert proc.wait(timeout=30) == 0  # loop:=false: done after the last sample
+    assert [list(m.position) for m in got] == [[0.01 * i, -0.02 * i] for i in range(n)]
+    assert all(list(m.name) == ["slider", "hinge"] for m in got)
+    assert all(len(m.velocity) == 0 for m in got)  # NaN velocities were left out, never played
+    assert "velocity left out: not finite in 20 message(s)" in proc.output()
+    # Paced by receive times: never sooner than recorded (later is the machine's business).
+    stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in got]
+    assert stamps[-1] - stamps[0] >= (n - 1) * spacing_ns - 5_000_000
+
+
+def _wait_output(proc: object, text: str, timeout: float = 30.0) -> str:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        out = proc.output()  # type: ignore[attr-defined]
+        if text in out:
+            return str(out)
+        time.sleep(0.1)
+    raise AssertionError(f"{text!r} not in the node's output within {timeout} s: {proc.output()}")  # type: ignore[attr-defined]

@@ -4,8 +4,11 @@
 
 Modes (the choice of sample is `c4il_sim.playback`):
 
-- ``realtime``: the samples at their recorded spacing (times ``rate``), episode after episode,
-  looping when ``loop`` is true; stamped with the time of publishing.
+- ``realtime``, as ``ros2 bag play``: the samples at the spacing they were recorded with (the
+  bag's receive times; ``pace:=header`` for their header stamps) times ``rate``, episode after
+  episode, stamped with the time of publishing. It starts once ``wait_for_subscribers``
+  subscribers are matched and ``start_delay`` seconds have passed, so that nothing is played to
+  nobody; with ``loop:=false`` it exits 0 after the last sample (once subscribers acknowledged it).
 - ``lockstep``: for every c4il_msgs/StepResult on ``step_result_topic`` (the learner's steps),
   expert sample ``min(step_id, len - 1)`` of expert episode ``episode_index mod n_episodes``
   (`c4il_sim.playback.lockstep_sample`, the alignment of both training paths), stamped with the
@@ -14,7 +17,8 @@ Modes (the choice of sample is `c4il_sim.playback`):
 Published messages carry ``header.frame_id = episode_<k>/sample_<i>`` (the expert episode and
 the sample's index in it, see `c4il_sim.bags`). The demonstration's description (JSON in
 std_msgs/String) is latched on ``info_topic``. It plays bags of any origin (``ros2 bag record``
-too); ``bag_topic`` picks the JointState topic when a bag has several.
+too); ``bag_topic`` picks the JointState topic when a bag has several, ``joint_names`` the joints
+(needed when the messages carry no names).
 """
 
 from __future__ import annotations
@@ -25,9 +29,12 @@ import time
 from collections.abc import Sequence
 
 from c4il_msgs.msg import StepResult
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.duration import Duration
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.task import Future
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
@@ -35,7 +42,7 @@ from c4il_sim.bags import DEFAULT_TOPIC, Demonstration, read_demonstration
 from c4il_sim.conventions import episode_tag
 from c4il_sim.errors import SimError
 from c4il_sim.node_runtime import LATCHED_QOS, STEP_QOS, STREAM_QOS, run_node
-from c4il_sim.playback import RealtimeSchedule, lockstep_sample
+from c4il_sim.playback import PACES, RealtimeSchedule, lockstep_sample
 
 MODES = ("realtime", "lockstep")
 
@@ -69,7 +76,35 @@ class BagPlayerNode(Node):
             ),
         ).value
         loop = self.declare_parameter(
-            "loop", True, _text("realtime: start again at the first episode after the last")
+            "loop", True, _text("realtime: start again at the first episode after the last; false: exit 0")
+        ).value
+        pace = self.declare_parameter(
+            "pace",
+            "recorded",
+            _text("realtime: keep the spacing of 'recorded' (receive) times or 'header' stamps"),
+        ).value
+        wait_for = self.declare_parameter(
+            "wait_for_subscribers",
+            1,
+            ParameterDescriptor(
+                description="realtime: start playing once this many subscribers are matched (0: at once)",
+                read_only=True,
+                integer_range=[IntegerRange(from_value=0, to_value=1000)],
+            ),
+        ).value
+        start_delay = self.declare_parameter(
+            "start_delay",
+            0.0,
+            ParameterDescriptor(
+                description="realtime: seconds to wait before playing (after the subscribers)",
+                read_only=True,
+                floating_point_range=[FloatingPointRange(from_value=0.0, to_value=3600.0)],
+            ),
+        ).value
+        joint_names = self.declare_parameter(
+            "joint_names",
+            Parameter.Type.STRING_ARRAY,
+            _text("the joints to play, in this order (needed when the messages carry no names)"),
         ).value
         step_topic = self.declare_parameter(
             "step_result_topic", "/learner/step_result", _text("lockstep: the learner's c4il_msgs/StepResult")
@@ -80,9 +115,15 @@ class BagPlayerNode(Node):
 
         if mode not in MODES:
             raise SimError(f"parameter mode must be one of {list(MODES)}, got {mode!r}")
+        if pace not in PACES:
+            raise SimError(f"parameter pace must be one of {list(PACES)}, got {pace!r}")
         if not bag:
             raise SimError("parameter bag is required: the path of a demonstration bag")
-        self.demo: Demonstration = read_demonstration(bag, topic=bag_topic or None)
+        self.demo: Demonstration = read_demonstration(
+            bag, topic=bag_topic or None, joint_names=list(joint_names) if joint_names else None
+        )
+        for note in self.demo.notes:
+            self.get_logger().warning(f"{bag}: {note}")
         self.mode: str = mode
         self._names = list(self.demo.joint_names)
         self._rows = [self._episode_rows(i) for i in range(len(self.demo.episodes))]
@@ -101,10 +142,18 @@ class BagPlayerNode(Node):
             self.create_subscription(StepResult, step_topic, self._on_step_result, STEP_QOS)
             self.get_logger().info(f"lockstep: {step_topic} -> {topic}; {self.demo.summary()}")
         else:
-            self._schedule = RealtimeSchedule(self.demo, rate=rate, loop=loop)
-            self._t0 = time.monotonic_ns()
+            self._schedule = RealtimeSchedule(self.demo, rate=rate, loop=loop, pace=pace)
+            self._wait_for = int(wait_for)
+            self._start_delay_ns = int(start_delay * 1e9)
+            self._created_ns = time.monotonic_ns()
+            self._t0: int | None = None  # when playback began: after the subscribers and the delay
+            self._waiting_logged_ns = 0
+            #: Done once a non-looping playback has played (and delivered) its last sample.
+            self.finished: Future = Future()
             self._timer = self.create_timer(self._schedule.period_s, self._on_tick)
-            self.get_logger().info(f"realtime x{rate} (loop {loop}) -> {topic}; {self.demo.summary()}")
+            self.get_logger().info(
+                f"realtime x{rate} by {pace} times (loop {loop}) -> {topic}; {self.demo.summary()}"
+            )
 
     def _episode_rows(self, position: int) -> list[tuple[list[float], list[float], list[float]]]:
         """Per sample (positions, velocities, efforts) as float lists, converted once at start."""
@@ -155,16 +204,38 @@ class BagPlayerNode(Node):
                 f"({self.rejected} rejected so far)"
             )
 
+    def _ready_to_start(self, now_ns: int) -> bool:
+        matched = self._pub.get_subscription_count()
+        if matched < self._wait_for:
+            if now_ns - self._waiting_logged_ns > 5_000_000_000:
+                self._waiting_logged_ns = now_ns
+                self.get_logger().info(
+                    f"waiting for {self._wait_for} subscriber(s) on {self._pub.topic_name} "
+                    f"({matched} so far; wait_for_subscribers:=0 plays at once)"
+                )
+            return False
+        return now_ns - self._created_ns >= self._start_delay_ns
+
     def _on_tick(self) -> None:
+        now_ns = time.monotonic_ns()
+        if self._t0 is None:
+            if not self._ready_to_start(now_ns):
+                return
+            self._t0 = now_ns
+            self.get_logger().info(f"playing to {self._pub.get_subscription_count()} subscriber(s)")
         stamp = self.get_clock().now().to_msg()
-        for position, index in self._schedule.due(time.monotonic_ns() - self._t0):
+        for position, index in self._schedule.due(now_ns - self._t0):
             self._pub.publish(self._message(position, index, stamp))
             self.published += 1
         if self._schedule.finished:
             self._timer.cancel()
+            # Reliable subscribers get the last samples before the process goes.
+            acked = self._pub.wait_for_all_acked(Duration(seconds=5))
             self.get_logger().info(
-                f"played all {len(self.demo.episodes)} episode(s) ({self.published} samples)"
+                f"played all {len(self.demo.episodes)} episode(s) ({self.published} samples"
+                f"{'' if acked else '; not all acknowledged within 5 s'}); exiting"
             )
+            self.finished.set_result(None)
 
 
 def main(args: Sequence[str] | None = None) -> int:

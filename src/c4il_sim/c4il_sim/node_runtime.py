@@ -125,8 +125,9 @@ def run_node(
     :param args: the command line (None: ``sys.argv``).
     :param start_errors: exception types that mean "cannot start" (exit status 2).
     :param work: what to do with the node instead of spinning it (e.g. train); returns the exit
-        status. By default the node is spun until a signal, or until its ``failure`` future (when
-        it has one) is done; a failure holding an exception is raised as a start error.
+        status. By default the node is spun until a signal, or until its ``failure`` or its
+        ``finished`` future (when it has one) is done; a failure holding an exception is raised as
+        a start error, a finished node exits 0 (a bag player that played its bag once).
     """
     try:
         rclpy.init(args=list(args) if args is not None else None)
@@ -146,7 +147,9 @@ def run_node(
         else:
             executor.add_node(node)
             failure = getattr(node, "failure", None)
-            spin(executor, node.context, failure if isinstance(failure, Future) else None)
+            finished = getattr(node, "finished", None)
+            until = failure if isinstance(failure, Future) else finished
+            spin(executor, node.context, until if isinstance(until, Future) else None)
             if isinstance(failure, Future) and failure.done() and isinstance(failure.result(), BaseException):
                 raise failure.result()
     except (KeyboardInterrupt, ExternalShutdownException):
