@@ -13,6 +13,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 BAG = Path(__file__).resolve().parents[1] / "bags" / "inverted_pendulum_expert"
@@ -119,3 +120,76 @@ def test_resume_after_sigkill(tmp_path: Path) -> None:
         assert float(r["train_return"]) == pytest.approx(float(r["corr_return"]), rel=1e-5)
         assert float(r["env_return"]) > float(r["corr_return"])  # r_env ~ 9 a step, r_corr <= 1
     assert summary["final_evaluation"]["episodes"] == 1
+
+
+def _robot_bag(path: Path) -> None:
+    """The shipped demonstration as a robot's recording might hold it: next to another JointState
+    topic, with no joint names and all-zero header stamps."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    from c4il_sim.bags import read_demonstration
+
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    js, header, stamp = (
+        ts.types[t]
+        for t in ("sensor_msgs/msg/JointState", "std_msgs/msg/Header", "builtin_interfaces/msg/Time")
+    )
+    episode = read_demonstration(BAG).episodes[0]
+    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as w:
+        robot = w.add_connection("/robot/joint_states", js.__msgtype__, typestore=ts)
+        other = w.add_connection("/gripper/joint_states", js.__msgtype__, typestore=ts)
+        for i, q in enumerate(episode.positions[:200]):
+            empty = np.zeros(0)
+            msg = js(
+                header=header(stamp=stamp(sec=0, nanosec=0), frame_id=""),
+                name=[],
+                position=q,
+                velocity=empty,
+                effort=empty,
+            )
+            w.write(robot, 10**18 + i * 40_000_000, bytes(ts.serialize_cdr(msg, js.__msgtype__)))
+            grip = js(
+                header=header(stamp=stamp(sec=0, nanosec=0), frame_id=""),
+                name=["finger"],
+                position=np.zeros(1),
+                velocity=empty,
+                effort=empty,
+            )
+            w.write(other, 10**18 + i * 40_000_000 + 1, bytes(ts.serialize_cdr(grip, js.__msgtype__)))
+
+
+def test_train_takes_the_demonstrations_topic_and_joint_names(tmp_path: Path) -> None:
+    bag = tmp_path / "robot"
+    _robot_bag(bag)
+    base = [
+        "--reward",
+        "correspondence",
+        "--expert-bag",
+        str(bag),
+        "--timesteps",
+        "128",
+        "--eval-every",
+        "100000",
+        *TINY,
+    ]
+
+    def train(*extra: str) -> subprocess.CompletedProcess[str]:
+        out = str(tmp_path / f"run{len(extra)}")
+        return subprocess.run(
+            _cmd(*base, *extra, "--out", out), capture_output=True, text=True, timeout=120, env=_env()
+        )
+
+    several = train()
+    assert several.returncode == 2 and "several sensor_msgs/msg/JointState topics" in several.stderr
+    assert "--expert-topic" in several.stderr
+    nameless = train("--expert-topic", "/robot/joint_states")
+    assert nameless.returncode == 2 and "carry no joint names" in nameless.stderr
+    assert "--expert-joint-names" in nameless.stderr
+    ok = train("--expert-topic", "/robot/joint_states", "--expert-joint-names", "slider,hinge")
+    assert ok.returncode == 0, ok.stdout + ok.stderr
+    config = json.loads((tmp_path / "run4" / "config.json").read_text())
+    assert config["expert_topic"] == "/robot/joint_states" and config["expert_joint_names"] == [
+        "slider",
+        "hinge",
+    ]

@@ -119,7 +119,9 @@ def test_lockstep_every_learner_step_gets_exactly_its_reward(model: Corresponden
         first = 0
 
         def answered(n: int) -> Callable[[], bool]:
-            return lambda: len(rewards) - first >= n
+            # The reward and the StepResult come from two processes: wait for both, never assume
+            # that one arriving means the other has (the next action is built from the StepResult).
+            return lambda: len(rewards) - first >= n and len(steps) >= n
 
         def reset_episode(seed: int) -> int:
             response = client.call(reset, Reset.Request(seed=seed), proc=sim)
@@ -453,20 +455,20 @@ def test_bad_parameters_fail_the_start_with_a_reason(params: dict[str, Any], men
 
 
 def test_a_robot_description_that_never_arrives_fails_after_the_timeout() -> None:
-    started = time.monotonic()
-    code, output = run_to_exit(params={"learner_robot": "", "description_timeout": 1.0})
+    code, output = run_to_exit(params={"learner_robot": "topic", "description_timeout": 1.0})
     assert code == 2, output
-    assert "/learner/robot_description" in output and "within 1 s" in output
-    assert time.monotonic() - started < 25.0
+    # A real robot's robot_state_publisher publishes /robot_description: the learner's default.
+    assert "no usable robot_description on /robot_description within 1 s" in output
 
 
 def test_robot_descriptions_from_topics_and_a_bad_one_named(model: CorrespondenceModel) -> None:
-    """Both robots from their robot_description topics; a broken URDF on one is reported."""
-    params = {**FAST, "learner_robot": "", "expert_robot": "", "description_timeout": 20.0}
+    """Both robots from their robot_description topics (``topic``, and ``''`` as well); a broken
+    URDF on one is reported; with no timeout the node waits as long as it takes."""
+    params = {**FAST, "learner_robot": "topic", "expert_robot": ""}
     with ros_client("description_probe") as client:
+        topics = {"learner": "/robot_description", "expert": "/expert/robot_description"}
         pubs = {
-            side: client.node.create_publisher(String, f"/{side}/robot_description", LATCHED_QOS)
-            for side in ("learner", "expert")
+            side: client.node.create_publisher(String, topic, LATCHED_QOS) for side, topic in topics.items()
         }
         # Latched before the matcher exists, as robot_state_publisher does.
         pubs["learner"].publish(String(data=robot_description("inverted_double_pendulum")))

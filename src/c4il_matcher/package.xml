@@ -10,6 +10,7 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
+  <depend>visualization_msgs</depend>
   <exec_depend>c4il_msgs</exec_depend>
   <exec_depend>c4il_sim</exec_depend>
   <exec_depend>python3-numpy</exec_depend>

@@ -22,6 +22,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "train": ("c4il_learner.train_cli", "train PPO in one process (no ROS transport)"),
     "demo": ("c4il_learner.demo", "run the whole node graph: the double pendulum learns from the single"),
     "experiment": ("c4il_learner.experiment", "reproduce the thesis' experiment (three rewards, six seeds)"),
+    "soak": ("c4il_learner.soak", "a long run of the node graph: every process' memory and every reward"),
 }
 
 

@@ -71,6 +71,11 @@ class TrainConfig:
     expert_bag: str | None = None
     """rosbag2 folder of the expert demonstration (needed unless ``reward_mode`` is ``env``; with
     ``env`` it is optional and only adds the correspondence return to the logs)."""
+    expert_topic: str | None = None
+    """The demonstration's JointState topic, when its bag has several (None: the only one)."""
+    expert_joint_names: tuple[str, ...] | None = None
+    """The demonstration's joints in its messages' order, for bags whose JointState messages carry
+    no names (None: the names in the messages)."""
     expert_robot: str = "inverted_pendulum"
     """Expert embodiment for c4il_matcher's ``load_robot`` (a shipped name or a file path)."""
     learner_robot: str = "inverted_double_pendulum"
@@ -177,6 +182,8 @@ class TrainConfig:
         """JSON-ready settings (net_arch as a list)."""
         data = dataclasses.asdict(self)
         data["net_arch"] = list(self.net_arch)
+        if self.expert_joint_names is not None:
+            data["expert_joint_names"] = list(self.expert_joint_names)
         return data
 
     @classmethod
@@ -189,6 +196,8 @@ class TrainConfig:
         values = dict(data)
         if "net_arch" in values:
             values["net_arch"] = tuple(int(n) for n in values["net_arch"])
+        if values.get("expert_joint_names") is not None:
+            values["expert_joint_names"] = tuple(str(n) for n in values["expert_joint_names"])
         return cls(**values)
 
 

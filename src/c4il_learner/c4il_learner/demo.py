@@ -129,6 +129,11 @@ def graph_commands(
         expert_topic = "/expert/joint_states" if n_envs == 1 else f"{ns}/expert/joint_states"
         reward_topic = "/correspondence/reward" if n_envs == 1 else f"{ns}/correspondence/reward"
         player = {"bag": str(bag), "mode": "lockstep", "step_result_topic": f"{ns}/step_result"}
+        # The bag's topic and joints, where given, are the player's as much as the matcher's.
+        if matcher_base.get("expert_bag_topic"):
+            player["bag_topic"] = matcher_base["expert_bag_topic"]
+        if matcher_base.get("expert_bag_joint_names"):
+            player["joint_names"] = matcher_base["expert_bag_joint_names"]
         player |= {
             "topic": expert_topic,
             "info_topic": f"{expert_topic.rsplit('/', 1)[0]}/demonstration_info",

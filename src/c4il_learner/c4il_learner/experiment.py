@@ -685,6 +685,11 @@ def configure(parser: argparse.ArgumentParser) -> None:
         default=DEFAULT_EXPERT_BAG,
         help=f"expert demonstration (default {DEFAULT_EXPERT_BAG})",
     )
+    ip.add_argument("--expert-topic", help="the demonstration's JointState topic, if its bag has several")
+    ip.add_argument(
+        "--expert-joint-names",
+        help="the demonstration's joints, comma-separated, for messages that carry no names",
+    )
     ip.add_argument(
         "--eval-every", type=int, default=None, help="evaluation interval in steps (default 10000)"
     )
@@ -729,6 +734,10 @@ def _settings_from_args(args: argparse.Namespace) -> ExperimentSettings:
             "progress_every": base.get("progress_every", 10_000),
         }
     )
+    if args.expert_topic:
+        base["expert_topic"] = args.expert_topic
+    if args.expert_joint_names:
+        base["expert_joint_names"] = [n.strip() for n in args.expert_joint_names.split(",") if n.strip()]
     if args.eval_every is not None:
         base["eval_every"] = args.eval_every
     if args.eval_episodes is not None:

@@ -62,6 +62,10 @@ class GraphRunner:
         }
         if config.tau is not None:
             matcher["tau"] = float(config.tau)
+        if config.expert_topic:
+            matcher["expert_bag_topic"] = config.expert_topic
+        if config.expert_joint_names:
+            matcher["expert_bag_joint_names"] = list(config.expert_joint_names)
         commands = graph_commands(
             bag=Path(config.expert_bag) if config.expert_bag else None,
             learner_params=learner,

@@ -41,7 +41,17 @@ from c4il_sim.node_runtime import run_node
 STEP_LATENCY_FILE = "step_latency.json"
 
 # TrainConfig fields that the ROS path does not use: the matcher computes the correspondence.
-MATCHER_SIDE = ("expert_bag", "expert_robot", "learner_robot", "alignment", "preset", "tau", "n_envs")
+MATCHER_SIDE = (
+    "expert_bag",
+    "expert_topic",
+    "expert_joint_names",
+    "expert_robot",
+    "learner_robot",
+    "alignment",
+    "preset",
+    "tau",
+    "n_envs",
+)
 
 
 @cache

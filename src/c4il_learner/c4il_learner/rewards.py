@@ -120,9 +120,15 @@ class ExpertTrajectories(_alignment.ExpertTrajectories):
             return cast(ExpertTrajectories, super().from_demonstration(demo, joint_names))
 
     @classmethod
-    def load(cls, bag: str, joint_names: Sequence[str], topic: str | None = None) -> ExpertTrajectories:
+    def load(
+        cls,
+        bag: str,
+        joint_names: Sequence[str],
+        topic: str | None = None,
+        bag_joint_names: Sequence[str] | None = None,
+    ) -> ExpertTrajectories:
         with _as_learner_error():
-            return cast(ExpertTrajectories, super().load(bag, joint_names, topic))
+            return cast(ExpertTrajectories, super().load(bag, joint_names, topic, bag_joint_names))
 
 
 JointReader = Callable[[], FloatArray]

@@ -103,7 +103,12 @@ def build_correspondence(config: TrainConfig) -> tuple[Any, ExpertTrajectories, 
             f"no correspondence between learner {config.learner_robot!r} and expert "
             f"{config.expert_robot!r}: {exc}"
         ) from exc
-    expert = ExpertTrajectories.load(config.expert_bag, list(expert_graph.joint_names))
+    expert = ExpertTrajectories.load(
+        config.expert_bag,
+        list(expert_graph.joint_names),
+        topic=config.expert_topic,
+        bag_joint_names=config.expert_joint_names,
+    )
     return model, expert, list(learner_graph.joint_names)
 
 

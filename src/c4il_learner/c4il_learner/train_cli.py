@@ -28,6 +28,12 @@ _FLAGS: dict[str, tuple[str, Any, str]] = {
     "--w-env": ("w_env", float, "weight of the environment reward in combined mode (default 0.5)"),
     "--w-corr": ("w_corr", float, "weight of the correspondence reward in combined mode (default 0.5)"),
     "--expert-bag": ("expert_bag", str, "expert demonstration bag (needed by correspondence and combined)"),
+    "--expert-topic": ("expert_topic", str, "the demonstration's JointState topic, if its bag has several"),
+    "--expert-joint-names": (
+        "expert_joint_names",
+        lambda text: tuple(n.strip() for n in text.split(",") if n.strip()),
+        "the demonstration's joints, comma-separated, for messages that carry no names",
+    ),
     "--expert-robot": ("expert_robot", str, "expert robot for c4il_matcher (default inverted_pendulum)"),
     "--learner-robot": (
         "learner_robot",

@@ -98,16 +98,23 @@ class ExpertTrajectories:
         return cls(joint_names=tuple(joint_names), episodes=episodes, numbers=numbers)
 
     @classmethod
-    def load(cls, bag: str, joint_names: Sequence[str], topic: str | None = None) -> ExpertTrajectories:
+    def load(
+        cls,
+        bag: str,
+        joint_names: Sequence[str],
+        topic: str | None = None,
+        bag_joint_names: Sequence[str] | None = None,
+    ) -> ExpertTrajectories:
         """Read a demonstration bag (`c4il_sim.bags.read_demonstration`) and keep ``joint_names``.
 
         :param topic: the bag's JointState topic (None: the only one, or the recorded one).
+        :param bag_joint_names: the joints of the bag's messages, for messages without names.
         """
         from c4il_sim.bags import read_demonstration
         from c4il_sim.errors import SimError
 
         try:
-            demo = read_demonstration(bag, topic=topic)
+            demo = read_demonstration(bag, topic=topic, joint_names=bag_joint_names)
         except SimError as exc:
             raise ExpertDataError(f"cannot read the expert demonstration {bag}: {exc}") from exc
         return cls.from_demonstration(demo, joint_names)

@@ -23,6 +23,17 @@ from c4il_matcher.reward_stream import ALIGNMENTS, StreamConfig
 JOINT_STATE_QOS = ("reliable", "sensor_data")
 
 SIDES = ("learner", "expert")
+#: Robot parameter values that mean "take the URDF from the description topic" (``topic`` is the
+#: one to type: an empty value is hard to pass through a shell, ``-p learner_robot:=`` is refused).
+FROM_TOPIC = ("topic", "")
+#: Topic parameter values that mean "no such topic" (``none``, or an empty string).
+NO_TOPIC = ("none", "")
+
+
+def no_topic(value: str) -> bool:
+    return value.strip().lower() in NO_TOPIC
+
+
 # Parameters that define the correspondence or the reward: a change re-solves.
 MATCH_PARAMETERS = (
     "graph",
@@ -57,20 +68,22 @@ class MatcherNodeConfig:
     """The node's read-only parameters, validated."""
 
     learner_robot: str
-    """Built-in robot name or URDF/MJCF path; '' = take learner_description_topic."""
+    """Built-in robot name or URDF/MJCF path; one of FROM_TOPIC = take learner_description_topic."""
     expert_robot: str
-    """Built-in robot name or URDF/MJCF path; '' = take expert_description_topic."""
+    """Built-in robot name or URDF/MJCF path; one of FROM_TOPIC = take expert_description_topic."""
     learner_description_topic: str
     expert_description_topic: str
     description_timeout: float
-    """Seconds to wait for a robot_description before failing."""
+    """Seconds to wait for a robot_description before failing; 0 = wait as long as it takes."""
+    expert_bag_joint_names: tuple[str, ...] | None
+    """The joints of expert_bag's messages, for messages without names (None: their names)."""
     expert_bag: str
     """'' = expert samples from expert_topic; else the demonstration they come from."""
     expert_bag_topic: str
     learner_topic: str
     expert_topic: str
     learner_step_topic: str
-    """'' = no step results (a real robot): ids 0."""
+    """'' = no step results (a real robot): ids 0 (``none`` on the command line is read as '')."""
     reward_topic: str
     matching_topic: str
     joint_state_qos: str
@@ -78,6 +91,12 @@ class MatcherNodeConfig:
     stream: StreamConfig
     status_period: float
     log_period: float
+    markers_topic: str
+    markers_period: float
+    """Seconds between MarkerArrays; 0 = no markers."""
+    markers_frame: str
+    markers_offset: float
+    """The expert skeleton is drawn this far along y from the learner's."""
 
 
 def _floats(lo: float, hi: float) -> dict[str, Any]:
@@ -122,24 +141,31 @@ def declare_matcher_parameters(node: Node) -> tuple[MatcherNodeConfig, MatchPara
     pre = PRESETS[preset_name]
     declared: list[tuple[str, Any, str, bool, dict[str, Any]]] = [
         ("learner_robot", "inverted_double_pendulum",
-         "learner robot: built-in name, URDF or MJCF path; '' = its description topic", ro, {}),
+         "learner robot: built-in name, URDF or MJCF path; 'topic' = from learner_description_topic",
+         ro, {}),
         ("expert_robot", "inverted_pendulum",
-         "expert robot: built-in name, URDF or MJCF path; '' = its description topic", ro, {}),
-        ("learner_description_topic", "/learner/robot_description",
-         "learner URDF (std_msgs/String, transient local) when learner_robot is ''", ro, {}),
+         "expert robot: built-in name, URDF or MJCF path; 'topic' = from expert_description_topic",
+         ro, {}),
+        ("learner_description_topic", "/robot_description",
+         "learner URDF (std_msgs/String, transient local, as robot_state_publisher publishes it)",
+         ro, {}),
         ("expert_description_topic", "/expert/robot_description",
-         "expert URDF (std_msgs/String, transient local) when expert_robot is ''", ro, {}),
-        ("description_timeout", 10.0, "seconds to wait for a robot_description before failing", ro,
-         _floats(0.1, 3600.0)),
+         "expert URDF (std_msgs/String, transient local) when expert_robot is 'topic'", ro, {}),
+        ("description_timeout", 0.0,
+         "seconds to wait for a robot_description before exiting; 0 = wait (and say so) until it comes",
+         ro, _floats(0.0, 86400.0)),
         ("expert_bag", "",
          "take expert samples from this demonstration bag (no expert topic); '' = from expert_topic",
          ro, {}),
         ("expert_bag_topic", "", "the JointState topic of expert_bag ('' = its only / recorded one)",
          ro, {}),
+        ("expert_bag_joint_names", Parameter.Type.STRING_ARRAY,
+         "the joints of expert_bag's messages in their order, for messages without names", ro, {}),
         ("learner_topic", "/learner/joint_states", "learner sensor_msgs/JointState topic", ro, {}),
         ("expert_topic", "/expert/joint_states", "expert sensor_msgs/JointState topic", ro, {}),
         ("learner_step_topic", "/learner/step_result",
-         "learner c4il_msgs/StepResult, paired by stamp for the ids; '' = none (ids 0)", ro, {}),
+         "learner c4il_msgs/StepResult, paired by stamp for the ids; none = no steps (a real robot)",
+         ro, {}),
         ("reward_topic", "/correspondence/reward", "c4il_msgs/CorrespondenceReward output", ro, {}),
         ("matching_topic", "/correspondence/matching", "c4il_msgs/Correspondence (latched)", ro, {}),
         ("joint_state_qos", "reliable",
@@ -189,6 +215,13 @@ def declare_matcher_parameters(node: Node) -> tuple[MatcherNodeConfig, MatchPara
          _floats(0.0, 1.0)),
         ("shape_weight", float(pre.shape_weight), "weight of tree shape in the fgw/srfgw node cost", rw,
          _floats(0.0, 1e6)),
+        ("markers_topic", "/correspondence/markers",
+         "visualization_msgs/MarkerArray of both skeletons and the pairs (RViz2, Foxglove)", ro, {}),
+        ("markers_period", 0.2, "seconds between marker arrays (only after new samples); 0 = none", ro,
+         _floats(0.0, 3600.0)),
+        ("markers_frame", "world", "frame_id of the markers", ro, {}),
+        ("markers_offset", 1.0, "metres along y between the learner's skeleton and the expert's", ro,
+         _floats(-1000.0, 1000.0)),
     ]  # fmt: skip
     try:
         for name, default, description, read_only, extra in declared:
@@ -200,14 +233,17 @@ def declare_matcher_parameters(node: Node) -> tuple[MatcherNodeConfig, MatchPara
         raise MatcherStartError(f"bad parameter type: {exc} (write arrays of floats as [0.0, 1.0])") from None
 
     def get(name: str) -> Any:
-        return node.get_parameter(name).value
+        try:
+            return node.get_parameter(name).value
+        except rclpy.exceptions.ParameterUninitializedException:
+            return None  # an array declared without a default and not set
 
     qos = str(get("joint_state_qos"))
     if qos not in JOINT_STATE_QOS:
         raise MatcherStartError(f"joint_state_qos must be one of {', '.join(JOINT_STATE_QOS)}; got {qos!r}")
     stream = StreamConfig(
         alignment=str(get("alignment")),
-        use_steps=bool(get("learner_step_topic")),
+        use_steps=not no_topic(str(get("learner_step_topic"))),
         max_pending=int(get("max_pending")),
         stale_after_ns=int(float(get("stale_after")) * 1e9),
         nearest_capacity=int(get("nearest_buffer")),
@@ -221,6 +257,7 @@ def declare_matcher_parameters(node: Node) -> tuple[MatcherNodeConfig, MatchPara
     config = MatcherNodeConfig(
         expert_bag=str(get("expert_bag")),
         expert_bag_topic=str(get("expert_bag_topic")),
+        expert_bag_joint_names=tuple(get("expert_bag_joint_names") or ()) or None,
         learner_robot=str(get("learner_robot")),
         expert_robot=str(get("expert_robot")),
         learner_description_topic=str(get("learner_description_topic")),
@@ -228,13 +265,17 @@ def declare_matcher_parameters(node: Node) -> tuple[MatcherNodeConfig, MatchPara
         description_timeout=float(get("description_timeout")),
         learner_topic=str(get("learner_topic")),
         expert_topic=str(get("expert_topic")),
-        learner_step_topic=str(get("learner_step_topic")),
+        learner_step_topic="" if no_topic(str(get("learner_step_topic"))) else str(get("learner_step_topic")),
         reward_topic=str(get("reward_topic")),
         matching_topic=str(get("matching_topic")),
         joint_state_qos=qos,
         stream=stream,
         status_period=float(get("status_period")),
         log_period=float(get("log_period")),
+        markers_topic=str(get("markers_topic")),
+        markers_period=float(get("markers_period")),
+        markers_frame=str(get("markers_frame")),
+        markers_offset=float(get("markers_offset")),
     )
     return config, pre
 

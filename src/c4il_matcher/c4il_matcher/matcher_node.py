@@ -18,17 +18,22 @@ as well as ``-p learner_topic:=...``):
 - subscribes ``expert_topic`` (``/expert/joint_states``) and ``learner_topic``
   (``/learner/joint_states``), sensor_msgs/JointState; and ``learner_step_topic``
   (``/learner/step_result``, c4il_msgs/StepResult; ``''`` for a robot without steps: the reward then
-  carries ids 0 and the JointState's stamp).
+  carries ids 0 and the JointState's stamp; ``none`` says the same on a command line).
 - publishes ``reward_topic`` (``/correspondence/reward``, c4il_msgs/CorrespondenceReward, reliable)
   for each learner state, stamped with that state's stamp and carrying its step's ids;
   ``matching_topic`` (``/correspondence/matching``, c4il_msgs/Correspondence, reliable + transient
   local: a late subscriber gets it) after every solve; ``/diagnostics``
   (diagnostic_msgs/DiagnosticArray) every ``status_period`` s with received / skipped / published
   counts per topic and the last solve; and a one-line log every ``log_period`` s.
-- with ``learner_robot:=''`` (or ``expert_robot:=''``) it takes the URDF from the robot's
+- publishes ``markers_topic`` (``/correspondence/markers``, visualization_msgs/MarkerArray, reliable,
+  depth 1) every ``markers_period`` s (0: never) when a new learner or expert sample came: both
+  skeletons at the latest configurations, the expert's ``markers_offset`` m along y, and a line per
+  matched pair coloured by its score, in frame ``markers_frame`` (layout: `c4il_matcher.markers`).
+- with ``learner_robot:=topic`` (or ``expert_robot:=topic``) it takes the URDF from the robot's
   ``robot_description`` topic (std_msgs/String, reliable + transient local, as robot_state_publisher
-  publishes it); if none arrives within ``description_timeout`` s the node exits (status 2) with an
-  error naming the topic.
+  publishes it; the learner's default is a real robot's ``/robot_description``). It waits as long as
+  it takes, saying so every 10 s; with ``description_timeout`` > 0 it exits (status 2) after that
+  many seconds with an error naming the topic.
 
 QoS of the joint states (``joint_state_qos``):
 
@@ -64,6 +69,7 @@ from collections import Counter
 from collections.abc import Sequence
 from typing import Any
 
+import numpy as np
 from c4il_msgs.msg import Correspondence, CorrespondenceReward, NodePair, StepResult
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import (
@@ -72,15 +78,18 @@ from rcl_interfaces.msg import (
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import qos_profile_sensor_data
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rclpy.task import Future
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
+from visualization_msgs.msg import MarkerArray
 
 from c4il_matcher.errors import MatcherError
 from c4il_matcher.expert_alignment import ExpertTrajectories
 from c4il_matcher.graph import EmbodimentGraph
+from c4il_matcher.markers import correspondence_markers
 from c4il_matcher.matcher_config import (
+    FROM_TOPIC,
     JOINT_STATE_QOS,
     MATCH_PARAMETERS,
     SIDES,
@@ -92,6 +101,8 @@ from c4il_matcher.matcher_config import (
 from c4il_matcher.matcher_diagnostics import MatcherDiagnostics
 from c4il_matcher.reward import CorrespondenceModel, MatchParams
 from c4il_matcher.reward_stream import (
+    DemonstrationAlignment,
+    FloatArray,
     ModelScorer,
     RewardOut,
     RewardStream,
@@ -106,6 +117,10 @@ from c4il_sim.node_runtime import LATCHED_QOS, STEP_QOS, run_node
 __all__ = ["JOINT_STATE_QOS", "MatcherNode", "MatcherNodeConfig", "MatcherStartError", "main"]
 
 RELIABLE_QOS = STEP_QOS
+# A visualisation stream: only the newest array matters.
+MARKERS_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE)
+#: A failing marker publish is logged the first time and then every this many times.
+MARKERS_LOG_EVERY = 100
 
 
 class MatcherNode(Node):
@@ -123,11 +138,15 @@ class MatcherNode(Node):
         self.demonstration: Demonstration | None = None
         if cfg.expert_bag:
             try:
-                self.demonstration = read_demonstration(cfg.expert_bag, topic=cfg.expert_bag_topic or None)
+                self.demonstration = read_demonstration(
+                    cfg.expert_bag, topic=cfg.expert_bag_topic or None, joint_names=cfg.expert_bag_joint_names
+                )
             except SimError as exc:
                 self.destroy_node()
                 raise MatcherStartError(f"cannot read expert_bag {cfg.expert_bag!r}: {exc}") from None
             self.get_logger().info(f"expert samples from {cfg.expert_bag}: {self.demonstration.summary()}")
+            for note in self.demonstration.notes:
+                self.get_logger().warning(f"{cfg.expert_bag}: {note}")
         self.graphs: dict[str, EmbodimentGraph | None] = dict.fromkeys(SIDES)
         self.model: CorrespondenceModel | None = None
         self.stream: RewardStream | None = None
@@ -150,11 +169,28 @@ class MatcherNode(Node):
             Correspondence, cfg.matching_topic, LATCHED_QOS, event_callbacks=quiet
         )
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10, event_callbacks=quiet)
+        # Markers: the sample callbacks only keep the newest message of each side; the timer reads
+        # them, so the reward path pays one assignment per sample.
+        self._newest: dict[str, JointState | None] = dict.fromkeys(SIDES)
+        # What the last array was drawn from (the expert's, with a demonstration: a RewardOut).
+        self._drawn: dict[str, JointState | RewardOut | None] = dict.fromkeys(SIDES)
+        self._drawn_q: dict[str, FloatArray | None] = dict.fromkeys(SIDES)
+        self._markers_reset = True  # a DELETEALL first: the first array and the first after a re-solve
+        self._markers_pub = None
+        if cfg.markers_period > 0:
+            if not cfg.markers_frame:
+                self.destroy_node()
+                raise MatcherStartError(
+                    "markers_frame must name a frame (markers_period 0 turns markers off)"
+                )
+            self._markers_pub = self.create_publisher(
+                MarkerArray, cfg.markers_topic, MARKERS_QOS, event_callbacks=quiet
+            )
 
         try:
             for side in SIDES:
                 spec = cfg.learner_robot if side == "learner" else cfg.expert_robot
-                if spec:
+                if spec not in FROM_TOPIC:
                     self.graphs[side] = self._load(side, spec)
                 else:
                     topic = self._description_topic(side)
@@ -167,12 +203,16 @@ class MatcherNode(Node):
         except BaseException:
             self.destroy_node()
             raise
-        self._deadline = time.monotonic() + cfg.description_timeout
+        self._started = time.monotonic()
+        self._deadline = self._started + cfg.description_timeout
+        self._next_wait_log = self._started + 10.0
         #: Done with a MatcherStartError when the node must stop (no robot description in time).
         self.failure: Future = Future()
         self._wait_timer = None if self.model is not None else self.create_timer(0.1, self._check_deadline)
         self.create_timer(cfg.status_period, self._publish_diagnostics)
         self.create_timer(cfg.log_period, self._log_line)
+        if self._markers_pub is not None:
+            self.create_timer(cfg.markers_period, self._publish_markers)
         self.add_on_set_parameters_callback(self._check_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
 
@@ -250,7 +290,18 @@ class MatcherNode(Node):
                 self._wait_timer = None
 
     def _check_deadline(self) -> None:
-        if self.model is not None or time.monotonic() < self._deadline:
+        if self.model is not None:
+            return
+        now = time.monotonic()
+        if self.config.description_timeout <= 0 or now < self._deadline:
+            if now >= self._next_wait_log:  # a node that waits says what for
+                self._next_wait_log = now + 10.0
+                missing = [self._description_topic(s) for s in SIDES if self.graphs[s] is None]
+                if now > self._started + 1.0:
+                    self.get_logger().info(
+                        f"still waiting for a robot_description on {', '.join(missing)}"
+                        + (f" ({self._description_error})" if self._description_error else "")
+                    )
             return
         missing = [self._description_topic(s) for s in SIDES if self.graphs[s] is None]
         detail = self._description_error
@@ -315,6 +366,10 @@ class MatcherNode(Node):
         msg.solver = corr.solver
         msg.solve_seconds = float(corr.solve_seconds)
         self._matching_pub.publish(msg)
+        # New pairs (maybe new robots): redraw from scratch, reading the newest samples again.
+        self._markers_reset = True
+        self._drawn = dict.fromkeys(SIDES)
+        self._drawn_q = dict.fromkeys(SIDES)
         self.get_logger().info(
             f"correspondence ({corr.solver}, {corr.solve_seconds * 1e3:.2f} ms): "
             + ", ".join(f"{a}<->{b}" for a, b in corr.named_pairs())
@@ -390,6 +445,7 @@ class MatcherNode(Node):
 
     def _on_expert(self, msg: JointState) -> None:
         assert self.stream is not None
+        self._newest["expert"] = msg
         try:
             stamp = stamp_ns(msg.header.stamp)
             self._publish(self.stream.on_expert(stamp, msg.name, msg.position, msg.header.frame_id))
@@ -400,6 +456,7 @@ class MatcherNode(Node):
 
     def _on_learner(self, msg: JointState) -> None:
         assert self.stream is not None
+        self._newest["learner"] = msg
         try:
             self._publish(self.stream.on_learner_state(stamp_ns(msg.header.stamp), msg.name, msg.position))
         except SampleError as err:
@@ -419,6 +476,71 @@ class MatcherNode(Node):
             self._skipped(err)
         except Exception as exc:
             self._failed("learner_step", exc)
+
+    # -- markers -----------------------------------------------------------------------------
+
+    def _publish_markers(self) -> None:
+        # A timer callback: whatever goes wrong is counted (errors.markers), never raised.
+        try:
+            self._draw_markers()
+        except Exception as exc:
+            self.errors["markers"] += 1
+            n = self.errors["markers"]
+            if n == 1 or n % MARKERS_LOG_EVERY == 0:
+                self.get_logger().error(
+                    f"markers not published ({n} times so far): {type(exc).__name__}: {exc}"
+                )
+
+    def _configuration(self, side: str) -> bool:
+        """Read the newest sample of ``side`` into ``_drawn_q`` if it is new; whether it was."""
+        assert self.stream is not None
+        # With a demonstration, the expert is the sample of the newest reward, from the bag.
+        from_bag = side == "expert" and self.demonstration is not None
+        newest = self._last if from_bag else self._newest[side]
+        if newest is None or newest is self._drawn[side]:
+            return False
+        self._drawn[side] = newest
+        if isinstance(newest, RewardOut):
+            alignment = self.stream.alignment
+            assert isinstance(alignment, DemonstrationAlignment)
+            expert = alignment.expert
+            q = expert.sample(expert.numbers.index(newest.expert_episode), newest.expert_sample)
+        else:
+            selector = self.stream.learner if side == "learner" else self.stream.expert
+            try:
+                q = selector.select(newest.name, newest.position)
+            except SampleError:
+                return False  # skipped (and counted) by the reward path; the last good one stays
+        self._drawn_q[side] = np.array(q, dtype=np.float64)
+        return True
+
+    def _draw_markers(self) -> None:
+        model, stream, pub = self.model, self.stream, self._markers_pub
+        if model is None or stream is None or pub is None:
+            return
+        new = [self._configuration(side) for side in SIDES]
+        q_l, q_e = self._drawn_q["learner"], self._drawn_q["expert"]
+        if q_l is None or q_e is None or not (any(new) or self._markers_reset):
+            return
+        corr, cfg = model.correspondence, self.config
+        # Scores are the solver's relaxed assignment at each pair, scaled so that the largest is 1:
+        # already in [0, 1] (markers.py clamps anyway).
+        markers = correspondence_markers(
+            model.learner.poses(q_l)[:, :3, 3],
+            model.learner.edges,
+            model.expert.poses(q_e)[:, :3, 3],
+            model.expert.edges,
+            np.array(corr.pairs, dtype=np.intp).reshape(-1, 2),
+            np.array(corr.pair_scores, dtype=np.float64),
+            frame_id=cfg.markers_frame,
+            stamp=self.get_clock().now().to_msg(),
+            offset=(0.0, cfg.markers_offset, 0.0),
+            learner_names=model.learner.node_names,
+            expert_names=model.expert.node_names,
+            delete_all=self._markers_reset,
+        )
+        pub.publish(markers)
+        self._markers_reset = False
 
     # -- status ------------------------------------------------------------------------------
 

@@ -625,7 +625,7 @@ def _column_orders(
             raise BagError(
                 f"the messages on {topic} of {path} carry no joint names (an empty name field); "
                 "say which joints their positions are: joint_names (bag_player -p "
-                'joint_names:="[a, b]", c4il train --joint-names a,b)'
+                'joint_names:="[a, b]", c4il train / experiment --expert-joint-names a,b)'
             )
         if len(set(names)) != len(names):
             raise BagError(f"the first message on {topic} of {path} repeats joint names: {list(names)}")

@@ -39,6 +39,11 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "--topic", default=DEFAULT_TOPIC, help=f"JointState topic name (default {DEFAULT_TOPIC})"
     )
     parser.add_argument(
+        "--joint-names",
+        help="names to record the joints under, comma-separated, in the environment's joint order "
+        "(default: the environment's own names; e.g. the joint names of a robot's URDF)",
+    )
+    parser.add_argument(
         "--max-steps", type=int, default=None, help="time limit per episode in steps (default: the env's own)"
     )
     parser.add_argument("--quiet", action="store_true", help="no progress output")
@@ -109,12 +114,23 @@ def _record(args: argparse.Namespace) -> int:
             f"--out {args.out} --seed {args.seed} --storage {args.storage}"
             + (f" --max-steps {args.max_steps}" if args.max_steps is not None else "")
         )
+        names = list(core.joint_names)
+        if args.joint_names:
+            names = [n.strip() for n in str(args.joint_names).split(",") if n.strip()]
+            if len(names) != len(core.joint_names):
+                raise SimError(
+                    f"--joint-names gives {len(names)} names; {args.env} has {len(core.joint_names)} "
+                    f"joints {list(core.joint_names)}"
+                )
+            command += f" --joint-names {','.join(names)}"
+        if args.topic != DEFAULT_TOPIC:
+            command += f" --topic {args.topic}"
         say(f"recording {args.episodes} episode(s) of {args.env} with {args.policy} -> {args.out}")
         start = time.time_ns()
         sample = 0
         writer = DemonstrationWriter(
             args.out,
-            core.joint_names,
+            names,
             topic=args.topic,
             storage=args.storage,
             info=info,

@@ -1,0 +1,92 @@
+"""Bad parameters on the command line of the real node executables (matcher_node, sim_node,
+bag_player): each must exit with status 2, in one "cannot start" line that names the parameter or
+the problem, and without a Python traceback. A fixed list (each start costs about a second or two).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from ros_procs import start_node
+
+pytestmark = pytest.mark.ros
+
+BAG = Path(__file__).resolve().parents[1] / "bags" / "inverted_pendulum_expert"
+# A revolute joint with a NaN in its origin, then a fixed tip: parses, but has no finite geometry.
+NAN_URDF = (
+    '<robot name="nan_bot"><link name="a"/><link name="b"/><link name="c"/>'
+    '<joint name="j" type="revolute"><parent link="a"/><child link="b"/><origin xyz="nan 0 0"/>'
+    '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>'
+    '<joint name="tip" type="fixed"><parent link="b"/><child link="c"/><origin xyz="1 0 0"/></joint>'
+    "</robot>"
+)
+
+# (executable, ros args ({tmp} is a scratch folder), words the "cannot start" line must contain)
+CASES = [
+    pytest.param("matcher_node", ["-p", "max_pending:=abc"], ["max_pending"], id="matcher-int-as-string"),
+    pytest.param("matcher_node", ["-p", "max_pending:=0"], ["max_pending", "range"], id="matcher-int-range"),
+    pytest.param("matcher_node", ["-p", "solver:=magic"], ["solver", "magic"], id="matcher-unknown-solver"),
+    pytest.param("matcher_node", ["-p", "w_rot:=true"], ["w_rot", "DOUBLE"], id="matcher-bool-as-double"),
+    pytest.param(
+        "matcher_node",
+        ["-p", "expert_bag:={tmp}/no_such_bag"],
+        ["expert_bag", "no_such_bag"],
+        id="matcher-missing-bag",
+    ),
+    pytest.param(
+        "matcher_node",
+        ["-p", "learner_robot:={tmp}/truncated.urdf"],
+        ["truncated.urdf", "malformed XML"],
+        id="matcher-truncated-urdf",
+    ),
+    pytest.param(
+        "matcher_node",
+        ["-p", "learner_robot:={tmp}/nan.urdf"],
+        ["nan.urdf", "origin"],
+        id="matcher-nan-origin-urdf",
+        marks=pytest.mark.xfail(
+            reason="BUG: a URDF with a NaN origin is accepted; the start fails later with "
+            "\"solver 'srfgw' produced non-finite scores\", naming neither the file nor the origin",
+            strict=True,
+        ),
+    ),
+    pytest.param("matcher_node", ["-p", "tau:="], ["tau:="], id="matcher-empty-value"),
+    pytest.param("sim_node", ["-p", "seed:=abc"], ["seed", "INTEGER"], id="sim-int-as-string"),
+    pytest.param("sim_node", ["-p", "mode:=turbo"], ["mode", "turbo"], id="sim-unknown-mode"),
+    pytest.param("sim_node", ["-p", "max_episode_steps:=1.5"], ["max_episode_steps"], id="sim-double-as-int"),
+    pytest.param("sim_node", ["--bogus"], ["--bogus"], id="sim-unknown-option"),
+    pytest.param(
+        "bag_player", ["-p", f"bag:={BAG}", "-p", "rate:=1000.0"], ["rate", "range"], id="bag-rate-range"
+    ),
+    pytest.param("bag_player", ["-p", "loop:=maybe"], ["loop", "BOOL"], id="bag-string-as-bool"),
+    pytest.param(
+        "bag_player", ["-p", "bag:={tmp}/truncated.urdf"], ["truncated.urdf", "not a bag"], id="bag-not-a-bag"
+    ),
+]
+
+
+@pytest.fixture(scope="module")
+def scratch(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    d = tmp_path_factory.mktemp("bad_params")
+    (d / "truncated.urdf").write_text('<robot name="r"><link name="a"/><joint name="j" type="fix')
+    (d / "nan.urdf").write_text(NAN_URDF)
+    return d
+
+
+@pytest.mark.timeout(90)
+@pytest.mark.parametrize(("executable", "ros_args", "words"), CASES)
+def test_bad_parameter_exits_2_with_one_line_naming_it(
+    scratch: Path, executable: str, ros_args: list[str], words: list[str]
+) -> None:
+    args = [a.format(tmp=scratch) for a in ros_args]
+    with start_node(executable, *args) as proc:
+        code = proc.wait(timeout=60.0)
+    output = proc.output()
+    assert "Traceback" not in output, output
+    assert code == 2, output
+    lines = [line for line in output.splitlines() if "cannot start" in line]
+    assert len(lines) == 1, output
+    missing = [w for w in words if w not in lines[0]]
+    assert not missing, f"{missing} not in: {lines[0]}"
