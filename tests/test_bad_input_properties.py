@@ -8,6 +8,7 @@ fail every run until fixed).
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import tempfile
@@ -255,22 +256,12 @@ def test_stream_counts_every_sample_and_emits_only_finite_rewards(
         assert expert["used"] == consumed + expert["dropped"] + rs.n_expert_buffered, (dict(expert), dict(r))
 
 
-@pytest.mark.xfail(
-    reason="BUG: time alignment without step results (learner_step_topic '') never emits a reward: "
-    "the learner state waits for ids that only a StepResult sets",
-    strict=True,
-)
 def test_time_alignment_without_steps_pairs_by_stamp(model: CorrespondenceModel) -> None:
     rs = RewardStream(LEARNER, EXPERT, ModelScorer(model), StreamConfig(alignment="time", use_steps=False))
     outs = rs.on_expert(5, EXPERT, [0.0, 0.0]) + rs.on_learner_state(5, LEARNER, [0.0, 0.0, 0.0])
     assert len(outs) == 1, dict(rs.counts["reward"])
 
 
-@pytest.mark.xfail(
-    reason="BUG: a learner JointState stamped older than stale_after is counted as dropped.no_state "
-    "(the entry is pruned before its state is stored)",
-    strict=True,
-)
 def test_stale_learner_state_is_dropped_as_what_it_lacks(model: CorrespondenceModel) -> None:
     config = StreamConfig(alignment="time", stale_after_ns=S // 2)
     rs = RewardStream(LEARNER, EXPERT, ModelScorer(model), config)
@@ -279,11 +270,6 @@ def test_stale_learner_state_is_dropped_as_what_it_lacks(model: CorrespondenceMo
     assert rs.counts["reward"]["dropped.no_step"] == 1, dict(rs.counts["reward"])
 
 
-@pytest.mark.xfail(
-    reason="BUG: a learner JointState/StepResult repeating the stamp of a waiting one silently "
-    "replaces it (no skipped.duplicate_stamp, no drop counted)",
-    strict=True,
-)
 @pytest.mark.parametrize("role", ["learner", "step"])
 def test_repeated_stamp_while_waiting_is_counted(model: CorrespondenceModel, role: str) -> None:
     rs = RewardStream(LEARNER, EXPERT, ModelScorer(model), StreamConfig(alignment="time"))
@@ -302,25 +288,17 @@ def test_repeated_stamp_while_waiting_is_counted(model: CorrespondenceModel, rol
     assert c[key]["skipped"] + c["reward"]["dropped"] == 2, (dict(c[key]), dict(c["reward"]))
 
 
-@pytest.mark.xfail(
-    reason="BUG: time alignment: an expert sample repeating a buffered stamp replaces it uncounted",
-    strict=True,
-)
 def test_repeated_expert_stamp_in_time_buffer_is_counted(model: CorrespondenceModel) -> None:
     rs = RewardStream(LEARNER, EXPERT, ModelScorer(model), StreamConfig(alignment="time"))
     rs.on_expert(7, EXPERT, [0.0, 0.0])
-    rs.on_expert(7, EXPERT, [1.0, 1.0])  # no learner state came for stamp 7 yet
+    with contextlib.suppress(SampleError):  # a skip (duplicate_stamp) raises, counted
+        rs.on_expert(7, EXPERT, [1.0, 1.0])  # no learner state came for stamp 7 yet
     rs.on_learner_step(10**6 * S, 0, 0)  # flush: what waits is dropped, counted
     c = rs.counts["expert"]
     # 2 received: both dropped, or one skipped as a duplicate and one dropped
     assert c["dropped"] + c["skipped"] == 2, dict(c)
 
 
-@pytest.mark.xfail(
-    reason="BUG: time alignment: expert samples pushed out of the full buffer (max_pending) are not "
-    "counted in counts['expert'] (only TimeAlignment.dropped, which nothing reports)",
-    strict=True,
-)
 def test_time_buffer_overflow_is_counted(model: CorrespondenceModel) -> None:
     rs = RewardStream(LEARNER, EXPERT, ModelScorer(model), StreamConfig(alignment="time", max_pending=2))
     for k in range(5):
@@ -588,10 +566,6 @@ def _one_joint(xyz: str = "0 0 0", rpy: str = "0 0 0") -> str:
     )
 
 
-@pytest.mark.xfail(
-    reason="BUG: NaN/inf in a joint <origin> is accepted; the graph has non-finite poses and edge lengths",
-    strict=True,
-)
 @pytest.mark.parametrize(
     "origin", [{"xyz": "nan 0 0"}, {"xyz": "0 inf 0"}, {"rpy": "nan 0 0"}, {"rpy": "0 0 -inf"}]
 )
@@ -601,16 +575,12 @@ def test_non_finite_origin_is_a_robot_description_error(origin: dict[str, str]) 
         assert np.isfinite(graph.reference_poses).all() and np.isfinite(graph.edge_lengths()).all()
 
 
-@pytest.mark.xfail(reason="BUG: an empty <robot/> is reported as 'the joints form a cycle'", strict=True)
 def test_empty_robot_is_named_as_empty() -> None:
     with pytest.raises(RobotDescriptionError) as info:
         EmbodimentGraph.from_urdf_string('<robot name="r"/>')
     assert "cycle" not in str(info.value) and "link" in str(info.value), str(info.value)
 
 
-@pytest.mark.xfail(
-    reason="BUG: two joints with one name are reported as 'the joints form a cycle'", strict=True
-)
 def test_duplicate_joint_names_are_named_as_duplicates() -> None:
     urdf = _one_joint().replace('name="tip"', 'name="j"')
     with pytest.raises(RobotDescriptionError) as info:
@@ -618,11 +588,6 @@ def test_duplicate_joint_names_are_named_as_duplicates() -> None:
     assert "cycle" not in str(info.value) and "j" in str(info.value), str(info.value)
 
 
-@pytest.mark.xfail(
-    reason="BUG: a valid URDF whose root link (with 2+ joints) shares a joint's name is rejected as "
-    "'duplicate joint names' (links and joints are separate namespaces in URDF)",
-    strict=True,
-)
 def test_root_link_may_share_a_joint_name() -> None:
     urdf = (
         _one_joint()

@@ -46,11 +46,6 @@ CASES = [
         ["-p", "learner_robot:={tmp}/nan.urdf"],
         ["nan.urdf", "origin"],
         id="matcher-nan-origin-urdf",
-        marks=pytest.mark.xfail(
-            reason="BUG: a URDF with a NaN origin is accepted; the start fails later with "
-            "\"solver 'srfgw' produced non-finite scores\", naming neither the file nor the origin",
-            strict=True,
-        ),
     ),
     pytest.param("matcher_node", ["-p", "tau:="], ["tau:="], id="matcher-empty-value"),
     pytest.param("sim_node", ["-p", "seed:=abc"], ["seed", "INTEGER"], id="sim-int-as-string"),

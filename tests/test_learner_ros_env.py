@@ -80,7 +80,7 @@ def test_step_fails_with_the_topic_named_when_the_simulator_stops() -> None:
                 client.node,
                 IDP,
                 RewardMix("env"),
-                LinkConfig(namespace="/t_stop", step_timeout=1.0),
+                LinkConfig(namespace="/t_stop", step_timeout=1.0, outage_timeout=3.0),
                 client.executor,
             )
             env.reset(seed=0)

@@ -5,7 +5,8 @@
 Every `TrainConfig` field is a ROS parameter of the same name (its docstring is the parameter's
 description), plus where the simulators and matchers are: ``namespaces`` (one lock-step sim_node
 each) and ``reward_topics`` (the matcher's reward topic for each), ``sim_auto_reset`` (the
-simulators run with ``auto_reset:=true``), ``step_timeout`` and ``service_timeout``. Training is
+simulators run with ``auto_reset:=true``), ``step_timeout``, ``service_timeout`` and
+``outage_timeout`` (how long to ride out a node that stopped answering: `c4il_learner.ros_env`). Training is
 `train()` of `c4il_learner.training`, the same as `c4il train`, with `RosVecEnv` as its
 environment; so are its outputs (checkpoints it resumes from, TensorBoard and CSV logs,
 evaluations, the final policy), plus ``step_latency.json`` (median and p99 of the step latency).
@@ -117,6 +118,15 @@ class LearnerNode(Node):
                 description="seconds to wait for a simulator to appear / reset", read_only=True
             ),
         )
+        self.declare_parameter(
+            "outage_timeout",
+            600.0,
+            ParameterDescriptor(
+                description="seconds to ride out a simulator or matcher that stopped answering (killed, "
+                "restarting) before failing; 0 = as long as it takes",
+                read_only=True,
+            ),
+        )
 
     def value(self, name: str) -> Any:
         return self.get_parameter(name).value
@@ -141,8 +151,12 @@ class LearnerNode(Node):
             )
         step_timeout = float(self.value("step_timeout"))
         service_timeout = float(self.value("service_timeout"))
-        if step_timeout <= 0 or service_timeout <= 0:
-            raise LearnerError("step_timeout and service_timeout must be > 0 seconds")
+        outage_timeout = float(self.value("outage_timeout"))
+        if step_timeout <= 0 or service_timeout <= 0 or outage_timeout < 0:
+            raise LearnerError(
+                "step_timeout and service_timeout must be > 0 seconds, outage_timeout >= 0; got "
+                f"{step_timeout}, {service_timeout}, {outage_timeout}"
+            )
         return [
             LinkConfig(
                 namespace=ns,
@@ -150,6 +164,7 @@ class LearnerNode(Node):
                 step_timeout=step_timeout,
                 service_timeout=service_timeout,
                 auto_reset=bool(self.value("sim_auto_reset")),
+                outage_timeout=outage_timeout,
             )
             for ns, topic in zip(namespaces, topics, strict=True)
         ]

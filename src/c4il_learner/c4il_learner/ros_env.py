@@ -9,9 +9,21 @@ that scores that simulator's learner states:
   (episode, step), so a late or duplicated message is never taken for another step's.
 - ``reset``: call ``<ns>/reset`` (c4il_msgs/srv/Reset) and take its first observation.
 
-Every wait has a timeout; what timed out is named with its topic and what to check. A step whose
-result does not arrive is re-sent once (the simulator ignores an action for a step it has already
-taken, so a re-send cannot step twice); a reward that does not arrive is an error, never a guess.
+A step whose result or reward does not come within ``step_timeout`` is an outage (a node was
+killed, restarted or stalled): the learner says every ``step_timeout`` what it waits for, naming
+the topic, and rides it out (`_ride_out`):
+
+- it re-sends the step's action: a simulator that has taken the step already publishes it again
+  (never steps twice), so a restarted matcher or expert source gets the step's joint state again
+  and scores it;
+- a simulator that went away and came back (or that stays silent to re-sent actions) has lost the
+  episode: the learner restores it (c4il_msgs/srv/Reset with the state of the step it is at, which
+  every StepResult carries), then re-sends the action; the episode goes on exactly where it was,
+  with the same ids.
+
+Rewards are keyed by (episode, step), and restoring drops whatever was buffered beyond the
+current step, so the learner never takes one step's reward for another's. It gives up (an error
+naming what is missing) only after ``outage_timeout`` seconds.
 
 `RosEnv` (one simulator, a `gymnasium.Env`, passes SB3's ``check_env``) and `RosVecEnv` (several
 simulators stepped concurrently: all actions go out before any result is awaited) share the links.
@@ -64,6 +76,8 @@ class LinkConfig:
     :param auto_reset: the simulator starts its next episode by itself when one ends (sim_node
         ``auto_reset:=true``): after a final step `RosVecEnv` takes the new episode's step 0 from
         ``step_result`` instead of calling ``reset``.
+    :param outage_timeout: seconds to ride out a simulator or matcher that stopped answering
+        (re-sending, restoring a restarted simulator) before failing; 0 = as long as it takes.
     """
 
     namespace: str = "/learner"
@@ -71,6 +85,7 @@ class LinkConfig:
     step_timeout: float = 5.0
     service_timeout: float = 20.0
     auto_reset: bool = False
+    outage_timeout: float = 600.0
 
     def topic(self, name: str) -> str:
         return f"{self.namespace.rstrip('/')}/{name}"
@@ -85,6 +100,8 @@ class StepData:
     r_corr: float | None
     terminated: bool
     truncated: bool
+    ids: tuple[int, int, int] = (0, 0, 0)
+    """(episode_id, step_id, episode_index) of the step: which expert sample its reward used."""
 
 
 class SimLink:
@@ -99,6 +116,11 @@ class SimLink:
         self._results: dict[tuple[int, int], StepResult] = {}
         self._rewards: dict[tuple[int, int], CorrespondenceReward] = {}
         self._last_action: Action | None = None
+        # The StepResult of the step the learner is at (its state restores a restarted simulator).
+        self._anchor: StepResult | None = None
+        self._resends = 0  # re-sent actions of this step that got no result
+        self._sim_gone = False  # nobody subscribed to the actions during this outage
+        self.restores = 0
         self._action_pub = node.create_publisher(Action, config.topic("action"), STEP_QOS)
         self._subs = [
             node.create_subscription(StepResult, config.topic("step_result"), self._on_result, STEP_QOS)
@@ -126,14 +148,27 @@ class SimLink:
 
     # -- reset ---------------------------------------------------------------------------------
 
-    def request_reset(self, seed: int | None) -> Any:
-        """Send a reset request; returns the future (wait with `spin_until`)."""
-        if not self._reset_client.wait_for_service(timeout_sec=self.config.service_timeout):
-            raise RosTimeoutError(
-                f"the reset service {self.config.topic('reset')} did not appear within "
-                f"{self.config.service_timeout:.0f} s: "
-                f"is sim_node running in namespace {self.config.namespace}?"
-            )
+    def request_reset(self, seed: int | None, patient: bool = False) -> Any:
+        """Send a reset request; returns the future (wait with `spin_until`).
+
+        :param patient: wait for the service up to ``outage_timeout`` (during training: the
+            simulator may be restarting), saying so every few seconds; else ``service_timeout``.
+        """
+        cfg = self.config
+        limit = max(cfg.service_timeout, cfg.outage_timeout if cfg.outage_timeout > 0 else float("inf"))
+        limit = limit if patient else cfg.service_timeout
+        started = time.monotonic()
+        while not self._reset_client.wait_for_service(timeout_sec=min(5.0, cfg.service_timeout)):
+            waited = time.monotonic() - started
+            if waited >= limit:
+                raise RosTimeoutError(
+                    f"the reset service {cfg.topic('reset')} did not appear within {waited:.0f} s: "
+                    f"is sim_node running in namespace {cfg.namespace}?"
+                )
+            if patient:
+                self.node.get_logger().warning(
+                    f"waiting {waited:.0f} s for the reset service {cfg.topic('reset')}"
+                )
         return self._reset_client.call_async(Reset.Request(seed=-1 if seed is None else int(seed)))
 
     def finish_reset(self, future: Any) -> FloatArray:
@@ -149,6 +184,7 @@ class SimLink:
         self.episode_id = int(response.episode_id)
         self.step_id = 0
         self._last_action = None
+        self._anchor = None  # step 0's StepResult arrives on the topic (see `_current_result`)
         self._forget_old()
         return np.asarray(response.observation, dtype=np.float64)
 
@@ -167,6 +203,7 @@ class SimLink:
         result = self._results.pop(key)
         self.episode_id, self.step_id = key
         self._last_action = None
+        self._anchor = result
         self._forget_old()
         return np.asarray(result.observation, dtype=np.float64)
 
@@ -210,6 +247,9 @@ class SimLink:
         result = self._results.pop(key)
         reward = self._rewards.pop(key, None)
         self.step_id += 1
+        self._anchor = result
+        self._resends = 0
+        self._sim_gone = False
         self._forget_old()
         return StepData(
             observation=np.asarray(result.observation, dtype=np.float64),
@@ -217,7 +257,62 @@ class SimLink:
             r_corr=None if reward is None else float(reward.reward),
             terminated=bool(result.terminated),
             truncated=bool(result.truncated),
+            ids=(int(result.episode_id), int(result.step_id), int(result.episode_index)),
         )
+
+    # -- outages -------------------------------------------------------------------------------
+
+    def _current_result(self) -> StepResult | None:
+        anchor = self._anchor
+        if anchor is not None and (int(anchor.episode_id), int(anchor.step_id)) == (
+            self.episode_id,
+            self.step_id,
+        ):
+            return anchor
+        return self._results.get((self.episode_id, self.step_id))
+
+    def recover(self, graph: RosGraph) -> None:
+        """One move against an outage of this link's step (see the module doc)."""
+        if self._action_pub.get_subscription_count() == 0:
+            self._sim_gone = True  # nobody to send to; wait for the simulator to come back
+            return
+        if self._awaited() not in self._results and (self._sim_gone or self._resends >= 2):
+            self.restore(graph)
+        self.resend()
+        self._resends += 1
+
+    def restore(self, graph: RosGraph) -> bool:
+        """Put the simulator back at the learner's current step; False when it cannot (yet)."""
+        current = self._current_result()
+        log = graph.node.get_logger()
+        if current is None or not len(current.state):
+            log.warning(f"cannot restore {self.config.namespace}: the state of the current step is unknown")
+            return False
+        if not self._reset_client.service_is_ready():
+            return False
+        request = Reset.Request(
+            seed=-1, state=current.state, episode_id=self.episode_id, step_id=self.step_id
+        )
+        request.episode_index = current.episode_index
+        future = self._reset_client.call_async(request)
+        graph.spin_until(future.done, self.config.service_timeout)
+        response = future.result() if future.done() else None
+        if response is None or not response.success:
+            why = "no answer" if response is None else response.message
+            log.warning(f"restoring {self.config.namespace} failed ({why}); trying again")
+            return False
+        # Nothing buffered beyond this step may be taken for the steps that follow.
+        for buffer in (self._results, self._rewards):
+            for key in [k for k in buffer if k > (self.episode_id, self.step_id)]:
+                del buffer[key]
+        self.restores += 1
+        self._sim_gone = False
+        self._resends = 0
+        log.warning(
+            f"{self.config.namespace}: simulator restored at episode {self.episode_id} step "
+            f"{self.step_id} ({self.restores} restore(s) so far)"
+        )
+        return True
 
 
 class RosGraph:
@@ -272,11 +367,16 @@ class RosGraph:
 _RESET_RETRY_S: Final = 2.0
 
 
-def reset_links(graph: RosGraph, links: Sequence[SimLink], seeds: Sequence[int | None]) -> list[FloatArray]:
-    """Reset every link concurrently, re-sending unanswered requests; the first observations."""
+def reset_links(
+    graph: RosGraph, links: Sequence[SimLink], seeds: Sequence[int | None], patient: bool = False
+) -> list[FloatArray]:
+    """Reset every link concurrently, re-sending unanswered requests; the first observations.
+
+    :param patient: ride out simulators that are away (see `SimLink.request_reset`).
+    """
     timeout = max(link.config.service_timeout for link in links)
     deadline = time.monotonic() + timeout
-    futures = [link.request_reset(seed) for link, seed in zip(links, seeds, strict=True)]
+    futures = [link.request_reset(seed, patient) for link, seed in zip(links, seeds, strict=True)]
     while not all(f.done() for f in futures):
         left = deadline - time.monotonic()
         if left <= 0:
@@ -285,7 +385,7 @@ def reset_links(graph: RosGraph, links: Sequence[SimLink], seeds: Sequence[int |
             break
         for i, (link, seed) in enumerate(zip(links, seeds, strict=True)):
             if not futures[i].done() and deadline - time.monotonic() > 0:
-                futures[i] = link.request_reset(seed)
+                futures[i] = link.request_reset(seed, patient)
     return [link.finish_reset(f) for link, f in zip(links, futures, strict=True)]
 
 
@@ -330,21 +430,43 @@ def _spaces(env_id: str) -> tuple[gym.spaces.Box, gym.spaces.Box]:
     return obs_space, act_space
 
 
+def _ride_out(graph: RosGraph, links: Sequence[SimLink]) -> None:
+    """Wait out an outage of some links' step (see the module doc), saying what is awaited."""
+    period = max(link.config.step_timeout for link in links)
+    limit = max(link.config.outage_timeout for link in links)
+    log = graph.node.get_logger()
+    started = time.monotonic()
+    while True:
+        late = [link for link in links if not link.step_ready()]
+        if not late:
+            break
+        waited = time.monotonic() - started + period
+        if limit > 0 and waited > limit:
+            raise RosTimeoutError(
+                f"step timed out after {waited:.0f} s: " + "; ".join(link.missing() for link in late)
+            )
+        log.warning(f"waiting {waited:.0f} s for the graph: " + "; ".join(link.missing() for link in late))
+        for link in late:
+            link.recover(graph)
+        if graph.spin_until(partial(_all_ready, links), period):
+            break
+    log.info(f"the graph answers again after {time.monotonic() - started + period:.0f} s; training goes on")
+
+
 def _run_step(graph: RosGraph, links: Sequence[SimLink]) -> list[StepData]:
-    """Wait for every link's step (re-sending once on a timeout) and take them."""
+    """Wait for every link's step (riding out an outage) and take them."""
     timeout = max(link.config.step_timeout for link in links)
     if not graph.spin_until(partial(_all_ready, links), timeout):
-        for link in links:
-            if not link.step_ready():
-                link.resend()
-        if not graph.spin_until(partial(_all_ready, links), timeout):
-            problems = [link.missing() for link in links if not link.step_ready()]
-            raise RosTimeoutError(f"step timed out after 2 x {timeout:.1f} s: " + "; ".join(problems))
+        _ride_out(graph, links)
     return [link.take_step() for link in links]
 
 
+#: ``info`` key of a step's (episode_id, step_id, episode_index).
+INFO_STEP: Final = "step_ids"
+
+
 def _info(step: StepData) -> dict[str, Any]:
-    info: dict[str, Any] = {INFO_R_ENV: step.r_env}
+    info: dict[str, Any] = {INFO_R_ENV: step.r_env, INFO_STEP: step.ids}
     if step.r_corr is not None:
         info[INFO_R_CORR] = step.r_corr
     return info
@@ -436,7 +558,8 @@ class RosVecEnv(VecEnv):
 
     def _reset_links(self, indices: Sequence[int]) -> dict[int, FloatArray]:
         indices = list(indices)
-        firsts = reset_links(self.graph, [self.links[i] for i in indices], [self._seeds[i] for i in indices])
+        links = [self.links[i] for i in indices]
+        firsts = reset_links(self.graph, links, [self._seeds[i] for i in indices], patient=True)
         for i in indices:
             self._seeds[i] = None  # seed the first reset only; later episodes continue the stream
         return dict(zip(indices, firsts, strict=True))
@@ -466,7 +589,8 @@ class RosVecEnv(VecEnv):
         # the others, and a first reset still to be seeded, are reset through the service.
         automatic = [i for i in finished if self.links[i].config.auto_reset and self._seeds[i] is None]
         if automatic:
-            self._await_next_episodes([self.links[i] for i in automatic])
+            late = self._await_next_episodes([self.links[i] for i in automatic])
+            automatic = [i for i in automatic if self.links[i] not in late]
             for i in automatic:
                 obs[i] = self.links[i].take_next_episode()
         called = [i for i in finished if i not in automatic]
@@ -475,14 +599,28 @@ class RosVecEnv(VecEnv):
                 obs[i] = first
         return obs, rewards, dones, infos
 
-    def _await_next_episodes(self, links: Sequence[SimLink]) -> None:
+    def _await_next_episodes(self, links: Sequence[SimLink]) -> list[SimLink]:
+        """Wait for the episodes the simulators start by themselves; those still missing after a
+        re-sent final action (lost, or the simulator restarted) are returned, to be reset."""
         timeout = max(link.config.step_timeout for link in links)
-        if not self.graph.spin_until(lambda: all(link.next_episode_ready() for link in links), timeout):
-            late = [link.config.topic("step_result") for link in links if not link.next_episode_ready()]
-            raise RosTimeoutError(
-                f"no first step of a new episode on {', '.join(late)} within {timeout:.1f} s after an "
-                "episode ended: does sim_node run with auto_reset:=true, as this learner expects?"
+
+        def ready() -> bool:
+            return all(link.next_episode_ready() for link in links)
+
+        if not self.graph.spin_until(ready, timeout):
+            for link in links:
+                if not link.next_episode_ready():
+                    link.resend()  # a simulator that has the new episode publishes it again
+            self.graph.spin_until(ready, timeout)
+        late = [link for link in links if not link.next_episode_ready()]
+        if late:
+            self.graph.node.get_logger().warning(
+                "no first step of a new episode on "
+                + ", ".join(link.config.topic("step_result") for link in late)
+                + f" within 2 x {timeout:.1f} s after an episode ended (a simulator restarted, or runs "
+                "without auto_reset:=true): resetting it through its service"
             )
+        return late
 
     def seed(self, seed: int | None = None) -> Sequence[int | None]:
         self._seeds = [None if seed is None else seed + i for i in range(self.num_envs)]

@@ -56,6 +56,7 @@ are in the robot's base frame, so a floating base's 6 DoF do not enter the corre
 from __future__ import annotations
 
 import io
+import math
 import os
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
@@ -405,6 +406,7 @@ class EmbodimentGraph:
                     f"{source}: joint {j.get('name')!r} has unknown type {j.get('type')!r}; "
                     f"expected one of {sorted(_URDF_TYPES - {'planar'})}"
                 )
+            _check_origin(j, source)
         try:
             model = yourdfpy.URDF.load(
                 io.BytesIO(xml.encode("utf-8")), build_scene_graph=False, load_meshes=False
@@ -445,6 +447,27 @@ class EmbodimentGraph:
     def from_mujoco_model(cls, model: Any, name: str = "robot") -> EmbodimentGraph:
         """Build the graph of a compiled ``mujoco.MjModel``."""
         return cls(name, _mujoco_joints(model), root_name="world")
+
+
+def _check_origin(joint: ET.Element, source: str) -> None:
+    """A joint's ``<origin xyz rpy>`` must be finite: yourdfpy reads "nan" and "inf" as numbers, and
+    they would give non-finite poses and edge lengths (and a solver failing far from the cause)."""
+    origin = joint.find("origin")
+    if origin is None:
+        return
+    for attr in ("xyz", "rpy"):
+        text = origin.get(attr)
+        if text is None:
+            continue
+        try:
+            values = [float(v) for v in text.split()]
+        except ValueError:
+            continue  # not numbers at all: yourdfpy's parse error says so
+        if not all(math.isfinite(v) for v in values):
+            raise RobotDescriptionError(
+                f"{source}: joint {joint.get('name')!r} has a non-finite <origin {attr}={text!r}>; "
+                "expected finite numbers"
+            )
 
 
 def urdf_root(xml: str, source: str = "<string>") -> ET.Element:
@@ -529,7 +552,8 @@ def _body_rule(
     carrying = tuple(k for k in range(n) if not movable[k] and below_movable[k] and nearest_movable[k] < 0)
     carrying = carrying or (0,)
     name = chain.node_names[0]
-    if root_name is not None and name != root_name:
+    # A "base" frame was made for the root link and already named after it (made unique).
+    if root_name is not None and name != root_name and chain.types[0] != "base":
         name = _unique(root_name, chain.node_names)
     nodes.append(_Node(name, "root", carrying, _base_frame(chain, movable, nearest_movable), -1))
     node_of.update(dict.fromkeys(carrying, 0))
@@ -600,6 +624,18 @@ def _urdf_joints(robot: Any, source: str) -> tuple[list[JointSpec], str]:
     links_by_name = {link.name: link for link in robot.links}
     link_set = set(links)
     joints = list(robot.joints)
+    if not links:
+        raise RobotDescriptionError(
+            f"{source}: the robot has no links and no joints; expected a tree of links"
+        )
+    # Checked before the tree walk, which would otherwise report a repeated name as a cycle.
+    for kind, names in (("link", links), ("joint", [j.name for j in joints])):
+        dupes = sorted({n for n in names if names.count(n) > 1})
+        if dupes:
+            raise RobotDescriptionError(
+                f"{source}: duplicate {kind} name{'s' if len(dupes) > 1 else ''} "
+                f"{', '.join(repr(n) for n in dupes)}; each {kind} needs its own name"
+            )
     child_of: dict[str, str] = {}
     for j in joints:
         if j.type == "planar":
@@ -638,7 +674,9 @@ def _urdf_joints(robot: Any, source: str) -> tuple[list[JointSpec], str]:
     # More than one joint on the root link: a fixed node for the root link joins them into one tree.
     base_index = -1
     if len(top) > 1:
-        specs.append(JointSpec(root_link, "base", -1, np.eye(4), np.zeros(3)))
+        # URDF keeps link and joint names apart; the graph's frames share one namespace.
+        base = _unique(root_link, [j.name for j in joints])
+        specs.append(JointSpec(base, "base", -1, np.eye(4), np.zeros(3)))
         base_index = 0
     stack: list[tuple[Any, int]] = [(j, base_index) for j in reversed(top)]
     seen: set[str] = set()

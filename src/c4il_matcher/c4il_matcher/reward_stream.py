@@ -24,10 +24,14 @@ here and counted, so it is unit-tested without rclpy.
   joined so that the reward carries the step's ``episode_id`` / ``step_id``; a reward is emitted as
   soon as every piece for its stamp is there. Pieces that wait are bounded: at most
   ``max_pending`` stamps, none older than ``stale_after_ns`` behind the newest learner stamp; what
-  falls out is dropped and counted by what it was missing.
+  falls out is dropped and counted by what it was missing (a piece that comes already stale too).
+  A second piece of one role for a stamp that waits or is done is skipped (``duplicate_stamp``): the
+  first is kept.
 
 Counters (``counts[role]``, roles ``expert``, ``learner``, ``learner_step``, ``reward``) hold
-``received``, ``skipped`` and ``skipped.<reason>``, ``published`` and ``dropped.<reason>``.
+``received``, ``skipped`` and ``skipped.<reason>``, ``published`` and ``dropped.<reason>``; expert
+samples the ``time`` buffer lets go unmatched are ``dropped.unmatched`` (stale) or
+``dropped.overflow`` (the buffer was full).
 """
 
 from __future__ import annotations
@@ -230,11 +234,18 @@ class TimeAlignment:
         self._by_stamp: OrderedDict[int, ExpertSample] = OrderedDict()
         self.dropped = 0
 
-    def add(self, sample: ExpertSample) -> None:
+    def add(self, sample: ExpertSample) -> int:
+        """Buffer ``sample``; returns how many samples the full buffer let go (oldest first)."""
         self._by_stamp[sample.stamp_ns] = sample
+        n = 0
         while len(self._by_stamp) > self.capacity:
             self._by_stamp.popitem(last=False)
-            self.dropped += 1
+            n += 1
+        self.dropped += n
+        return n
+
+    def __contains__(self, stamp_ns: int) -> bool:
+        return stamp_ns in self._by_stamp
 
     def match(self, stamp_ns: int, q_l: FloatArray, ids: Ids, scorer: Scorer) -> ExpertSample | None:
         return self._by_stamp.pop(stamp_ns, None)
@@ -272,11 +283,13 @@ class NearestAlignment:
         self._size = 0
         self.dropped = 0
 
-    def add(self, sample: ExpertSample) -> None:
+    def add(self, sample: ExpertSample) -> int:
+        # An overwritten sample was a candidate, not a piece waiting for its learner: no drop.
         self._q[self._next] = sample.q
         self._samples[self._next] = sample
         self._next = (self._next + 1) % self.capacity
         self._size = min(self._size + 1, self.capacity)
+        return 0
 
     def match(self, stamp_ns: int, q_l: FloatArray, ids: Ids, scorer: Scorer) -> ExpertSample | None:
         if self._size == 0:
@@ -302,8 +315,9 @@ class LatestAlignment:
         self._last: ExpertSample | None = None
         self.dropped = 0
 
-    def add(self, sample: ExpertSample) -> None:
+    def add(self, sample: ExpertSample) -> int:
         self._last = sample
+        return 0
 
     def match(self, stamp_ns: int, q_l: FloatArray, ids: Ids, scorer: Scorer) -> ExpertSample | None:
         return self._last
@@ -335,7 +349,7 @@ class DemonstrationAlignment:
         self.expert = expert
         self.dropped = 0
 
-    def add(self, sample: ExpertSample) -> None:
+    def add(self, sample: ExpertSample) -> int:
         raise MatcherError("expert samples come from the demonstration, not from a topic")
 
     def match(self, stamp_ns: int, q_l: FloatArray, ids: Ids, scorer: Scorer) -> ExpertSample | None:
@@ -474,6 +488,15 @@ class RewardStream:
             q = self.expert.select(names, positions)
         except SampleError as err:
             raise self._skip("expert", err) from None
+        stamp_ns = int(stamp_ns)
+        if isinstance(self.alignment, TimeAlignment) and stamp_ns in self.alignment:
+            # Keep the first, as for the learner's pieces: the buffer holds one sample per stamp.
+            raise self._skip(
+                "expert",
+                SampleError(
+                    DUPLICATE_STAMP, f"a second expert message stamped {stamp_ns} ns while one waits"
+                ),
+            )
         tag = parse_episode_tag(frame_id)
         episode = tag[0] if tag is not None else 0
         if tag is not None and tag[1] is not None:
@@ -483,10 +506,13 @@ class RewardStream:
         else:
             index = 0
         self._expert_episode, self._expert_index = episode, index
-        sample = ExpertSample(int(stamp_ns), q.copy(), episode, index, self._expert_arrivals)
+        sample = ExpertSample(stamp_ns, q.copy(), episode, index, self._expert_arrivals)
         self._expert_arrivals += 1
         self.counts["expert"]["used"] += 1
-        self.alignment.add(sample)
+        n = self.alignment.add(sample)
+        if n:
+            self.counts["expert"]["dropped"] += n
+            self.counts["expert"]["dropped.overflow"] += n
         if not self._pending:
             return []
         if isinstance(self.alignment, TimeAlignment):
@@ -521,9 +547,11 @@ class RewardStream:
             if not out and len(self.alignment) == 0:
                 self._drop(entry)
             return out
-        entry = self._entry(stamp_ns, "learner")
+        entry = self._entry(stamp_ns, "learner", "q")
         entry.q = q.copy()
-        return self._try_complete(stamp_ns, entry)
+        if not self.config.use_steps:
+            entry.ids = (0, 0, 0)  # time alignment without steps: the stamp alone pairs it
+        return self._settle(stamp_ns, entry)
 
     def on_learner_step(
         self, stamp_ns: int, episode_id: int, step_id: int, episode_index: int = 0
@@ -533,24 +561,41 @@ class RewardStream:
         if not self.config.use_steps:
             return []
         stamp_ns = int(stamp_ns)
-        entry = self._entry(stamp_ns, "learner_step")
+        entry = self._entry(stamp_ns, "learner_step", "ids")
         entry.ids = (int(episode_id), int(step_id), int(episode_index))
-        return self._try_complete(stamp_ns, entry)
+        return self._settle(stamp_ns, entry)
 
     # -- pairing -----------------------------------------------------------------------------
 
-    def _entry(self, stamp_ns: int, role: str) -> _Pending:
-        if stamp_ns in self._done_set:
+    def _entry(self, stamp_ns: int, role: str, piece: str) -> _Pending:
+        """The entry that waits at ``stamp_ns``, for the caller to store its ``piece`` (an attribute
+        of _Pending) in; one not in ``_pending`` when the stamp is already stale (see _settle).
+
+        :raises SampleError: ``duplicate_stamp``: the stamp is done, or already has this piece.
+        """
+        entry = self._pending.get(stamp_ns)
+        # Keep the first piece: it may already be half of a pair, and a done stamp keeps its
+        # first reward too, so a repeat is refused the same way whether its stamp waits or is done.
+        if stamp_ns in self._done_set or (entry is not None and getattr(entry, piece) is not None):
             raise self._skip(
                 role, SampleError(DUPLICATE_STAMP, f"a second {role} message stamped {stamp_ns} ns")
             )
-        entry = self._pending.get(stamp_ns)
         if entry is None:
-            entry = self._pending[stamp_ns] = _Pending()
+            entry = _Pending()
+            if stamp_ns < self._newest_ns - self.config.stale_after_ns:
+                return entry  # not kept: dropped by _settle once it holds its piece
+            self._pending[stamp_ns] = entry
             if stamp_ns > self._newest_ns:
                 self._newest_ns = stamp_ns
             self._prune()
         return entry
+
+    def _settle(self, stamp_ns: int, entry: _Pending) -> list[RewardOut]:
+        if self._pending.get(stamp_ns) is not entry:
+            # Came already stale: counted by what it lacks, as if it had waited and been pruned.
+            self._drop(entry)
+            return []
+        return self._try_complete(stamp_ns, entry)
 
     def _drop(self, entry: _Pending) -> None:
         if entry.q is None:

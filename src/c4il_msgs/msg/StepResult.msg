@@ -24,3 +24,7 @@ bool truncated
 # The learner's episode count that expert alignment cycles by: 0 for an episode started by a reset
 # with a seed, one more for every episode started without (c4il_sim.conventions.next_episode_index).
 uint64 episode_index
+
+# The simulator's full physical state after this step (MuJoCo qpos, then qvel), so that a
+# restarted simulator can be put back exactly here (c4il_msgs/srv/Reset with a state).
+float64[] state

@@ -260,6 +260,55 @@ class SimCore:
         self._observation = obs
         return obs.copy()
 
+    def state(self) -> NDArray[np.float64]:
+        """The full physical state (qpos, qvel, and the constraint solver's warm start, which
+        makes the next contact steps exact), shape (nq + 2 nv,): what `restore` takes."""
+        return np.concatenate([self._data.qpos, self._data.qvel, self._data.qacc_warmstart])
+
+    def restore(
+        self, state: ArrayLike, episode_id: int, step_id: int, episode_index: int
+    ) -> NDArray[np.float64]:
+        """Put the simulator in ``state`` at step ``step_id`` of episode ``episode_id`` (a
+        simulator restarted to continue where another left off); returns the observation there.
+
+        The time limit counts on from ``step_id``; the next reset is episode ``episode_id + 1``.
+
+        :raises SimError: a state of the wrong size or not finite, or ids that are not
+            non-negative integers (episode_id >= 1).
+        """
+        nq, nv = self._model.nq, self._model.nv
+        try:
+            values = np.asarray(state, dtype=np.float64).reshape(-1)
+        except (TypeError, ValueError) as exc:
+            raise SimError(f"state is not numeric: {exc}") from None
+        if values.shape != (nq + 2 * nv,) or not np.isfinite(values).all():
+            raise SimError(
+                f"a {self.env_id} state is {nq} positions, {nv} velocities and {nv} warm-start "
+                f"accelerations, all finite; got {values.size} values"
+            )
+        if episode_id < 1 or step_id < 0 or episode_index < 0:
+            raise SimError(
+                f"restore needs episode_id >= 1, step_id >= 0, episode_index >= 0; got "
+                f"{episode_id}, {step_id}, {episode_index}"
+            )
+        if self.max_episode_steps is not None and step_id >= self.max_episode_steps:
+            raise SimError(f"step {step_id} is past {self.env_id}'s time limit of {self.max_episode_steps}")
+        self.env.reset()  # the wrappers' own episode state (order enforcing, time limit)
+        unwrapped: Any = self.env.unwrapped
+        unwrapped.set_state(values[:nq], values[nq : nq + nv])
+        self._data.qacc_warmstart[:] = values[nq + nv :]
+        wrapper: Any = self.env
+        while wrapper is not None:  # the time limit's count, wherever gym.make put it
+            if hasattr(wrapper, "_elapsed_steps"):
+                wrapper._elapsed_steps = int(step_id)
+            wrapper = getattr(wrapper, "env", None)
+        obs = np.asarray(unwrapped._get_obs(), dtype=np.float64)
+        self.episode_id, self.step_id, self.episode_index = int(episode_id), int(step_id), int(episode_index)
+        self._pending_seed = None
+        self._done = False
+        self._observation = obs
+        return obs.copy()
+
     def check_action(self, action: ArrayLike) -> NDArray[np.float64]:
         """Validate an action and return it as a float64 array of shape (action_dim,).
 

@@ -40,7 +40,7 @@ import json
 import sys
 import time
 from array import array
-from collections import Counter
+from collections import Counter, deque
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -62,7 +62,7 @@ from rcl_interfaces.msg import (
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
-from std_msgs.msg import String
+from std_msgs.msg import Header, String
 
 from c4il_sim.conventions import episode_tag
 from c4il_sim.env_core import SUPPORTED_ENVS, SimCore, StepOutcome
@@ -131,6 +131,10 @@ class SimNode(Node):
         self._joint_msg = JointState()
         self._joint_msg.name = list(core.joint_names)
         self._step_msg = StepResult()
+        # The last published steps, to publish again when their action is re-sent (a learner that
+        # lost a result, or whose matcher restarted and needs the step's joint state once more).
+        # Two: the last step, and with auto reset the next episode's step 0 it was followed by.
+        self._recent: deque[tuple[JointState, StepResult]] = deque(maxlen=2)
 
         self._joint_pub = self.create_publisher(JointState, "joint_states", STEP_QOS)
         self._step_pub = self.create_publisher(StepResult, "step_result", STEP_QOS)
@@ -298,6 +302,9 @@ class SimNode(Node):
         js.position = array("d", core.joint_positions().tobytes())
         js.velocity = array("d", core.joint_velocities().tobytes())
         self._joint_pub.publish(js)
+        # Kept as new messages sharing the arrays just made (no copy of the data).
+        kept_js = JointState(header=Header(stamp=stamp, frame_id=js.header.frame_id), name=js.name)
+        kept_js.position, kept_js.velocity = js.position, js.velocity
         sr = self._step_msg
         sr.header.stamp = stamp
         sr.episode_id = core.episode_id
@@ -307,12 +314,38 @@ class SimNode(Node):
         sr.reward = reward
         sr.terminated = terminated
         sr.truncated = truncated
+        sr.state = array("d", core.state().tobytes())
         self._step_pub.publish(sr)
+        kept_sr = StepResult(header=Header(stamp=stamp), episode_id=sr.episode_id, step_id=sr.step_id)
+        kept_sr.episode_index, kept_sr.reward, kept_sr.terminated, kept_sr.truncated = (
+            sr.episode_index,
+            reward,
+            terminated,
+            truncated,
+        )
+        kept_sr.observation, kept_sr.state = sr.observation, sr.state
+        self._recent.append((kept_js, kept_sr))
 
     def _reset(self, seed: int | None) -> NDArray[np.float64]:
         obs = self.core.reset(seed)
         self.counts["episodes"] += 1
         self._publish_step(obs, 0.0, False, False)
+        return obs
+
+    def _restore(self, request: Reset.Request) -> NDArray[np.float64]:
+        """Continue a learner's episode where another simulator left it (see c4il_msgs/srv/Reset)."""
+        if self.config.mode != "lockstep":
+            raise SimError("restoring a state is for lock-step mode (a learner's episode)")
+        obs = self.core.restore(
+            request.state, int(request.episode_id), int(request.step_id), int(request.episode_index)
+        )
+        self.counts["restored"] += 1
+        self._recent.clear()
+        self._publish_step(obs, 0.0, False, False)
+        self.get_logger().info(
+            f"restored episode {request.episode_id} at step {request.step_id} for the learner "
+            f"({self.counts['restored']} restore(s) so far)"
+        )
         return obs
 
     def _apply(self, action: NDArray[np.float64]) -> StepOutcome:
@@ -358,6 +391,8 @@ class SimNode(Node):
             self.counts["actions_accepted"] += 1
             return
         ids = (msg.episode_id, msg.step_id)
+        if ids != (core.episode_id, core.step_id) and self._publish_again(ids):
+            return
         if ids != (core.episode_id, core.step_id):
             self._reject(
                 "stale_ids",
@@ -383,6 +418,24 @@ class SimNode(Node):
             except SimError as exc:
                 self.get_logger().error(f"auto reset failed: {exc}; waiting for a reset call")
 
+    def _publish_again(self, ids: tuple[int, int]) -> bool:
+        """Publish again the step this action already caused (and what followed); False if it
+        is not one of the last steps."""
+        keys = [(int(sr.episode_id), int(sr.step_id)) for _js, sr in self._recent]
+        answer = (ids[0], ids[1] + 1)
+        if answer not in keys:
+            return False
+        for js, sr in list(self._recent)[keys.index(answer) :]:
+            self._joint_pub.publish(js)
+            self._step_pub.publish(sr)
+        self.counts["republished"] += 1
+        self.get_logger().info(
+            f"action for episode {ids[0]} step {ids[1]} again: its result published again "
+            f"({self.counts['republished']} so far)",
+            throttle_duration_sec=5.0,
+        )
+        return True
+
     def _tick(self) -> None:
         core = self.core
         if core.done:
@@ -397,13 +450,17 @@ class SimNode(Node):
 
     def _on_reset(self, request: Reset.Request, response: Reset.Response) -> Reset.Response:
         try:
-            obs = self._reset(None if request.seed < 0 else int(request.seed))
+            if len(request.state):
+                obs = self._restore(request)
+            else:
+                obs = self._reset(None if request.seed < 0 else int(request.seed))
         except SimError as exc:
             response.success = False
             response.message = str(exc)
             return response
         response.success = True
-        response.message = f"episode {self.core.episode_id} started"
+        restored = f" restored at step {self.core.step_id}" if len(request.state) else " started"
+        response.message = f"episode {self.core.episode_id}{restored}"
         response.episode_id = self.core.episode_id
         response.observation = array("d", obs.tobytes())
         return response

@@ -1,0 +1,161 @@
+"""Faults injected into a running graph of real processes: nodes killed (SIGKILL) and started
+again while a learner steps or trains. The learner says what it waits for, rides the outage out,
+puts a restarted simulator back where it was, and never takes one step's reward for another's."""
+
+from __future__ import annotations
+
+import contextlib
+import itertools
+import json
+import re
+import signal
+import threading
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from c4il_learner.rewards import INFO_R_CORR, RewardMix
+from c4il_learner.ros_env import INFO_STEP, LinkConfig, RosVecEnv
+from c4il_matcher.presets import PRESETS
+from c4il_matcher.reward import CorrespondenceModel
+from c4il_matcher.robots import load_robot
+from c4il_sim.bags import read_demonstration
+from c4il_sim.playback import lockstep_sample
+from ros_procs import NodeProcess, ros_client, start_node
+
+pytestmark = pytest.mark.ros
+
+BAG = Path(__file__).resolve().parents[1] / "bags" / "inverted_pendulum_expert"
+IDP = "InvertedDoublePendulum-v5"
+SIM = {"env_id": IDP, "mode": "lockstep", "seed": 0, "auto_reset": True}
+MATCHER = {"expert_bag": str(BAG), "alignment": "time", "status_period": 0.2}
+
+
+class Restartable:
+    """A node process that can be killed and started again under the same name."""
+
+    def __init__(self, stack: contextlib.ExitStack, executable: str, **kwargs: Any) -> None:
+        self.stack, self.executable, self.kwargs = stack, executable, kwargs
+        self.generations: list[NodeProcess] = []
+        self.start()
+
+    def start(self) -> None:
+        self.generations.append(self.stack.enter_context(start_node(self.executable, **self.kwargs)))
+
+    def kill(self) -> None:
+        self.generations[-1].stop(signal.SIGKILL)
+
+    def restart_later(self, delay: float) -> threading.Timer:
+        """Kill now, start again ``delay`` s later (while the learner is waiting)."""
+        self.kill()
+        timer = threading.Timer(delay, self.start)
+        timer.start()
+        return timer
+
+    def output(self) -> str:
+        return "\n".join(p.output() for p in self.generations)
+
+
+@contextlib.contextmanager
+def graph() -> Iterator[tuple[Restartable, Restartable]]:
+    with contextlib.ExitStack() as stack:
+        sim = Restartable(stack, "sim_node", ns="/learner", params=SIM)
+        matcher = Restartable(stack, "matcher_node", params=MATCHER)
+        yield sim, matcher
+
+
+def _q_of(obs: np.ndarray) -> np.ndarray:
+    """InvertedDoublePendulum-v5's joint positions from its observation (x, sin, sin, cos, cos, ...)."""
+    return np.array([obs[0], np.arctan2(obs[1], obs[3]), np.arctan2(obs[2], obs[4])])
+
+
+def test_every_reward_is_its_own_steps_across_a_killed_matcher_and_simulator() -> None:
+    model = CorrespondenceModel.build(
+        load_robot("inverted_double_pendulum"), load_robot("inverted_pendulum"), PRESETS["body"]
+    )
+    demo = read_demonstration(BAG)
+    lengths = [len(e) for e in demo.episodes]
+    rng = np.random.default_rng(0)
+    steps: list[tuple[tuple[int, int, int], np.ndarray, float]] = []
+    link = LinkConfig(step_timeout=1.0, service_timeout=30.0, auto_reset=True, outage_timeout=120.0)
+    with graph() as (sim, matcher), ros_client("t_faults") as client:
+        env = RosVecEnv(
+            client.node, IDP, RewardMix("correspondence"), [link], seed=0, executor=client.executor
+        )
+        env.reset()
+
+        def run(n: int) -> None:
+            for _ in range(n):
+                obs, _r, _done, infos = env.step(rng.uniform(-0.3, 0.3, size=(1, 1)))
+                terminal = infos[0].get("terminal_observation")
+                steps.append(
+                    (infos[0][INFO_STEP], obs[0] if terminal is None else terminal, infos[0][INFO_R_CORR])
+                )
+
+        run(60)
+        timers = [matcher.restart_later(2.0)]
+        run(60)
+        timers.append(sim.restart_later(2.0))
+        run(60)
+        for timer in timers:
+            timer.join()
+        env.close()
+    assert len(steps) == 180
+    assert env.links[0].restores >= 1, sim.output()
+    # Each reward is the one of its own step: the learner's state (from its observation) against
+    # the expert sample the time alignment gives for its (episode_index, step).
+    for (episode_id, step_id, episode_index), obs, r_corr in steps:
+        position, index = lockstep_sample(lengths, episode_index, step_id)
+        expected = model.reward(
+            _q_of(np.asarray(obs, dtype=np.float64)), demo.episodes[position].positions[index]
+        )
+        assert r_corr == pytest.approx(expected, rel=1e-5, abs=1e-7), (episode_id, step_id)
+    # Steps follow on inside each episode: the restarted simulator continued the learner's episode.
+    for (a, _o, _r), (b, _o2, _r2) in itertools.pairwise(steps):
+        assert b[:2] == (a[0], a[1] + 1) or (b[0] > a[0] and b[1] == 1), (a, b)
+    assert "restored episode" in sim.output()
+
+
+def test_learner_node_trains_through_killed_nodes(tmp_path: Path) -> None:
+    """A learner_node training for real while its bag_player, matcher and simulator are killed
+    and started again, one after the other: it finishes, with every step counted."""
+    out = tmp_path / "run"
+    player = {"bag": str(BAG), "mode": "lockstep"}
+    learner = {
+        "reward_mode": "combined", "total_timesteps": 1536, "n_steps": 128, "batch_size": 64,
+        "n_epochs": 1, "eval_every": 100000, "checkpoint_every": 512, "progress_every": 128,
+        "out_dir": str(out), "sim_auto_reset": True, "step_timeout": 1.0, "outage_timeout": 120.0,
+    }  # fmt: skip
+    with contextlib.ExitStack() as stack:
+        sim = Restartable(stack, "sim_node", ns="/learner", params=SIM)
+        bag_player = Restartable(stack, "bag_player", params=player)
+        matcher = Restartable(stack, "matcher_node", params={"alignment": "time", "status_period": 0.2})
+        trainer = stack.enter_context(start_node("learner_node", params=learner))
+        done = 0
+        for node in (bag_player, matcher, sim):
+            # Each fault lands in the middle of training: after the next progress line.
+            done += 256
+            trainer_wait_for_progress(trainer, done)
+            node.restart_later(2.0).join()
+        assert trainer.wait(timeout=300) == 0, trainer.output()
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["num_timesteps"] >= 1536
+    log = trainer.output()
+    assert "waiting" in log and "for the graph" in log and "training goes on" in log
+    assert "simulator restored at episode" in log, log
+
+
+def trainer_wait_for_progress(trainer: NodeProcess, steps: int) -> None:
+    """Until the learner's progress lines reach ``steps`` (the learner must stay alive)."""
+    deadline = time.monotonic() + 240
+    while time.monotonic() < deadline:
+        assert trainer.alive(), trainer.output()
+        marks = [int(m) for m in re.findall(r"\[train\] step\s+(\d+)/", trainer.output())]
+        if marks and max(marks) >= steps:
+            return
+        time.sleep(0.1)
+    raise AssertionError(f"no progress to step {steps}: {trainer.output()}")
