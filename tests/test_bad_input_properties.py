@@ -145,7 +145,7 @@ def _check_reward(out: Any, seen: set[int], by_stamp: bool) -> None:
 
 # Events: one role each; a role takes the next of its own unique stamps, so each stamp is used once
 # per role, in a random order (stamps go backwards); repeats come afterwards as replays of completed stamps.
-# Repeats of a stamp still waiting are known bugs (see the xfail tests below).
+# Repeats of a stamp still waiting (refused as duplicates, the first kept) have their own tests below.
 events_strategy = st.lists(st.sampled_from(["learner", "expert", "step"]), min_size=1, max_size=25)
 
 
@@ -165,8 +165,8 @@ def test_stream_counts_every_sample_and_emits_only_finite_rewards(
     stamps: list[int],
     data: st.DataObject,
 ) -> None:
-    # Stamps span 4 s, under stale_after: a stale piece is dropped under a wrong reason (xfail below),
-    # so staleness is exercised here only by the final flush.
+    # Stamps span 4 s, under stale_after: staleness is exercised here only by the final flush (and
+    # by its own test below).
     config = StreamConfig(alignment=alignment, use_steps=use_steps)
     rs = RewardStream(LEARNER, EXPERT, ModelScorer(model), config)
     by_stamp = use_steps or alignment == "time"
