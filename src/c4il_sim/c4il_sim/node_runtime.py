@@ -161,6 +161,12 @@ def run_node(
     except cannot_start as exc:
         rclpy.logging.get_logger(name).fatal(f"cannot start: {exc}")
         code = 2
+    except Exception:
+        # A signal shut the context down under a callback that was taking a message: rclpy then
+        # raises what it meets (a RuntimeError from the bindings). A normal stop, too.
+        if rclpy.ok():
+            raise
+        code = 0 if work is None else 130
     finally:
         if executor is not None:
             release(executor)
