@@ -59,6 +59,21 @@ CASES = [
     pytest.param(
         "bag_player", ["-p", "bag:={tmp}/truncated.urdf"], ["truncated.urdf", "not a bag"], id="bag-not-a-bag"
     ),
+    pytest.param(
+        "bag_player", ["-p", "bag:={bag}", "-p", "pace:=wall"], ["pace", "wall"], id="bag-unknown-pace"
+    ),
+    pytest.param(
+        "learner_node",
+        ["-p", "total_timesteps:=abc"],
+        ["total_timesteps", "INTEGER"],
+        id="learner-int-as-string",
+    ),
+    pytest.param(
+        "learner_node", ["-p", "namespaces:=[]"], ["namespaces", "not set"], id="learner-empty-list"
+    ),
+    pytest.param(
+        "composed_graph", ["-p", "reward_mode:=magic"], ["reward mode", "magic"], id="composed-unknown-mode"
+    ),
 ]
 
 
@@ -75,7 +90,7 @@ def scratch(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def test_bad_parameter_exits_2_with_one_line_naming_it(
     scratch: Path, executable: str, ros_args: list[str], words: list[str]
 ) -> None:
-    args = [a.format(tmp=scratch) for a in ros_args]
+    args = [a.format(tmp=scratch, bag=BAG) for a in ros_args]
     with start_node(executable, *args) as proc:
         code = proc.wait(timeout=60.0)
     output = proc.output()

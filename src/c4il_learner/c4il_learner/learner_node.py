@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.exceptions import ParameterException, ParameterUninitializedException
 from rclpy.executors import Executor
 from rclpy.node import Node
 
@@ -73,6 +74,13 @@ class LearnerNode(Node):
 
     def __init__(self) -> None:
         super().__init__("learner_node")
+        try:
+            self._declare()
+        except ParameterException as exc:  # a value of the wrong type (rclpy checks types at declare)
+            self.destroy_node()
+            raise LearnerError(f"bad parameter: {exc}") from None
+
+    def _declare(self) -> None:
         docs = _field_docs()
         for f in dataclasses.fields(TrainConfig):
             if f.name in MATCHER_SIDE:
@@ -129,7 +137,12 @@ class LearnerNode(Node):
         )
 
     def value(self, name: str) -> Any:
-        return self.get_parameter(name).value
+        try:
+            return self.get_parameter(name).value
+        except ParameterUninitializedException:
+            raise LearnerError(
+                f"parameter {name} is not set (an empty list reads as unset: give at least one value)"
+            ) from None
 
     def train_config(self) -> TrainConfig:
         values = {
