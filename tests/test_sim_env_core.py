@@ -195,3 +195,43 @@ def test_free_joint_rotation_vector() -> None:
         data.qpos[3:7] = [1.0, 0.0, 0.0, 0.0]
         np.testing.assert_array_equal(c.joint_positions()[3:6], [0.0, 0.0, 0.0])
         np.testing.assert_array_equal(c.joint_velocities(), data.qvel)
+
+
+@pytest.mark.parametrize("env_id", ["InvertedDoublePendulum-v5", "HalfCheetah-v5"])
+def test_a_restored_simulator_goes_on_exactly_as_the_one_it_replaces(env_id: str) -> None:
+    """What a restarted sim_node does for the learner: the state a StepResult carries, restored in
+    another simulator (another seed, another process's stream), gives the very same next steps."""
+    rng = np.random.default_rng(1)
+    with SimCore(env_id, seed=3) as first, SimCore(env_id, seed=99) as second:
+        first.reset(3)
+        actions = [0.05 * rng.uniform(-1, 1, first.action_dim) for _ in range(12)]
+        for a in actions[:4]:
+            first.step(a)
+        obs = second.restore(first.state(), first.episode_id, first.step_id, first.episode_index)
+        np.testing.assert_array_equal(obs, first.observation)
+        assert (second.episode_id, second.step_id, second.episode_index) == (
+            first.episode_id,
+            first.step_id,
+            first.episode_index,
+        )
+        for a in actions[4:]:
+            one, two = first.step(a), second.step(a)
+            np.testing.assert_array_equal(one.observation, two.observation)
+            assert (one.reward, one.terminated, one.truncated) == (two.reward, two.terminated, two.truncated)
+            if one.terminated:
+                break
+        second.reset()
+        assert second.episode_id == first.episode_id + 1  # the ids go on from the restored episode
+
+
+def test_restore_refuses_a_state_that_is_not_one() -> None:
+    with SimCore("InvertedPendulum-v5") as core:
+        n = core.state().size
+        with pytest.raises(SimError, match="2 positions, 2 velocities and 2 warm-start"):
+            core.restore(np.zeros(n - 1), 1, 0, 0)
+        with pytest.raises(SimError, match="all finite"):
+            core.restore(np.full(n, np.nan), 1, 0, 0)
+        with pytest.raises(SimError, match="episode_id >= 1"):
+            core.restore(np.zeros(n), 0, 0, 0)
+        with pytest.raises(SimError, match="past InvertedPendulum-v5's time limit"):
+            core.restore(np.zeros(n), 1, 1000, 0)

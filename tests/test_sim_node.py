@@ -170,15 +170,17 @@ def test_bad_actions_are_rejected_and_counted(lockstep: Probe) -> None:
     p.send(ep, 7, [0.0])  # a future step
     p.send(ep - 1, 0, [0.0])  # the previous episode
     p.send(ep, 0, [0.1])  # the one good action
-    p.send(ep, 0, [0.1])  # its duplicate: now stale
+    p.send(ep, 0, [0.1])  # its duplicate: never a second step; its result is published again
     p.send(ep, 1, [0.2])  # good again
-    p.wait_steps(2, "the results of the two good actions")
+    p.wait_steps(3, "the results of the two good actions, one of them twice")
 
-    status = p.latest_status(lambda s: s["rejected_total"] >= sum(before.values()) + 7, "rejection counters")
+    status = p.latest_status(lambda s: s["rejected_total"] >= sum(before.values()) + 6, "rejection counters")
     rejected = {k: v - before.get(k, 0) for k, v in status["rejected"].items() if v != before.get(k, 0)}
-    assert rejected == {"wrong_length": 2, "non_finite": 2, "stale_ids": 3}
-    assert [(m.episode_id, m.step_id) for m in p.steps] == [(ep, 1), (ep, 2)]
-    assert len(p.joints) == 2
+    assert rejected == {"wrong_length": 2, "non_finite": 2, "stale_ids": 2}
+    assert status["republished"] >= 1 and status["steps"] >= 2
+    assert [(m.episode_id, m.step_id) for m in p.steps] == [(ep, 1), (ep, 1), (ep, 2)]
+    assert p.steps[0].header.stamp == p.steps[1].header.stamp  # the same step, not a new one
+    assert len(p.joints) == 3
     for m in p.steps:
         assert np.isfinite(np.asarray(m.observation)).all()
     assert p.proc is not None

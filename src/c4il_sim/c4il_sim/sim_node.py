@@ -485,6 +485,8 @@ class SimNode(Node):
             "rejected_total": sum(self.rejected.values()),
             "diverged": self.counts["diverged"],
             "policy_errors": self.counts["policy_errors"],
+            "republished": self.counts["republished"],
+            "restored": self.counts["restored"],
         }
 
     def _publish_status(self) -> None:
