@@ -7,6 +7,7 @@ from __future__ import annotations
 import struct
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 MAGIC = b"\x89MCAP0\r\n"
 _HEADER, _SCHEMA, _CHANNEL, _CHUNK, _METADATA, _FOOTER = 0x01, 0x03, 0x04, 0x06, 0x0C, 0x02
@@ -17,7 +18,7 @@ class McapSummary:
     profile: str = ""
     library: str = ""
     schemas: dict[int, tuple[str, str]] = field(default_factory=dict)  # id -> (name, encoding)
-    channels: dict[str, dict[str, object]] = field(default_factory=dict)  # topic -> fields
+    channels: dict[str, dict[str, Any]] = field(default_factory=dict)  # topic -> fields
     metadata: list[tuple[str, dict[str, str]]] = field(default_factory=list)
 
 

@@ -84,8 +84,9 @@ def joint_samples(draw: st.DrawFn, joints: list[str]) -> tuple[list[str], Any]:
     too long; positions as rclpy's array('d') or a plain list."""
     names = [n for n in joints if draw(st.floats(0, 1)) > 0.1]
     names += draw(st.lists(st.sampled_from(["extra", "wheel", "rotor_1", ""]), max_size=3, unique=True))
-    if names and draw(st.booleans()) and draw(st.booleans()):
-        names.append(draw(st.sampled_from(names)))  # a duplicate
+    duplicate: bool = draw(st.booleans()) and draw(st.booleans())
+    if names and duplicate:
+        names.append(draw(st.sampled_from(names)))
     names = draw(st.permutations(names))
     n_pos = len(names) + draw(st.sampled_from([0, 0, 0, 0, -1, -2, 1, -len(names)]))
     values = draw(st.lists(positions_values, min_size=max(n_pos, 0), max_size=max(n_pos, 0)))
