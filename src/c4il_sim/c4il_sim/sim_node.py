@@ -134,7 +134,8 @@ class SimNode(Node):
         # The last published steps, to publish again when their action is re-sent (a learner that
         # lost a result, or whose matcher restarted and needs the step's joint state once more).
         # Two: the last step, and with auto reset the next episode's step 0 it was followed by.
-        self._recent: deque[tuple[JointState, StepResult]] = deque(maxlen=2)
+        # Kept as the fields of the two messages (cheap per step); messages are built only to resend.
+        self._recent: deque[tuple[Any, ...]] = deque(maxlen=2)
 
         self._joint_pub = self.create_publisher(JointState, "joint_states", STEP_QOS)
         self._step_pub = self.create_publisher(StepResult, "step_result", STEP_QOS)
@@ -302,9 +303,6 @@ class SimNode(Node):
         js.position = array("d", core.joint_positions().tobytes())
         js.velocity = array("d", core.joint_velocities().tobytes())
         self._joint_pub.publish(js)
-        # Kept as new messages sharing the arrays just made (no copy of the data).
-        kept_js = JointState(header=Header(stamp=stamp, frame_id=js.header.frame_id), name=js.name)
-        kept_js.position, kept_js.velocity = js.position, js.velocity
         sr = self._step_msg
         sr.header.stamp = stamp
         sr.episode_id = core.episode_id
@@ -316,15 +314,11 @@ class SimNode(Node):
         sr.truncated = truncated
         sr.state = array("d", core.state().tobytes())
         self._step_pub.publish(sr)
-        kept_sr = StepResult(header=Header(stamp=stamp), episode_id=sr.episode_id, step_id=sr.step_id)
-        kept_sr.episode_index, kept_sr.reward, kept_sr.terminated, kept_sr.truncated = (
-            sr.episode_index,
-            reward,
-            terminated,
-            truncated,
-        )
-        kept_sr.observation, kept_sr.state = sr.observation, sr.state
-        self._recent.append((kept_js, kept_sr))
+        # The arrays were made for this step only, so they are kept as they are (no copy).
+        self._recent.append(
+            (stamp, js.header.frame_id, js.position, js.velocity, core.episode_id, core.step_id,
+             core.episode_index, sr.observation, reward, terminated, truncated, sr.state)
+        )  # fmt: skip
 
     def _reset(self, seed: int | None) -> NDArray[np.float64]:
         obs = self.core.reset(seed)
@@ -421,11 +415,30 @@ class SimNode(Node):
     def _publish_again(self, ids: tuple[int, int]) -> bool:
         """Publish again the step this action already caused (and what followed); False if it
         is not one of the last steps."""
-        keys = [(int(sr.episode_id), int(sr.step_id)) for _js, sr in self._recent]
+        keys = [(kept[4], kept[5]) for kept in self._recent]
         answer = (ids[0], ids[1] + 1)
         if answer not in keys:
             return False
-        for js, sr in list(self._recent)[keys.index(answer) :]:
+        for kept in list(self._recent)[keys.index(answer) :]:
+            (
+                stamp,
+                frame_id,
+                position,
+                velocity,
+                episode_id,
+                step_id,
+                index,
+                obs,
+                reward,
+                term,
+                trunc,
+                state,
+            ) = kept
+            js = JointState(header=Header(stamp=stamp, frame_id=frame_id), name=self._joint_msg.name)
+            js.position, js.velocity = position, velocity
+            sr = StepResult(header=Header(stamp=stamp), episode_id=episode_id, step_id=step_id)
+            sr.episode_index, sr.observation, sr.reward = index, obs, reward
+            sr.terminated, sr.truncated, sr.state = term, trunc, state
             self._joint_pub.publish(js)
             self._step_pub.publish(sr)
         self.counts["republished"] += 1
