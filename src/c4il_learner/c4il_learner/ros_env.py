@@ -45,7 +45,7 @@ import numpy as np
 from c4il_msgs.msg import Action, CorrespondenceReward, StepResult
 from c4il_msgs.srv import Reset
 from numpy.typing import NDArray
-from rclpy.executors import Executor
+from rclpy.executors import Executor, ExternalShutdownException
 from rclpy.node import Node
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvObs, VecEnvStepReturn
 
@@ -159,6 +159,8 @@ class SimLink:
         limit = limit if patient else cfg.service_timeout
         started = time.monotonic()
         while not self._reset_client.wait_for_service(timeout_sec=min(5.0, cfg.service_timeout)):
+            if not self.node.context.ok():  # stopped (a signal): wait_for_service returns at once
+                raise ExternalShutdownException()
             waited = time.monotonic() - started
             if waited >= limit:
                 raise RosTimeoutError(

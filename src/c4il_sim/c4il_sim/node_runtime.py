@@ -14,7 +14,9 @@ robot description or bag; one line says what), 1 when it failed while running.
 from __future__ import annotations
 
 import os
+import signal
 import sys
+import threading
 from collections.abc import Callable, Sequence
 from contextlib import suppress
 from typing import Final
@@ -111,6 +113,13 @@ def _close(node: Node) -> None:
         node.destroy_node()
 
 
+def _sigint_without_exception(_signum: int, _frame: object) -> None:
+    """Python's part of SIGINT: nothing. rclpy's handler (installed by rclpy.init, calling this one
+    after it) shuts the context down, and every spin loop ends on that. A KeyboardInterrupt instead
+    could land anywhere: halfway through registering a node with the EventsExecutor, which then
+    aborts the process when it is destroyed with those callbacks still registered."""
+
+
 def run_node(
     name: str,
     build: Callable[[], Node],
@@ -129,6 +138,22 @@ def run_node(
         ``finished`` future (when it has one) is done; a failure holding an exception is raised as
         a start error, a finished node exits 0 (a bag player that played its bag once).
     """
+    in_main_thread = threading.current_thread() is threading.main_thread()
+    previous_sigint = signal.signal(signal.SIGINT, _sigint_without_exception) if in_main_thread else None
+    try:
+        return _run(name, build, args, start_errors, work)
+    finally:
+        if previous_sigint is not None:
+            signal.signal(signal.SIGINT, previous_sigint)
+
+
+def _run(
+    name: str,
+    build: Callable[[], Node],
+    args: Sequence[str] | None,
+    start_errors: StartErrors,
+    work: Callable[[Node, Executor], int] | None,
+) -> int:
     try:
         rclpy.init(args=list(args) if args is not None else None)
     except (RCLError, ValueError, RuntimeError) as exc:
@@ -158,6 +183,7 @@ def run_node(
         # A signal shut the context down while a callback was publishing: a normal stop.
         if rclpy.ok():
             raise
+        code = 0 if work is None else 130
     except cannot_start as exc:
         rclpy.logging.get_logger(name).fatal(f"cannot start: {exc}")
         code = 2
