@@ -15,7 +15,7 @@ import tempfile
 from array import array
 from collections import Counter
 from collections.abc import Iterator
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -30,7 +30,6 @@ from c4il_matcher.graph import EmbodimentGraph
 from c4il_matcher.reward import CorrespondenceModel, MatchParams
 from c4il_matcher.reward_stream import (
     DUPLICATE_JOINT,
-    DUPLICATE_STAMP,
     MISSING_JOINT,
     MISSING_POSITION,
     NON_FINITE_POSITION,
@@ -133,6 +132,8 @@ class Ledger:
     sent: Counter[str]  # role -> messages sent
     done: set[int]  # stamps that got a reward or a non_finite_reward skip
     rewards: int = 0
+    first: dict[int, Any] = field(default_factory=dict)  # stamp -> its reward
+    republished: int = 0
 
 
 def _check_reward(out: Any, seen: set[int], by_stamp: bool) -> None:
@@ -179,6 +180,7 @@ def test_stream_counts_every_sample_and_emits_only_finite_rewards(
         nfr_before = rs.counts["learner"][f"skipped.{NON_FINITE_REWARD}"]
         led.sent[role] += 1
         want: str | None = None
+        repeat = by_stamp and role != "expert" and stamp in led.done
         try:
             if role == "step":
                 outs = rs.on_learner_step(
@@ -196,16 +198,22 @@ def test_stream_counts_every_sample_and_emits_only_finite_rewards(
                     )
         except SampleError as err:
             key = {"learner": "learner", "expert": "expert", "step": "learner_step"}[role]
-            if want is None:  # a usable sample: only a stamp that is already done may be refused
-                assert err.reason == DUPLICATE_STAMP and stamp in led.done and role != "expert", err
+            if want is None:  # a usable sample: each role's stamps are unique, nothing is refused
+                raise AssertionError(f"usable {role} sample refused: {err}") from err
             else:
                 assert err.reason == want, err
             led.raised[f"{key}.{err.reason}"] += 1
             return
         assert want is None, f"{role} sample should have been skipped ({want})"
+        if repeat:  # a re-sent step: the piece that completes a pair gets the first reward again
+            completes = role == ("step" if use_steps else "learner")
+            assert outs == ([led.first[stamp]] if completes and stamp in led.first else []), outs
+            led.republished += len(outs)
+            return
         for out in outs:
             _check_reward(out, seen, by_stamp)
             led.done.add(out.stamp_ns)
+            led.first[out.stamp_ns] = out
         led.rewards += len(outs)
         if rs.counts["learner"][f"skipped.{NON_FINITE_REWARD}"] > nfr_before:
             led.done.add(stamp)
@@ -230,6 +238,7 @@ def test_stream_counts_every_sample_and_emits_only_finite_rewards(
     assert c["expert"]["received"] == led.sent["expert"]
     assert c["learner_step"]["received"] == led.sent["step"]
     assert c["reward"]["published"] == led.rewards
+    assert c["reward"]["republished"] == led.republished
 
     # Flush: a step far in the future makes everything else stale, so every waiting piece is
     # dropped and counted; then each accepted learner state is accounted for exactly once.
@@ -244,13 +253,18 @@ def test_stream_counts_every_sample_and_emits_only_finite_rewards(
     if by_stamp:
         state_drops = r["dropped.no_expert"] + (r["dropped.no_step"] if use_steps else 0)
         skipped = learner["skipped"] - learner[f"skipped.{NON_FINITE_REWARD}"]
-        assert learner["received"] == skipped + consumed + state_drops + waiting, (dict(learner), dict(r))
+        repeated = learner["repeated"]
+        assert learner["received"] == skipped + consumed + state_drops + waiting + repeated, (
+            dict(learner),
+            dict(r),
+        )
     else:
         assert learner["received"] == learner["skipped"] + r["published"] + r["dropped.no_expert"]
     if use_steps:
         steps = c["learner_step"]
         step_drops = r["dropped.no_state"] + r["dropped.no_expert"]
-        assert steps["received"] == steps["skipped"] + consumed + step_drops + 1, (dict(steps), dict(r))
+        accounted = steps["skipped"] + consumed + step_drops + steps["repeated"] + 1
+        assert steps["received"] == accounted, (dict(steps), dict(r))
     if alignment == "time":  # each used expert sample is matched once or dropped, counted
         expert = c["expert"]
         assert expert["used"] == expert["received"] - expert["skipped"]

@@ -149,15 +149,29 @@ def test_waiting_pieces_are_dropped_when_stale_or_too_many(model: Correspondence
     assert rs.n_pending == 3 and c["reward"]["dropped"] == 5
 
 
-def test_a_second_message_with_a_used_stamp_is_skipped(model: CorrespondenceModel) -> None:
+def test_a_resent_step_gets_its_reward_again(model: CorrespondenceModel) -> None:
+    """A learner that re-sends a step (it did not get the reward: a restarted matcher's first
+    reward can go out before the learner's subscription matched it) gets the same reward again."""
     rs = stream(model, alignment="time")
     rs.on_expert(S, EXPERT, [0.0, 0.0])
     rs.on_learner_step(S, 1, 0)
-    assert len(rs.on_learner_state(S, LEARNER, [0.0, 0.0, 0.0])) == 1
+    (first,) = rs.on_learner_state(S, LEARNER, [0.1, 0.2, 0.3])
+    # The re-sent step's state and step again (its state is not read again: the first is kept).
+    assert rs.on_learner_state(S, LEARNER, [0.0, 0.0, 0.0]) == []
+    assert rs.on_learner_step(S, 1, 0) == [first]
+    c = rs.counts
+    assert c["learner"]["repeated"] == 1 and c["learner_step"]["repeated"] == 1
+    assert c["reward"]["republished"] == 1 and c["reward"]["published"] == 1
+    assert c["learner"]["skipped"] == 0 and rs.n_pending == 0
+
+
+def test_a_second_piece_for_a_waiting_stamp_is_skipped(model: CorrespondenceModel) -> None:
+    rs = stream(model, alignment="time")
+    rs.on_learner_step(S, 1, 0)
     with pytest.raises(SampleError) as info:
-        rs.on_learner_state(S, LEARNER, [0.0, 0.0, 0.0])
+        rs.on_learner_step(S, 1, 0)
     assert info.value.reason == DUPLICATE_STAMP
-    assert rs.counts["learner"]["skipped." + DUPLICATE_STAMP] == 1 and rs.n_pending == 0
+    assert rs.counts["learner_step"]["skipped." + DUPLICATE_STAMP] == 1 and rs.n_pending == 1
 
 
 def test_skipped_samples_are_counted_and_never_rewarded(model: CorrespondenceModel) -> None:

@@ -584,8 +584,11 @@ class MatcherNode(Node):
         last = (
             f", last r={self._last.reward:.4f} d={self._last.distance:.4f}" if self._last is not None else ""
         )
+        republished = c["reward"]["republished"]
+        again = f", {republished} again for re-sent steps" if republished else ""
         self.get_logger().info(
-            f"rewards {published} (dropped {c['reward']['dropped']}, pending {self.stream.n_pending}); "
+            f"rewards {published} (dropped {c['reward']['dropped']}, pending {self.stream.n_pending}"
+            f"{again}); "
             f"learner {c['learner']['received']} received / {c['learner']['skipped']} skipped; "
             f"expert {c['expert']['received']} / {c['expert']['skipped']}; "
             f"steps {c['learner_step']['received']}{last}"

@@ -25,11 +25,15 @@ here and counted, so it is unit-tested without rclpy.
   soon as every piece for its stamp is there. Pieces that wait are bounded: at most
   ``max_pending`` stamps, none older than ``stale_after_ns`` behind the newest learner stamp; what
   falls out is dropped and counted by what it was missing (a piece that comes already stale too).
-  A second piece of one role for a stamp that waits or is done is skipped (``duplicate_stamp``): the
-  first is kept.
+  A second piece of one role for a stamp that waits is skipped (``duplicate_stamp``): the first is
+  kept. A learner piece for a stamp already rewarded is a re-sent step (the learner did not get its
+  reward, e.g. from a matcher that was restarted): it is counted ``repeated`` and the piece that
+  completes a pair (the step; the state without steps) gets the same reward again
+  (``reward.republished``), so a lost reward cannot stall a lock-step learner.
 
 Counters (``counts[role]``, roles ``expert``, ``learner``, ``learner_step``, ``reward``) hold
-``received``, ``skipped`` and ``skipped.<reason>``, ``published`` and ``dropped.<reason>``; expert
+``received``, ``skipped`` and ``skipped.<reason>``, ``repeated``, ``published``, ``republished`` and
+``dropped.<reason>``; expert
 samples the ``time`` buffer lets go unmatched are ``dropped.unmatched`` (stale) or
 ``dropped.overflow`` (the buffer was full).
 """
@@ -38,7 +42,7 @@ from __future__ import annotations
 
 import math
 from array import array
-from collections import Counter, OrderedDict, deque
+from collections import Counter, OrderedDict
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Protocol
@@ -458,8 +462,8 @@ class RewardStream:
         # send stamp 0 forever and must still get a reward for every sample.
         self._by_stamp = config.use_steps or config.alignment == "time"
         self._pending: OrderedDict[int, _Pending] = OrderedDict()
-        self._done: deque[int] = deque(maxlen=config.max_pending)
-        self._done_set: set[int] = set()
+        # Stamps rewarded lately, with their reward (None: it was not finite), to answer repeats.
+        self._done: OrderedDict[int, RewardOut | None] = OrderedDict()
         self._newest_ns = -(2**63)
         self._expert_arrivals = 0
         self._expert_episode: int | None = None
@@ -547,6 +551,9 @@ class RewardStream:
             if not out and len(self.alignment) == 0:
                 self._drop(entry)
             return out
+        again = self._repeat(stamp_ns, "learner", completes=not self.config.use_steps)
+        if again is not None:
+            return again
         entry = self._entry(stamp_ns, "learner", "q")
         entry.q = q.copy()
         if not self.config.use_steps:
@@ -561,22 +568,36 @@ class RewardStream:
         if not self.config.use_steps:
             return []
         stamp_ns = int(stamp_ns)
+        again = self._repeat(stamp_ns, "learner_step", completes=True)
+        if again is not None:
+            return again
         entry = self._entry(stamp_ns, "learner_step", "ids")
         entry.ids = (int(episode_id), int(step_id), int(episode_index))
         return self._settle(stamp_ns, entry)
 
     # -- pairing -----------------------------------------------------------------------------
 
+    def _repeat(self, stamp_ns: int, role: str, completes: bool) -> list[RewardOut] | None:
+        """None if ``stamp_ns`` was not rewarded yet; else this piece is a repeat (a re-sent step),
+        answered with the stamp's reward again when the piece is the one that completes a pair."""
+        if stamp_ns not in self._done:
+            return None
+        self.counts[role]["repeated"] += 1
+        reward = self._done[stamp_ns]
+        if not completes or reward is None:
+            return []
+        self.counts["reward"]["republished"] += 1
+        return [reward]
+
     def _entry(self, stamp_ns: int, role: str, piece: str) -> _Pending:
         """The entry that waits at ``stamp_ns``, for the caller to store its ``piece`` (an attribute
         of _Pending) in; one not in ``_pending`` when the stamp is already stale (see _settle).
 
-        :raises SampleError: ``duplicate_stamp``: the stamp is done, or already has this piece.
+        :raises SampleError: ``duplicate_stamp``: the stamp waits and already has this piece.
         """
         entry = self._pending.get(stamp_ns)
-        # Keep the first piece: it may already be half of a pair, and a done stamp keeps its
-        # first reward too, so a repeat is refused the same way whether its stamp waits or is done.
-        if stamp_ns in self._done_set or (entry is not None and getattr(entry, piece) is not None):
+        # Keep the first piece: it may already be half of a pair.
+        if entry is not None and getattr(entry, piece) is not None:
             raise self._skip(
                 role, SampleError(DUPLICATE_STAMP, f"a second {role} message stamped {stamp_ns} ns")
             )
@@ -628,10 +649,9 @@ class RewardStream:
             return []
         if self._by_stamp:
             self._pending.pop(stamp_ns, None)
-            if len(self._done) == self._done.maxlen:
-                self._done_set.discard(self._done[0])
-            self._done.append(stamp_ns)
-            self._done_set.add(stamp_ns)
+            self._done[stamp_ns] = None  # the reward, below, once it is known to be finite
+            if len(self._done) > self.config.max_pending:
+                self._done.popitem(last=False)
         distance = float(self.scorer.distance(entry.q, sample.q))
         reward = float(self.scorer.reward_of(distance)) if math.isfinite(distance) else math.nan
         if not (math.isfinite(distance) and math.isfinite(reward)):
@@ -644,17 +664,18 @@ class RewardStream:
             return []
         self.counts["reward"]["published"] += 1
         expert_index = sample.arrival if isinstance(self.alignment, LatestAlignment) else sample.index
-        return [
-            RewardOut(
-                stamp_ns=stamp_ns,
-                episode_id=entry.ids[0],
-                step_id=entry.ids[1],
-                reward=reward,
-                distance=distance,
-                expert_episode=sample.episode,
-                expert_sample=expert_index,
-            )
-        ]
+        out = RewardOut(
+            stamp_ns=stamp_ns,
+            episode_id=entry.ids[0],
+            step_id=entry.ids[1],
+            reward=reward,
+            distance=distance,
+            expert_episode=sample.episode,
+            expert_sample=expert_index,
+        )
+        if self._by_stamp:
+            self._done[stamp_ns] = out
+        return [out]
 
     # -- state -------------------------------------------------------------------------------
 
