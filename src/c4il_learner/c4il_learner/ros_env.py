@@ -296,8 +296,15 @@ class SimLink:
             seed=-1, state=current.state, episode_id=self.episode_id, step_id=self.step_id
         )
         request.episode_index = current.episode_index
+        # A request sent just as the new simulator appears can go unanswered (see _RESET_RETRY_S);
+        # it is sent again, and only the newest counts: restoring twice gives the same state.
+        deadline = time.monotonic() + self.config.service_timeout
         future = self._reset_client.call_async(request)
-        graph.spin_until(future.done, self.config.service_timeout)
+        while not graph.spin_until(future.done, min(_RESET_RETRY_S, max(deadline - time.monotonic(), 0.0))):
+            if time.monotonic() >= deadline or not self.node.context.ok():
+                break
+            self._reset_client.remove_pending_request(future)
+            future = self._reset_client.call_async(request)
         response = future.result() if future.done() else None
         if response is None or not response.success:
             why = "no answer" if response is None else response.message
@@ -363,9 +370,10 @@ class RosGraph:
             )
 
 
-# Right after discovery a sim_node can see a reset request before it has matched our response
-# reader; Fast DDS then drops the response. An unanswered reset is sent again after this many
-# seconds (a repeated reset only starts one more episode; the response we get names it).
+# A request sent just after a sim_node appeared can go unanswered: Fast DDS drops the response when
+# the server has not matched our response reader yet, and a restarted simulator was seen never to
+# take one. An unanswered reset or restore is sent again after this many seconds (a repeated reset
+# only starts one more episode, the response we get names it; a repeated restore changes nothing).
 _RESET_RETRY_S: Final = 2.0
 
 
