@@ -11,7 +11,7 @@ import re
 import signal
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -33,6 +33,13 @@ BAG = Path(__file__).resolve().parents[1] / "bags" / "inverted_pendulum_expert"
 IDP = "InvertedDoublePendulum-v5"
 SIM = {"env_id": IDP, "mode": "lockstep", "seed": 0, "auto_reset": True}
 MATCHER = {"expert_bag": str(BAG), "alignment": "time", "status_period": 0.2}
+# The graph's processes talk over UDP on loopback (no shared memory): Fast DDS 2.14's shared-memory
+# transport can lose every message to a process restarted after a SIGKILL (see the profile), an
+# upstream defect these tests would otherwise hit about once in 25 runs.
+UDP_LOOPBACK = {
+    "FASTRTPS_DEFAULT_PROFILES_FILE": str(Path(__file__).parent / "data" / "fastdds" / "udp_loopback.xml"),
+    "ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET",
+}
 
 
 class Restartable:
@@ -44,7 +51,8 @@ class Restartable:
         self.start()
 
     def start(self) -> None:
-        self.generations.append(self.stack.enter_context(start_node(self.executable, **self.kwargs)))
+        node = start_node(self.executable, env=UDP_LOOPBACK, **self.kwargs)
+        self.generations.append(self.stack.enter_context(node))
 
     def kill(self) -> None:
         self.generations[-1].stop(signal.SIGKILL)
@@ -134,14 +142,14 @@ def test_learner_node_trains_through_killed_nodes(tmp_path: Path) -> None:
         sim = Restartable(stack, "sim_node", ns="/learner", params=SIM)
         bag_player = Restartable(stack, "bag_player", params=player)
         matcher = Restartable(stack, "matcher_node", params={"alignment": "time", "status_period": 0.2})
-        trainer = stack.enter_context(start_node("learner_node", params=learner))
+        trainer = stack.enter_context(start_node("learner_node", params=learner, env=UDP_LOOPBACK))
         done = 0
         for node in (bag_player, matcher, sim):
             # Each fault lands in the middle of training: after the next progress line.
             done += 256
-            trainer_wait_for_progress(trainer, done)
+            trainer_wait_for_progress(trainer, done, lambda: graph_output(sim, bag_player, matcher))
             node.restart_later(2.0).join()
-        assert trainer.wait(timeout=300) == 0, trainer.output()
+        assert trainer.wait(timeout=300) == 0, trainer.output() + graph_output(sim, bag_player, matcher)
     summary = json.loads((out / "summary.json").read_text())
     assert summary["num_timesteps"] >= 1536
     log = trainer.output()
@@ -149,13 +157,18 @@ def test_learner_node_trains_through_killed_nodes(tmp_path: Path) -> None:
     assert "simulator restored at episode" in log, log
 
 
-def trainer_wait_for_progress(trainer: NodeProcess, steps: int) -> None:
+def graph_output(*nodes: Restartable) -> str:
+    """What every generation of the graph's nodes printed, for a failure message."""
+    return "".join(f"\n--- {node.executable} ---\n{node.output()}" for node in nodes)
+
+
+def trainer_wait_for_progress(trainer: NodeProcess, steps: int, graph_log: Callable[[], str]) -> None:
     """Until the learner's progress lines reach ``steps`` (the learner must stay alive)."""
     deadline = time.monotonic() + 240
     while time.monotonic() < deadline:
-        assert trainer.alive(), trainer.output()
+        assert trainer.alive(), trainer.output() + graph_log()
         marks = [int(m) for m in re.findall(r"\[train\] step\s+(\d+)/", trainer.output())]
         if marks and max(marks) >= steps:
             return
         time.sleep(0.1)
-    raise AssertionError(f"no progress to step {steps}: {trainer.output()}")
+    raise AssertionError(f"no progress to step {steps}: {trainer.output()}{graph_log()}")
