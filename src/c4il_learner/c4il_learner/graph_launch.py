@@ -149,18 +149,30 @@ class Graph:
         return [node.process.pid for node in self.nodes]
 
 
-def _interrupt(signum: int, frame: Any) -> None:
-    raise KeyboardInterrupt(f"signal {signum}")
-
-
 @contextmanager
 def launched(log_dir: Path, env: Mapping[str, str]) -> Iterator[Graph]:
-    """A `Graph` whose processes are all stopped when the block exits (also on an exception)."""
+    """A `Graph` whose processes are all stopped when the block exits (also on an exception).
+
+    SIGINT and SIGTERM (Ctrl-C, a CI runner, `kill`) raise KeyboardInterrupt in the block. One that
+    lands while rclpy's bindings call into Python comes out as their own error instead (a
+    RuntimeError "Unable to convert call argument"): after a signal, any error leaves the block
+    as the KeyboardInterrupt it was.
+    """
     graph = Graph(log_dir, env)
-    # SIGTERM (e.g. from a CI runner or `kill`) must clean up like Ctrl-C does.
-    previous = signal.signal(signal.SIGTERM, _interrupt)
+    signals: list[int] = []
+
+    def interrupt(signum: int, _frame: Any) -> None:
+        signals.append(signum)
+        raise KeyboardInterrupt(f"signal {signum}")
+
+    previous = {sig: signal.signal(sig, interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         yield graph
+    except Exception as error:
+        if not signals:
+            raise
+        raise KeyboardInterrupt(f"signal {signals[0]}") from error
     finally:
         graph.stop()
-        signal.signal(signal.SIGTERM, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)

@@ -33,9 +33,8 @@ here and counted, so it is unit-tested without rclpy.
 
 Counters (``counts[role]``, roles ``expert``, ``learner``, ``learner_step``, ``reward``) hold
 ``received``, ``skipped`` and ``skipped.<reason>``, ``repeated``, ``published``, ``republished`` and
-``dropped.<reason>``; expert
-samples the ``time`` buffer lets go unmatched are ``dropped.unmatched`` (stale) or
-``dropped.overflow`` (the buffer was full).
+``dropped.<reason>``; expert samples the ``time`` buffer lets go unmatched are ``dropped.unmatched``
+(stale) or ``dropped.overflow`` (the buffer was full).
 """
 
 from __future__ import annotations
