@@ -11,10 +11,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from c4il_msgs.msg import StepResult
 from stable_baselines3.common.env_checker import check_env
 
 from c4il_learner.rewards import INFO_R_ENV, RewardMix
-from c4il_learner.ros_env import LinkConfig, RosEnv, RosTimeoutError, RosVecEnv
+from c4il_learner.ros_env import LinkConfig, RosEnv, RosTimeoutError, RosVecEnv, SimLink
 from c4il_sim.env_core import SimCore
 from ros_procs import ros_client, start_node, wait_for
 
@@ -71,6 +72,34 @@ def test_vec_env_steps_several_simulators_and_resets_finished_ones() -> None:
                 finished += 1
                 assert "terminal_observation" in infos[i]
         assert finished >= 2, "a constant push should end episodes on both simulators"
+
+
+def _result(episode: int, step: int, *, truncated: bool = False) -> StepResult:
+    msg = StepResult(episode_id=episode, step_id=step, truncated=truncated)
+    msg.observation = [0.0] * 9
+    return msg
+
+
+@pytest.mark.parametrize("length", [10, 64, 65, 300])
+def test_a_self_reset_episode_survives_the_end_of_a_long_one(length: int) -> None:
+    # A simulator with auto_reset publishes its episode's last step and, at once, the next
+    # episode's step 0; both can be delivered before the learner takes the last step. Taking it
+    # must not drop the new episode as an old step (it did for episodes longer than the buffer,
+    # and the learner then waited a step_timeout for a step 0 it had thrown away).
+    with ros_client("t_link_learner") as client:
+        link = SimLink(client.node, LinkConfig(namespace="/t_link", auto_reset=True), needs_reward=False)
+        link.episode_id, link.step_id = 4, length - 1
+        link._on_result(_result(4, length, truncated=True))
+        link._on_result(_result(5, 0))
+        assert link.step_ready()
+        assert link.take_step().truncated
+        assert link.next_episode_ready(), f"episode 5 step 0 was dropped after a {length}-step episode"
+        link.take_next_episode()
+        assert (link.episode_id, link.step_id) == (5, 0)
+        # Steps of an episode that is over are still forgotten.
+        link._on_result(_result(4, length - 3))
+        link._forget_old()
+        assert not link._results
 
 
 def test_step_fails_with_the_topic_named_when_the_simulator_stops() -> None:

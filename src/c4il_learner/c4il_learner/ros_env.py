@@ -139,8 +139,13 @@ class SimLink:
             self._rewards[(int(msg.episode_id), int(msg.step_id))] = msg
 
     def _forget_old(self) -> None:
+        # Only this episode's steps age by step count: a later episode's step 0 (a simulator that
+        # reset itself) may arrive before this episode's last step is taken, and must stay.
         def old(key: tuple[int, int]) -> bool:
-            return key[0] < self.episode_id or key[1] + _KEEP_STEPS < self.step_id
+            episode, step = key
+            return episode < self.episode_id or (
+                episode == self.episode_id and step + _KEEP_STEPS < self.step_id
+            )
 
         for buffer in (self._results, self._rewards):
             for key in [k for k in buffer if old(k)]:
