@@ -49,7 +49,14 @@ def test_quick_demo_runs_the_graph_end_to_end_and_stops_every_process(tmp_path: 
     assert summary["training_steps_per_s"] > 0
     for key in ("return_before", "return_after", "time_balanced_after_s"):
         assert summary[key] is not None and summary[key] >= 0, key
-    assert (out / "summary.md").read_text().startswith("# C4IL demo")
+    assert 0 <= summary["full_episodes_after"] <= summary["evaluation_episodes"] == 2
+    # --quick says plainly that it shows the graph working, not a balanced pendulum.
+    assert summary["quick"] and not summary["balanced"]
+    text = (out / "summary.md").read_text()
+    assert text.startswith("# C4IL demo")
+    assert "only show that the graph works" in text and "too few to balance" in text
+    assert f"{summary['full_episodes_after']} of 2 |" in text
+    assert "only show that the graph works" in run.stdout
     assert (out / "learning_curves.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     # The learner's logs keep the two rewards apart: the correspondence return is filled in.
     episodes = (out / "learner" / "episodes.csv").read_text().splitlines()

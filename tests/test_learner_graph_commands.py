@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import pytest
 
-from c4il_learner.demo import demo_commands, graph_commands, main_process
+from c4il_learner.demo import _trailing_mean, demo_commands, graph_commands, main_process, write_summary
 from c4il_learner.errors import LearnerError
 
 BAG = Path("bags/inverted_pendulum_expert")
@@ -81,3 +82,32 @@ def test_without_an_expert_the_graph_is_the_simulator_and_the_learner(tmp_path: 
     assert _param(commands["sim_node"], "env_id") == "HalfCheetah-v5"  # the learner's environment
     with pytest.raises(LearnerError, match="needs an expert demonstration"):
         graph_commands(bag=None, learner_params={"reward_mode": "combined"}, matcher_params={}, seed=0)
+
+
+@pytest.mark.parametrize(("full", "balanced"), [(5, True), (4, True), (3, False), (0, False)])
+def test_demo_summary_says_whether_the_pendulum_balances(tmp_path: Path, full: int, balanced: bool) -> None:
+    # The learner's own summary.json, as training writes it, with `full` of 5 episodes held.
+    final = {"mean_return": 9000.0, "mean_time_balanced_s": 45.0, "full_episodes": full, "episodes": 5}
+    result = {"num_timesteps": 160_000, "final_evaluation": final, "best_mean_return": 9300.0}
+    (tmp_path / "learner").mkdir()
+    (tmp_path / "learner" / "summary.json").write_text(json.dumps(result | {"train_steps_per_s": 400.0}))
+    before = {"mean_return": 80.0, "mean_time_balanced_s": 0.5, "full_episodes": 0, "episodes": 5}
+    summary = write_summary(tmp_path, before, 540.0, "combined")
+    assert summary["balanced"] is balanced and summary["full_episodes_after"] == full
+    text = (tmp_path / "summary.md").read_text()
+    assert f"{full} of 5 evaluation episodes held the full 50 s" in text
+    assert ("The double pendulum balances" in text) is balanced
+    assert ("does not balance yet" in text and "docs/performance.md" in text) is not balanced
+    assert "0.5 r_env + 0.5 r_corr" in text and f"| 0 of 5 | {full} of 5 |" in text
+    assert json.loads((tmp_path / "summary.json").read_text())["verdict"] == summary["verdict"]
+
+
+def test_learning_curves_are_smoothed_over_training_steps_not_episodes() -> None:
+    # Many short episodes, then a few long ones: the trailing mean follows the long ones at once.
+    steps = [10 * (i + 1) for i in range(1000)] + [10_000 + 1000 * (i + 1) for i in range(5)]
+    values = [1.0] * 1000 + [100.0] * 5
+    values[3] = math.nan  # an episode without this return is skipped, not counted as 0
+    smooth = _trailing_mean(steps, values, window=1500)
+    assert smooth[0] == 1.0 and smooth[3] == 1.0
+    assert smooth[-1] == 100.0  # only the long episodes of the last 1,500 steps
+    assert smooth[1000] == pytest.approx((100.0 + 1.0 * 50) / 51)

@@ -12,7 +12,9 @@ one ``composed_graph`` process):
 
 When the learner has finished (or on Ctrl-C) every process is stopped, and the run folder holds
 the learner's outputs, the nodes' logs, ``summary.md`` / ``summary.json`` (environment return
-before and after, time balanced, steps per second) and ``learning_curves.png``.
+before and after, time balanced, how many evaluation episodes held the full 50 s, steps per
+second, and one sentence saying whether the pendulum balances) and ``learning_curves.png``.
+``--quick`` only checks that the graph works; its summary says so.
 """
 
 from __future__ import annotations
@@ -38,13 +40,20 @@ GRAPH_MODES = ("separate", "composed")
 #: Per graph mode, the process that trains (its exit ends a run).
 MAIN_PROCESS = {"separate": "learner_node", "composed": "composed_graph"}
 
-# Budgets: the full demo shows learning in about 10 minutes on 2 cores; --quick is a smoke test.
-FULL = {"timesteps": 100_000, "eval_every": 10_000, "eval_episodes": 5}
+# Budgets. The full demo's is the one after which the double pendulum balanced on every seed
+# measured (docs/performance.md, "The demo's budget"); --quick only checks that the graph works.
+FULL = {"timesteps": 160_000, "eval_every": 10_000, "eval_episodes": 5}
 QUICK = {"timesteps": 3_000, "eval_every": 1_500, "eval_episodes": 2}
+#: The demo balances when at least this many of its final evaluation episodes last the full time.
+BALANCED_EPISODES = 4
+#: InvertedDoublePendulum-v5's episode: 1,000 steps of 0.05 s.
+EPISODE_S = 50.0
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--quick", action="store_true", help="a smoke test of about a minute")
+    parser.add_argument(
+        "--quick", action="store_true", help="a one-minute check that the graph works (too short to balance)"
+    )
     parser.add_argument(
         "--graph",
         choices=GRAPH_MODES,
@@ -296,7 +305,30 @@ def untrained_return(out: Path, seed: int, episodes: int) -> dict[str, float]:
         return action
 
     record = evaluate(predict, env, episodes, config.eval_seed, 0)
-    return {"mean_return": record.mean_return, "mean_time_balanced_s": record.mean_time_balanced_s}
+    return {
+        "mean_return": record.mean_return,
+        "mean_time_balanced_s": record.mean_time_balanced_s,
+        "full_episodes": record.full_episodes,
+        "episodes": record.episodes,
+    }
+
+
+def _trailing_mean(steps: list[int], values: list[float], window: int) -> list[float]:
+    """Mean of the episodes that ended in the last ``window`` training steps, at every episode.
+
+    A window of steps, not of episodes: early episodes are short and many, late ones long and
+    few, and a window of episodes would lag far behind the late ones.
+    """
+    out, start, total, count = [], 0, 0.0, 0
+    for step, value in zip(steps, values, strict=True):
+        if math.isfinite(value):
+            total, count = total + value, count + 1
+        while steps[start] <= step - window:
+            if math.isfinite(values[start]):
+                total, count = total - values[start], count - 1
+            start += 1
+        out.append(total / count if count else math.nan)
+    return out
 
 
 def plot_learning_curves(out: Path, reward: str) -> Path:
@@ -318,11 +350,7 @@ def plot_learning_curves(out: Path, reward: str) -> Path:
         values = [float(r[key]) if r.get(key) not in (None, "") else math.nan for r in episodes]
         if any(math.isfinite(v) for v in values):
             ax_train.plot(steps, values, ".", alpha=0.3, markersize=3)
-            window = max(1, len(values) // 30)
-            smooth = [
-                sum(values[max(0, i - window) : i + 1]) / len(values[max(0, i - window) : i + 1])
-                for i in range(len(values))
-            ]
+            smooth = _trailing_mean(steps, values, window=max(1, steps[-1] // 40))
             ax_train.plot(steps, smooth, label=f"{label} return", color=ax_train.lines[-1].get_color())
     ax_train.set(title="training episodes (raw returns, kept apart)", xlabel="training step", ylabel="return")
     ax_train.legend()
@@ -337,6 +365,15 @@ def plot_learning_curves(out: Path, reward: str) -> Path:
             [m + s for m, s in zip(mean, std, strict=True)],
             alpha=0.2,
         )
+        last = evals[-1]
+        ax_eval.annotate(
+            f"{last['full_episodes']} of {last['episodes']} episodes\nheld the full {EPISODE_S:.0f} s",
+            (x[-1], mean[-1]),
+            xytext=(-10, -40),
+            textcoords="offset points",
+            ha="right",
+            arrowprops={"arrowstyle": "->"},
+        )
     ax_eval.set(title="evaluation on the environment's own return", xlabel="training step", ylabel="return")
     ax_eval.legend()
     fig.suptitle("InvertedDoublePendulum-v5 learner, InvertedPendulum-v5 expert, through the ROS graph")
@@ -347,7 +384,42 @@ def plot_learning_curves(out: Path, reward: str) -> Path:
     return path
 
 
-def write_summary(out: Path, before: dict[str, float], wall_s: float, reward: str) -> dict[str, Any]:
+def verdict(summary: dict[str, Any], quick: bool) -> str:
+    """One plain sentence on what the run shows: balanced, not yet, or (``--quick``) only the graph."""
+    full, episodes = summary["full_episodes_after"], summary["evaluation_episodes"]
+    seconds = f"{summary['episode_s']:.0f} s"
+    if quick:
+        return (
+            f"This was `--quick`: {summary['timesteps']:,} steps only show that the graph works (every "
+            "node started, trained, evaluated and stopped); they are far too few to balance the pendulum. "
+            "`make demo` trains it to balance."
+        )
+    if full >= BALANCED_EPISODES:
+        return (
+            f"The double pendulum balances: {full} of {episodes} evaluation episodes held the full {seconds}."
+        )
+    return (
+        f"The double pendulum does not balance yet: {full} of {episodes} evaluation episodes held the full "
+        f"{seconds} (the demo aims at {BALANCED_EPISODES}). The default budget balanced every seed measured; "
+        'docs/performance.md ("The demo\'s budget") says how many steps that took, and how fast the '
+        "graph must run."
+    )
+
+
+GRAPH_WORDS = {
+    "separate": "a process per node (sim_node, matcher_node, learner_node)",
+    "composed": "every node in one composed_graph process",
+}
+
+
+def write_summary(
+    out: Path,
+    before: dict[str, float],
+    wall_s: float,
+    reward: str,
+    quick: bool = False,
+    graph: str = "separate",
+) -> dict[str, Any]:
     result = json.loads((out / "learner" / "summary.json").read_text())
     final = result.get("final_evaluation") or {}
     summary = {
@@ -357,15 +429,26 @@ def write_summary(out: Path, before: dict[str, float], wall_s: float, reward: st
         "return_after": final.get("mean_return"),
         "time_balanced_before_s": before["mean_time_balanced_s"],
         "time_balanced_after_s": final.get("mean_time_balanced_s"),
+        "full_episodes_after": int(final.get("full_episodes", 0)),
+        "evaluation_episodes": int(final.get("episodes", 0)),
+        "episode_s": EPISODE_S,
         "best_evaluation_return": result.get("best_mean_return"),
         "training_steps_per_s": result["train_steps_per_s"],
         "wall_time_s": wall_s,
+        "quick": quick,
+        "graph": graph,
     }
+    summary["balanced"] = not quick and summary["full_episodes_after"] >= BALANCED_EPISODES
+    summary["verdict"] = verdict(summary, quick)
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     lines = [
         "# C4IL demo: the double pendulum learns from the single pendulum, through the ROS graph",
         "",
-        f"Reward: {reward}; {summary['timesteps']:,} training steps; wall time {wall_s:.0f} s.",
+        summary["verdict"],
+        "",
+        f"Reward: {reward}{' (0.5 r_env + 0.5 r_corr)' if reward == 'combined' else ''}; "
+        f"{summary['timesteps']:,} training steps; wall time {wall_s:.0f} s.",
+        f"Graph: {GRAPH_WORDS[graph]}, talking over DDS topics.",
         "",
         "| | before training | after training |",
         "| --- | --- | --- |",
@@ -373,6 +456,8 @@ def write_summary(out: Path, before: dict[str, float], wall_s: float, reward: st
         f"| {final.get('mean_return', math.nan):.1f} |",
         f"| time balanced (s) | {before['mean_time_balanced_s']:.2f} "
         f"| {final.get('mean_time_balanced_s', math.nan):.2f} |",
+        f"| evaluation episodes balanced the full {EPISODE_S:.0f} s | {before['full_episodes']} of "
+        f"{before['episodes']} | {summary['full_episodes_after']} of {summary['evaluation_episodes']} |",
         "",
         f"Training steps per second through the graph: {summary['training_steps_per_s']:.0f}.",
         "",
@@ -398,6 +483,8 @@ def run(args: argparse.Namespace) -> int:
     _say(f"run folder {out}")
     _say(f"ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']} (discovery: {env['ROS_AUTOMATIC_DISCOVERY_RANGE']})")
     _say(f"expert {bag}; learner {LEARNER_ENV}; reward {args.reward}; {budget['timesteps']:,} steps")
+    if args.quick:
+        _say("--quick: a one-minute check that the graph works; too few steps to balance the pendulum")
     started = time.monotonic()
     try:
         with launched(out / "logs", env) as graph:
@@ -419,13 +506,15 @@ def run(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         _say("interrupted; every process of the graph has stopped (run it again with --out to resume)")
         return 130
-    wall = time.monotonic() - started
     before = untrained_return(out, args.seed, budget["eval_episodes"])
-    summary = write_summary(out, before, wall, args.reward)
+    wall = time.monotonic() - started
+    summary = write_summary(out, before, wall, args.reward, quick=args.quick, graph=args.graph)
     plot = plot_learning_curves(out, args.reward)
     _say(
         f"environment return {summary['return_before']:.1f} before -> {summary['return_after']:.1f} after; "
-        f"balanced {summary['time_balanced_after_s']:.2f} s; {summary['training_steps_per_s']:.0f} steps/s"
+        f"balanced {summary['time_balanced_after_s']:.2f} s on average; "
+        f"{summary['training_steps_per_s']:.0f} steps/s; {wall:.0f} s"
     )
+    _say(summary["verdict"])
     _say(f"results: {out / 'summary.md'}, {plot}")
     return 0
