@@ -71,6 +71,8 @@ CASES = [
     pytest.param(
         "learner_node", ["-p", "namespaces:=[]"], ["namespaces", "not set"], id="learner-empty-list"
     ),
+    pytest.param("learner_node", ["-p", "gamma:=1.5"], ["gamma", "out of range"], id="learner-float-range"),
+    pytest.param("learner_node", ["-p", "n_steps:=0"], ["n_steps", "out of range"], id="learner-int-range"),
     pytest.param(
         "composed_graph", ["-p", "reward_mode:=magic"], ["reward mode", "magic"], id="composed-unknown-mode"
     ),

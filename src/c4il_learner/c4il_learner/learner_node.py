@@ -2,8 +2,8 @@
 
     ros2 run c4il_learner learner_node --ros-args -p reward_mode:=combined -p total_timesteps:=200000
 
-Every `TrainConfig` field is a ROS parameter of the same name (its docstring is the parameter's
-description), plus where the simulators and matchers are: ``namespaces`` (one lock-step sim_node
+Every `TrainConfig` field is a ROS parameter of the same name (its `setting` gives the parameter's
+description and range), plus where the simulators and matchers are: ``namespaces`` (one lock-step sim_node
 each) and ``reward_topics`` (the matcher's reward topic for each), ``sim_auto_reset`` (the
 simulators run with ``auto_reset:=true``), ``step_timeout``, ``service_timeout`` and
 ``outage_timeout`` (how long to ride out a node that stopped answering: `c4il_learner.ros_env`). Training is
@@ -16,19 +16,14 @@ return, whatever the training reward. `train_on_graph` is also what ``composed_g
 
 from __future__ import annotations
 
-import ast
 import dataclasses
-import inspect
-import itertools
 import json
 import sys
-import textwrap
 from collections.abc import Sequence
-from functools import cache
 from pathlib import Path
 from typing import Any
 
-from rcl_interfaces.msg import ParameterDescriptor
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.exceptions import ParameterException, ParameterUninitializedException
 from rclpy.executors import Executor
 from rclpy.node import Node
@@ -36,6 +31,7 @@ from rclpy.node import Node
 from c4il_learner.errors import LearnerError
 from c4il_learner.rewards import RewardMix
 from c4il_learner.ros_env import LinkConfig, RosVecEnv
+from c4il_learner.settings import Setting, default_of, settings_of
 from c4il_learner.training import TrainConfig, train
 from c4il_sim.node_runtime import run_node
 
@@ -56,17 +52,16 @@ MATCHER_SIDE = (
 )
 
 
-@cache
-def _field_docs() -> dict[str, str]:
-    """The docstring under each TrainConfig field (the single source of their descriptions)."""
-    tree = ast.parse(textwrap.dedent(inspect.getsource(TrainConfig)))
-    body = tree.body[0].body  # type: ignore[attr-defined]
-    docs = {}
-    for stmt, after in itertools.pairwise(body):
-        documented = isinstance(after, ast.Expr) and isinstance(after.value, ast.Constant)
-        if isinstance(stmt, ast.AnnAssign) and isinstance(stmt.target, ast.Name) and documented:
-            docs[stmt.target.id] = " ".join(str(after.value.value).split())
-    return docs
+def descriptor(setting: Setting, kind: type) -> ParameterDescriptor:
+    """A read-only ROS parameter descriptor with the setting's description and range."""
+    desc = ParameterDescriptor(description=setting.doc, read_only=True)
+    if setting.bounded and kind is int:
+        low, high = setting.closed_range(integer=True)
+        desc.integer_range = [IntegerRange(from_value=int(low), to_value=int(high), step=0)]
+    elif setting.bounded and kind is float:
+        low, high = setting.closed_range(integer=False)
+        desc.floating_point_range = [FloatingPointRange(from_value=low, to_value=high, step=0.0)]
+    return desc
 
 
 class LearnerNode(Node):
@@ -81,17 +76,15 @@ class LearnerNode(Node):
             raise LearnerError(f"bad parameter: {exc}") from None
 
     def _declare(self) -> None:
-        docs = _field_docs()
-        for f in dataclasses.fields(TrainConfig):
+        for f, setting in settings_of(TrainConfig):
             if f.name in MATCHER_SIDE:
                 continue
-            default = f.default
+            default = default_of(f)
             if default is None:
                 default = [""] if f.name == "expert_joint_names" else ""  # '' reads as None
             if isinstance(default, tuple):
                 default = list(default)
-            descriptor = ParameterDescriptor(description=docs.get(f.name, f.name), read_only=True)
-            self.declare_parameter(f.name, default, descriptor)
+            self.declare_parameter(f.name, default, descriptor(setting, type(default)))
         self.declare_parameter(
             "namespaces",
             ["/learner"],
