@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from c4il_learner.errors import ConfigError
-from c4il_learner.experiment import compare_runs
+from c4il_learner.experiment_report import compare_runs
 from c4il_learner.training import EVALUATIONS_HEADER
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from c4il_learner.experiment import run
+from c4il_learner.experiment_cli import run
 from c4il_learner.figures import FIGURES
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"

@@ -21,7 +21,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "record": ("c4il_sim.record", "record an expert policy's joint states to a rosbag2 bag"),
     "train": ("c4il_learner.train_cli", "train PPO in one process (no ROS transport)"),
     "demo": ("c4il_learner.demo", "run the whole node graph: the double pendulum learns from the single"),
-    "experiment": ("c4il_learner.experiment", "reproduce the thesis' experiment (three rewards, six seeds)"),
+    "experiment": (
+        "c4il_learner.experiment_cli",
+        "reproduce the thesis' experiment (three rewards, six seeds)",
+    ),
     "soak": ("c4il_learner.soak", "a long run of the node graph: every process' memory and every reward"),
 }
 

@@ -1,0 +1,212 @@
+"""`c4il experiment`: the thesis' experiment and its next (every reward, several seeds), tables, figures.
+
+    c4il experiment ip2idp --seeds 6 --timesteps 300000 --workers 2 --out runs/ip2idp
+    c4il experiment cheetah2ant --seeds 3 --timesteps 500000 --out runs/cheetah2ant
+    c4il experiment report --out runs/ip2idp        # table and plots again, from the runs there
+    c4il experiment figures --out runs/ip2idp       # the correspondence figures 3.2, 4.3, 4.4
+
+``ip2idp`` trains the double pendulum learner (InvertedDoublePendulum-v5) from the single
+pendulum's demonstration with each reward mode and seed, all with the same settings and budget;
+``cheetah2ant`` the Ant-v5 learner from HalfCheetah's (`c4il_learner.experiment_kinds`).
+Each (mode, seed) run is its own process (`c4il train`), up to ``--workers`` at a time; a run
+already finished is skipped and an interrupted one resumes from its checkpoint, so the same command
+finishes an interrupted experiment (`c4il_learner.experiment`). Every run is evaluated on the
+environment's own return and the time balanced, in deterministic episodes (see
+`c4il_learner.training`), the one yardstick for all modes.
+
+Outputs in ``--out``: ``runs/<mode>_s<seed>/`` (each run's folder), ``results.json`` (every
+evaluation of every run, per-mode statistics), ``results.md`` (the tables) and the plots
+(``training_reward_<mode>.png`` and ``..._rescaled.png``: figures 4.5 - 4.10;
+``evaluation_return.png`` and ``time_balanced.png``: all modes on one axis): see
+`c4il_learner.experiment_report`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import signal
+import sys
+from pathlib import Path
+from typing import Any
+
+from c4il_learner.config import TrainConfig, read_config_file
+from c4il_learner.errors import ConfigError, ExperimentError, LearnerError
+from c4il_learner.experiment import ExperimentSettings, run_experiment
+from c4il_learner.experiment_kinds import KINDS, ExperimentKind
+from c4il_learner.experiment_report import compare_runs, write_report
+from c4il_learner.rewards import REWARD_MODES
+
+
+def _int_list(text: str) -> tuple[int, ...]:
+    try:
+        return tuple(int(x) for x in text.split(",") if x.strip())
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated integers, got {text!r}") from None
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    """Add the subcommands of `c4il experiment` to ``parser``."""
+    sub = parser.add_subparsers(dest="experiment", metavar="EXPERIMENT", required=True)
+    helps = {
+        "ip2idp": "single pendulum expert -> double pendulum learner, every reward",
+        "cheetah2ant": "HalfCheetah expert -> Ant learner, every reward",
+    }
+    for kind in KINDS.values():
+        _configure_kind(sub.add_parser(kind.name, help=helps.get(kind.name)), kind)
+    rep = sub.add_parser("report", help="write the table and plots again from the runs in --out")
+    rep.add_argument("--out", type=Path, default=Path("runs/ip2idp"), help="experiment folder")
+    cmp = sub.add_parser("compare", help="evaluations of two experiments' runs side by side (e.g. --graph)")
+    cmp.add_argument("reference", type=Path, help="experiment folder, e.g. runs/ip2idp")
+    cmp.add_argument("other", type=Path, help="experiment folder, e.g. runs/ip2idp-graph")
+    fig = sub.add_parser("figures", help="regenerate the correspondence figures 3.2, 4.3, 4.4 into --out")
+    fig.add_argument("--out", type=Path, default=Path("runs/ip2idp"), help="folder for the figures")
+    fig.add_argument("--preset", default="body", help="correspondence preset: body (default) or thesis")
+
+
+def _configure_kind(ip: argparse.ArgumentParser, kind: ExperimentKind) -> None:
+    """The options of one named experiment, with its defaults."""
+    ip.add_argument(
+        "--seeds", type=int, default=kind.seeds, help=f"number of seeds, 0..N-1 (default {kind.seeds})"
+    )
+    ip.add_argument(
+        "--seed-list", type=_int_list, default=None, help="explicit seeds, e.g. 0,1,2 (overrides --seeds)"
+    )
+    ip.add_argument(
+        "--timesteps",
+        type=int,
+        default=kind.timesteps,
+        help=f"training budget per run (default {kind.timesteps})",
+    )
+    ip.add_argument(
+        "--modes", default=",".join(kind.modes), help=f"reward modes (default {','.join(kind.modes)})"
+    )
+    ip.add_argument("--workers", type=int, default=2, help="runs in parallel (default 2)")
+    ip.add_argument(
+        "--preset", default=None, help="correspondence preset of every run: body (default) or thesis"
+    )
+    ip.add_argument(
+        "--out",
+        type=Path,
+        default=Path("runs") / kind.name,
+        help=f"experiment folder (default runs/{kind.name})",
+    )
+    ip.add_argument(
+        "--expert-bag",
+        default=kind.expert_bag,
+        help=f"expert demonstration (default {kind.expert_bag})",
+    )
+    ip.add_argument("--expert-topic", help="the demonstration's JointState topic, if its bag has several")
+    ip.add_argument(
+        "--expert-joint-names",
+        help="the demonstration's joints, comma-separated, for messages that carry no names",
+    )
+    every = kind.base_config.get("eval_every", TrainConfig.eval_every)
+    episodes = kind.base_config.get("eval_episodes", TrainConfig.eval_episodes)
+    ip.add_argument(
+        "--eval-every", type=int, default=None, help=f"evaluation interval in steps (default {every})"
+    )
+    ip.add_argument(
+        "--eval-episodes", type=int, default=None, help=f"episodes per evaluation (default {episodes})"
+    )
+    ip.add_argument(
+        "--config", type=Path, default=None, help="JSON file of TrainConfig fields shared by all runs"
+    )
+    ip.add_argument(
+        "--graph",
+        nargs="?",
+        const="separate",
+        choices=["separate", "composed"],
+        default=None,
+        help="train every run through the ROS node graph: separate processes (default) or composed in one",
+    )
+    ip.add_argument("--progress-interval", type=float, default=30.0, help="seconds between progress lines")
+
+
+def _settings_from_args(args: argparse.Namespace) -> ExperimentSettings:
+    modes = tuple(m.strip() for m in str(args.modes).split(",") if m.strip())
+    bad = [m for m in modes if m not in REWARD_MODES]
+    if bad or not modes:
+        raise ConfigError(
+            f"--modes {args.modes!r}: expected a comma-separated subset of {list(REWARD_MODES)}"
+        )
+    seeds = args.seed_list if args.seed_list is not None else tuple(range(args.seeds))
+    if not seeds or any(s < 0 for s in seeds):
+        raise ConfigError(f"need at least one non-negative seed; got {list(seeds)}")
+    kind = KINDS[args.experiment]
+    base: dict[str, Any] = dict(kind.base_config)
+    base.update(read_config_file(args.config) if args.config is not None else {})
+    base.update(
+        {
+            "total_timesteps": args.timesteps,
+            "expert_bag": args.expert_bag,
+            "progress_every": base.get("progress_every", 10_000),
+        }
+    )
+    if args.expert_topic:
+        base["expert_topic"] = args.expert_topic
+    if args.expert_joint_names:
+        base["expert_joint_names"] = [n.strip() for n in args.expert_joint_names.split(",") if n.strip()]
+    if args.eval_every is not None:
+        base["eval_every"] = args.eval_every
+    if args.eval_episodes is not None:
+        base["eval_episodes"] = args.eval_episodes
+    if args.preset is not None:
+        base["preset"] = args.preset
+    if not Path(args.expert_bag).exists():
+        raise ConfigError(f"expert demonstration {args.expert_bag} not found; give one with --expert-bag")
+    return ExperimentSettings(
+        out_dir=args.out,
+        modes=modes,
+        seeds=tuple(seeds),
+        base_config=base,
+        workers=args.workers,
+        progress_interval_s=args.progress_interval,
+        experiment=kind.name,
+    )
+
+
+def _interrupt(signum: int, _frame: object) -> None:
+    # SIGTERM stops an experiment like Ctrl-C: its runs are stopped too, never left orphaned.
+    raise KeyboardInterrupt
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the chosen experiment subcommand; 0 on success, 2 for bad settings, 1 for failed runs."""
+
+    def log(line: str) -> None:
+        print(line, flush=True)
+
+    try:
+        if args.experiment in KINDS:
+            settings = _settings_from_args(args)
+            previous = signal.signal(signal.SIGTERM, _interrupt)
+            runner = None
+            if args.graph:
+                from c4il_learner.graph_runner import GraphRunner
+
+                runner = GraphRunner(args.graph)
+            try:
+                run_experiment(settings, runner=runner, log=log)
+            finally:
+                signal.signal(signal.SIGTERM, previous)
+        elif args.experiment == "report":
+            stored = args.out / "experiment.json"
+            if not stored.exists():
+                raise ConfigError(f"{args.out} holds no experiment (no experiment.json)")
+            saved = json.loads(stored.read_text())
+            write_report(args.out, saved["modes"], saved["seeds"], log=log)
+        elif args.experiment == "compare":
+            print(compare_runs(args.reference, args.other), end="")
+        elif args.experiment == "figures":
+            from c4il_learner.figures import write_correspondence_figures
+
+            for path in write_correspondence_figures(args.out, args.preset):
+                log(f"[figures] wrote {path}")
+    except ExperimentError as exc:
+        print(f"c4il experiment: {exc}", file=sys.stderr)
+        return 1
+    except LearnerError as exc:
+        print(f"c4il experiment: error: {exc}", file=sys.stderr)
+        return 2
+    return 0
