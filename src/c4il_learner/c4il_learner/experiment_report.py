@@ -104,29 +104,33 @@ def _balance_tables(results: dict[str, Any], solved: float) -> list[str]:
             f"{_pm(m['best_return'])} | {steps} | {_pm(m['final_time_balanced_s'], 1, ' s')} | "
             f"{m['seeds_full_episode']}/{m['finished']} | {_pm(m['wall_time_s'], 0, ' s')} |"
         )
-    for mode in results["modes"]:
-        lines += ["", f"## {MODE_LABELS.get(mode, mode)}", ""]
-        lines += [
-            f"| seed | final return | best return | steps to {solved:,.0f} | time balanced | full episodes "
-            "| steps/s |"
-        ]
-        lines += ["| --- | --- | --- | --- | --- | --- | --- |"]
-        for run in (r for r in results["runs"] if r["mode"] == mode):
-            if not run["evaluations"]:
-                lines.append(f"| {run['seed']} | not run | | | | | |")
-                continue
-            final = run["evaluations"][-1]
-            best = max(e["mean_return"] for e in run["evaluations"])
-            reach = next((e["step"] for e in run["evaluations"] if e["mean_return"] >= solved), None)
-            rate = run["summary"]["train_steps_per_s"] if run["summary"] else None
-            lines.append(
-                f"| {run['seed']} | {final['mean_return']:,.0f}{'' if run['finished'] else ' (unfinished)'} "
-                "| "
-                f"{best:,.0f} | {'never' if reach is None else f'{reach:,}'} | "
-                f"{final['mean_time_balanced_s']:.1f} s | {final['full_episodes']}/{final['episodes']} | "
-                f"{'n/a' if rate is None else f'{rate:,.0f}'} |"
-            )
-    return lines
+    return lines + _seed_tables(
+        results,
+        [
+            "final return",
+            "best return",
+            f"steps to {solved:,.0f}",
+            "time balanced",
+            "full episodes",
+            "steps/s",
+        ],
+        lambda run: _balance_row(run, solved),
+    )
+
+
+def _balance_row(run: dict[str, Any], solved: float) -> str:
+    """A run's row in its mode's table of `_balance_tables`."""
+    final = run["evaluations"][-1]
+    best = max(e["mean_return"] for e in run["evaluations"])
+    reach = next((e["step"] for e in run["evaluations"] if e["mean_return"] >= solved), None)
+    rate = run["summary"]["train_steps_per_s"] if run["summary"] else None
+    return (
+        f"| {run['seed']} | {final['mean_return']:,.0f}{'' if run['finished'] else ' (unfinished)'} "
+        "| "
+        f"{best:,.0f} | {'never' if reach is None else f'{reach:,}'} | "
+        f"{final['mean_time_balanced_s']:.1f} s | {final['full_episodes']}/{final['episodes']} | "
+        f"{'n/a' if rate is None else f'{rate:,.0f}'} |"
+    )
 
 
 def _velocity_tables(results: dict[str, Any]) -> list[str]:
@@ -154,22 +158,40 @@ def _velocity_tables(results: dict[str, Any]) -> list[str]:
             f"{_pm(m['best_forward_velocity'], 2, ' m/s')} | {_pm(stats(lengths))} | "
             f"{_pm(m['wall_time_s'], 0, ' s')} | {_pm(m['train_steps_per_s'])} |"
         )
+    return lines + _seed_tables(
+        results,
+        ["final return", "best return", "forward velocity (final)", "length", "steps/s"],
+        _velocity_row,
+    )
+
+
+def _velocity_row(run: dict[str, Any]) -> str:
+    """A run's row in its mode's table of `_velocity_tables`."""
+    final = run["evaluations"][-1]
+    best = max(e["mean_return"] for e in run["evaluations"])
+    rate = run["summary"]["train_steps_per_s"] if run["summary"] else None
+    return (
+        f"| {run['seed']} | {final['mean_return']:,.0f}{'' if run['finished'] else ' (unfinished)'} "
+        f"| {best:,.0f} | {final.get('mean_forward_velocity', math.nan):.2f} m/s | "
+        f"{final['mean_length']:,.0f} | {'n/a' if rate is None else f'{rate:,.0f}'} |"
+    )
+
+
+def _seed_tables(
+    results: dict[str, Any], columns: Sequence[str], row: Callable[[dict[str, Any]], str]
+) -> list[str]:
+    """A table per mode with a row per seed: the seed, then ``columns``; ``row`` writes the row of a
+    run that has evaluations, one without reads "not run"."""
+    lines: list[str] = []
     for mode in results["modes"]:
         lines += ["", f"## {MODE_LABELS.get(mode, mode)}", ""]
-        lines += ["| seed | final return | best return | forward velocity (final) | length | steps/s |"]
-        lines += ["| --- | --- | --- | --- | --- | --- |"]
+        lines += ["| " + " | ".join(["seed", *columns]) + " |"]
+        lines += ["|" + " --- |" * (len(columns) + 1)]
         for run in (r for r in results["runs"] if r["mode"] == mode):
             if not run["evaluations"]:
-                lines.append(f"| {run['seed']} | not run | | | | |")
+                lines.append(f"| {run['seed']} | not run |" + " |" * (len(columns) - 1))
                 continue
-            final = run["evaluations"][-1]
-            best = max(e["mean_return"] for e in run["evaluations"])
-            rate = run["summary"]["train_steps_per_s"] if run["summary"] else None
-            lines.append(
-                f"| {run['seed']} | {final['mean_return']:,.0f}{'' if run['finished'] else ' (unfinished)'} "
-                f"| {best:,.0f} | {final.get('mean_forward_velocity', math.nan):.2f} m/s | "
-                f"{final['mean_length']:,.0f} | {'n/a' if rate is None else f'{rate:,.0f}'} |"
-            )
+            lines.append(row(run))
     return lines
 
 
