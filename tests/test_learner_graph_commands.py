@@ -8,8 +8,9 @@ from pathlib import Path
 
 import pytest
 
-from c4il_learner.demo import _trailing_mean, demo_commands, graph_commands, main_process, write_summary
+from c4il_learner.demo import _trailing_mean, demo_commands, write_summary
 from c4il_learner.errors import LearnerError
+from c4il_learner.graph_commands import graph_commands, main_process
 
 BAG = Path("bags/inverted_pendulum_expert")
 BUDGET = {"timesteps": 1000, "eval_every": 1000, "eval_episodes": 1}

@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from c4il_learner.config import TrainConfig
-from c4il_learner.demo import GRAPH_MODES, graph_commands, main_process, start_graph
+from c4il_learner.graph_commands import GRAPH_MODES, graph_commands, main_process, start_graph
 from c4il_learner.graph_launch import Graph, GraphError, isolated_ros_env
 from c4il_learner.learner_node import MATCHER_SIDE
 
