@@ -28,7 +28,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from c4il_learner.demo import LEARNER_ENV, _shipped_bag, demo_commands, main_process, start_graph
+from c4il_learner.demo import demo_commands
+from c4il_learner.graph_commands import LEARNER_ENV, main_process, shipped_bag, start_graph
 from c4il_learner.graph_launch import Graph, GraphError, NodeProcess, isolated_ros_env, launched
 from c4il_learner.learner_node import STEP_LATENCY_FILE
 from c4il_learner.training import TrainConfig, train
@@ -248,7 +249,7 @@ def table(results: dict[str, Any], modes: Sequence[str]) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    bag = Path(args.bag) if args.bag else _shipped_bag()
+    bag = Path(args.bag) if args.bag else shipped_bag()
     counts = [1] if args.quick else _ints(args.n_envs)
     timesteps = 600 if args.quick else args.timesteps
     modes = [m.strip() for m in args.modes.split(",") if m.strip()]

@@ -28,12 +28,16 @@ from datetime import datetime
 from pathlib import Path
 from typing import Any
 
-from c4il_learner.errors import LearnerError
-from c4il_learner.graph_commands import GRAPH_MODES, LEARNER_ENV, graph_commands, main_process, start_graph
+from c4il_learner.graph_commands import (
+    GRAPH_MODES,
+    LEARNER_ENV,
+    SHIPPED_BAG,
+    graph_commands,
+    main_process,
+    shipped_bag,
+    start_graph,
+)
 from c4il_learner.graph_launch import Graph, GraphError, isolated_ros_env, launched
-
-REPO_ROOT = Path(__file__).resolve().parents[3]
-SHIPPED_BAG = "bags/inverted_pendulum_expert"
 
 # Budgets. The full demo's is the one after which the double pendulum balanced on every seed
 # measured (docs/performance.md, "The demo's budget"); --quick only checks that the graph works.
@@ -60,13 +64,6 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=0, help="seed of the learner and its simulator")
     parser.add_argument("--bag", help=f"expert demonstration bag (default: the shipped {SHIPPED_BAG})")
     parser.add_argument("--out", type=Path, help="run folder (default: runs/demo-<date>-<time>)")
-
-
-def _shipped_bag() -> Path:
-    for base in (Path.cwd(), REPO_ROOT):
-        if (base / SHIPPED_BAG).exists():
-            return base / SHIPPED_BAG
-    raise LearnerError(f"the shipped demonstration {SHIPPED_BAG} was not found; pass --bag PATH")
 
 
 def _say(text: str) -> None:
@@ -315,7 +312,7 @@ def run(args: argparse.Namespace) -> int:
             raise SystemExit("c4il demo: --timesteps must be > 0")
         budget["timesteps"] = args.timesteps
         budget["eval_every"] = min(budget["eval_every"], args.timesteps)
-    bag = Path(args.bag) if args.bag else _shipped_bag()
+    bag = Path(args.bag) if args.bag else shipped_bag()
     out = args.out or Path("runs") / datetime.now().strftime("demo-%Y%m%d-%H%M%S")
     out = out.resolve()
     out.mkdir(parents=True, exist_ok=True)

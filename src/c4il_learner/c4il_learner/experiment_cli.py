@@ -36,6 +36,18 @@ from c4il_learner.experiment import ExperimentSettings, run_experiment
 from c4il_learner.experiment_kinds import KINDS, ExperimentKind
 from c4il_learner.experiment_report import compare_runs, write_report
 from c4il_learner.rewards import REWARD_MODES
+from c4il_learner.settings import add_flags, flag_values
+
+#: The TrainConfig settings of every run that `c4il experiment <kind>` takes as flags.
+KIND_SETTINGS = (
+    "total_timesteps",
+    "preset",
+    "expert_bag",
+    "expert_topic",
+    "expert_joint_names",
+    "eval_every",
+    "eval_episodes",
+)
 
 
 def _int_list(text: str) -> tuple[int, ...]:
@@ -73,41 +85,25 @@ def _configure_kind(ip: argparse.ArgumentParser, kind: ExperimentKind) -> None:
         "--seed-list", type=_int_list, default=None, help="explicit seeds, e.g. 0,1,2 (overrides --seeds)"
     )
     ip.add_argument(
-        "--timesteps",
-        type=int,
-        default=kind.timesteps,
-        help=f"training budget per run (default {kind.timesteps})",
-    )
-    ip.add_argument(
         "--modes", default=",".join(kind.modes), help=f"reward modes (default {','.join(kind.modes)})"
     )
     ip.add_argument("--workers", type=int, default=2, help="runs in parallel (default 2)")
-    ip.add_argument(
-        "--preset", default=None, help="correspondence preset of every run: body (default) or thesis"
-    )
     ip.add_argument(
         "--out",
         type=Path,
         default=Path("runs") / kind.name,
         help=f"experiment folder (default runs/{kind.name})",
     )
-    ip.add_argument(
-        "--expert-bag",
-        default=kind.expert_bag,
-        help=f"expert demonstration (default {kind.expert_bag})",
-    )
-    ip.add_argument("--expert-topic", help="the demonstration's JointState topic, if its bag has several")
-    ip.add_argument(
-        "--expert-joint-names",
-        help="the demonstration's joints, comma-separated, for messages that carry no names",
-    )
-    every = kind.base_config.get("eval_every", TrainConfig.eval_every)
-    episodes = kind.base_config.get("eval_episodes", TrainConfig.eval_episodes)
-    ip.add_argument(
-        "--eval-every", type=int, default=None, help=f"evaluation interval in steps (default {every})"
-    )
-    ip.add_argument(
-        "--eval-episodes", type=int, default=None, help=f"episodes per evaluation (default {episodes})"
+    # The runs' settings an experiment lets a user change, with the experiment's own defaults.
+    add_flags(
+        ip,
+        TrainConfig,
+        only=KIND_SETTINGS,
+        defaults={
+            "total_timesteps": kind.timesteps,
+            "expert_bag": kind.expert_bag,
+            **{k: v for k, v in kind.base_config.items() if k in KIND_SETTINGS},
+        },
     )
     ip.add_argument(
         "--config", type=Path, default=None, help="JSON file of TrainConfig fields shared by all runs"
@@ -136,25 +132,16 @@ def _settings_from_args(args: argparse.Namespace) -> ExperimentSettings:
     kind = KINDS[args.experiment]
     base: dict[str, Any] = dict(kind.base_config)
     base.update(read_config_file(args.config) if args.config is not None else {})
+    # Lists, as a --config file and experiment.json hold them.
     base.update(
-        {
-            "total_timesteps": args.timesteps,
-            "expert_bag": args.expert_bag,
-            "progress_every": base.get("progress_every", 10_000),
-        }
+        {k: list(v) if isinstance(v, tuple) else v for k, v in flag_values(args, TrainConfig).items()}
     )
-    if args.expert_topic:
-        base["expert_topic"] = args.expert_topic
-    if args.expert_joint_names:
-        base["expert_joint_names"] = [n.strip() for n in args.expert_joint_names.split(",") if n.strip()]
-    if args.eval_every is not None:
-        base["eval_every"] = args.eval_every
-    if args.eval_episodes is not None:
-        base["eval_episodes"] = args.eval_episodes
-    if args.preset is not None:
-        base["preset"] = args.preset
-    if not Path(args.expert_bag).exists():
-        raise ConfigError(f"expert demonstration {args.expert_bag} not found; give one with --expert-bag")
+    # The experiment's budget and demonstration hold over a --config file's unless given as flags.
+    base["total_timesteps"] = kind.timesteps if args.total_timesteps is None else args.total_timesteps
+    base["expert_bag"] = kind.expert_bag if args.expert_bag is None else args.expert_bag
+    base.setdefault("progress_every", 10_000)
+    if not Path(base["expert_bag"]).exists():
+        raise ConfigError(f"expert demonstration {base['expert_bag']} not found; give one with --expert-bag")
     return ExperimentSettings(
         out_dir=args.out,
         modes=modes,

@@ -18,10 +18,21 @@ from c4il_learner.errors import LearnerError
 from c4il_learner.graph_launch import Graph, executable, ros_args
 
 LEARNER_ENV = "InvertedDoublePendulum-v5"
+REPO_ROOT = Path(__file__).resolve().parents[3]
+#: The shipped single-pendulum demonstration, relative to the working folder or the repository.
+SHIPPED_BAG = "bags/inverted_pendulum_expert"
 EXPERT_SOURCES = ("matcher", "bag_player")
 GRAPH_MODES = ("separate", "composed")
 #: Per graph mode, the process that trains (its exit ends a run).
 MAIN_PROCESS = {"separate": "learner_node", "composed": "composed_graph"}
+
+
+def shipped_bag() -> Path:
+    """The shipped demonstration: in the working folder, else in this checkout."""
+    for base in (Path.cwd(), REPO_ROOT):
+        if (base / SHIPPED_BAG).exists():
+            return base / SHIPPED_BAG
+    raise LearnerError(f"the shipped demonstration {SHIPPED_BAG} was not found; pass --bag PATH")
 
 
 def graph_commands(

@@ -35,8 +35,8 @@ from typing import Any
 
 import numpy as np
 
-from c4il_learner.demo import LEARNER_ENV, _shipped_bag, graph_commands, start_graph
 from c4il_learner.errors import LearnerError
+from c4il_learner.graph_commands import LEARNER_ENV, graph_commands, shipped_bag, start_graph
 from c4il_learner.graph_launch import Graph, isolated_ros_env, launched
 
 #: This process' name in the samples.
@@ -203,7 +203,7 @@ def _progress(sample: dict[str, Any], steps: int, rate: float) -> str:
 def soak(args: argparse.Namespace, out: Path, say: Callable[[str], None]) -> dict[str, Any]:
     """Run the graph and drive it; the samples, reward checks and any error or interruption (not
     yet the verdict). Every node has stopped when it returns."""
-    bag = Path(args.bag) if args.bag else _shipped_bag()
+    bag = Path(args.bag) if args.bag else shipped_bag()
     commands = graph_commands(
         bag=bag,
         learner_params={"reward_mode": args.reward, "env_id": LEARNER_ENV},
