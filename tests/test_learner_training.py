@@ -17,9 +17,12 @@ import numpy as np
 import pytest
 from stable_baselines3.common.vec_env import DummyVecEnv
 
+from c4il_learner.config import TrainConfig
 from c4il_learner.errors import ConfigError, ResumeError
+from c4il_learner.evaluation import EVALUATIONS_HEADER, evaluate
+from c4il_learner.run_folder import EPISODES_HEADER
 from c4il_learner.sim_env import SimCoreEnv, make_env_factory, make_eval_env_factory
-from c4il_learner.training import EPISODES_HEADER, EVALUATIONS_HEADER, TrainConfig, evaluate, train
+from c4il_learner.training import train
 
 BAG = Path(__file__).resolve().parents[1] / "bags" / "inverted_pendulum_expert"
 
