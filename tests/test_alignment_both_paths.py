@@ -17,8 +17,9 @@ import pytest
 
 from c4il_learner.config import TrainConfig
 from c4il_learner.rewards import INFO_R_CORR, RewardMix
-from c4il_learner.ros_env import LinkConfig, RosVecEnv
+from c4il_learner.ros_env import RosVecEnv
 from c4il_learner.sim_env import make_env_factory
+from c4il_learner.sim_link import LinkConfig
 from ros_procs import ros_client, start_node
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]

@@ -19,7 +19,8 @@ import numpy as np
 import pytest
 
 from c4il_learner.rewards import INFO_R_CORR, RewardMix
-from c4il_learner.ros_env import INFO_STEP, LinkConfig, RosVecEnv
+from c4il_learner.ros_env import INFO_STEP, RosVecEnv
+from c4il_learner.sim_link import LinkConfig
 from c4il_matcher.presets import PRESETS
 from c4il_matcher.reward import CorrespondenceModel
 from c4il_matcher.robots import load_robot
