@@ -8,8 +8,8 @@
 
 ``CallbackList`` calls them in list order at each step and rollout start; `train` lists them in the
 order above, which is the order in which the single callback they came from did these things. They
-share a `RunClock` (wall and training time over all sessions) and the progress line reads the
-episode logger's `RecentEpisodes`.
+share a `Run` (the settings, the logs, the evaluations so far and a `RunClock` of wall and training
+time over all sessions); the progress line reads the episode logger's `RecentEpisodes`.
 
 Checkpoints are taken at the start of a rollout, right after a PPO update: the saved policy then
 holds every step counted in ``num_timesteps``, so a resumed run neither skips nor repeats an update.
@@ -76,13 +76,26 @@ class RecentEpisodes:
     length: deque[int] = field(default_factory=lambda: deque(maxlen=20))
 
 
+@dataclass
+class Run:
+    """What the callbacks of one session share: settings, run folder, logs, clock, where lines go."""
+
+    config: TrainConfig
+    out: Path
+    episodes_log: CsvLog
+    evals_log: CsvLog
+    evaluations: list[EvalRecord]
+    """The run's evaluations so far (those of earlier sessions too); `EvaluationCallback` appends."""
+    clock: RunClock
+    say: Callable[[str], None]
+
+
 class EpisodeLogCallback(BaseCallback):
     """Adds up each environment's returns (env, corr, train) and writes a row when its episode ends."""
 
-    def __init__(self, episodes_log: CsvLog, clock: RunClock, recent: RecentEpisodes) -> None:
+    def __init__(self, run: Run, recent: RecentEpisodes) -> None:
         super().__init__(verbose=0)
-        self.episodes_log = episodes_log
-        self.clock = clock
+        self.run = run
         self.recent = recent
         self.acc: np.ndarray | None = None  # (n_envs, 4): env, corr, train return, length
         self.has_corr: np.ndarray | None = None
@@ -114,16 +127,17 @@ class EpisodeLogCallback(BaseCallback):
         assert self.acc is not None and self.has_corr is not None
         env_ret, corr_ret, train_ret, length = self.acc[i]
         corr = corr_ret if self.has_corr[i] else float("nan")
-        self.episodes_log.append(
+        episodes_log = self.run.episodes_log
+        episodes_log.append(
             [
-                self.episodes_log.rows,
+                episodes_log.rows,
                 self.num_timesteps,
                 f"{env_ret:.6g}",
                 "" if math.isnan(corr) else f"{corr:.6g}",
                 f"{train_ret:.6g}",
                 int(length),
                 int(truncated),
-                f"{self.clock.wall_total():.2f}",
+                f"{self.run.clock.wall_total():.2f}",
             ]
         )
         self.recent.env.append(env_ret)
@@ -141,51 +155,36 @@ class EpisodeLogCallback(BaseCallback):
 
 
 class EvaluationCallback(BaseCallback):
-    """Evaluates the policy every ``config.eval_every`` steps into ``evaluations`` and its log.
+    """Evaluates the policy every ``config.eval_every`` steps into ``run.evaluations`` and its log.
 
-    :param evaluations: the run's evaluations so far (those of earlier sessions); appended to.
     :param predict: one raw observation to one deterministic action (see `evaluate`).
     """
 
-    def __init__(
-        self,
-        *,
-        config: TrainConfig,
-        evals_log: CsvLog,
-        evaluations: list[EvalRecord],
-        eval_env: gym.Env,
-        predict: Callable[[np.ndarray], np.ndarray],
-        clock: RunClock,
-        say: Callable[[str], None],
-    ) -> None:
+    def __init__(self, run: Run, eval_env: gym.Env, predict: Callable[[np.ndarray], np.ndarray]) -> None:
         super().__init__(verbose=0)
-        self.config = config
-        self.evals_log = evals_log
-        self.evaluations = evaluations
+        self.run = run
         self.eval_env = eval_env
         self.predict = predict
-        self.clock = clock
-        self.say = say
-        self.last_eval = evaluations[-1].step if evaluations else 0
+        self.last_eval = run.evaluations[-1].step if run.evaluations else 0
 
     def _on_step(self) -> bool:
-        if self.num_timesteps - self.last_eval >= self.config.eval_every:
+        if self.num_timesteps - self.last_eval >= self.run.config.eval_every:
             self.evaluate_now()
         return True
 
     def evaluate_now(self) -> None:
-        step = int(self.model.num_timesteps)
+        run, step = self.run, int(self.model.num_timesteps)
         self.last_eval = step
-        if self.config.eval_episodes == 0:
+        if run.config.eval_episodes == 0:
             return
-        record = evaluate(self.predict, self.eval_env, self.config.eval_episodes, self.config.eval_seed, step)
-        self.clock.eval_time += record.wall_s
-        self.evaluations.append(record)
-        self.evals_log.append(record.row())
+        record = evaluate(self.predict, self.eval_env, run.config.eval_episodes, run.config.eval_seed, step)
+        run.clock.eval_time += record.wall_s
+        run.evaluations.append(record)
+        run.evals_log.append(record.row())
         self.logger.record("eval/mean_return", record.mean_return)
         self.logger.record("eval/mean_time_balanced_s", record.mean_time_balanced_s)
         self.logger.record("eval/full_episodes", record.full_episodes)
-        self.say(
+        run.say(
             f"[eval]  step {step:>8d}  env return {fmt(record.mean_return)} "
             f"± {fmt(record.std_return)}  balanced {record.mean_time_balanced_s:.1f} s  "
             f"full episodes {record.full_episodes}/{record.episodes}"
@@ -195,21 +194,15 @@ class EvaluationCallback(BaseCallback):
 class ProgressCallback(BaseCallback):
     """Says every ``config.progress_every`` steps (0: never) how fast and how well training goes."""
 
-    def __init__(
-        self, *, config: TrainConfig, recent: RecentEpisodes, clock: RunClock, say: Callable[[str], None]
-    ) -> None:
+    def __init__(self, run: Run, recent: RecentEpisodes) -> None:
         super().__init__(verbose=0)
-        self.config = config
+        self.run = run
         self.recent = recent
-        self.clock = clock
-        self.say = say
-        self.last_progress = clock.steps_before
+        self.last_progress = run.clock.steps_before
 
     def _on_step(self) -> bool:
-        if (
-            self.config.progress_every
-            and self.num_timesteps - self.last_progress >= self.config.progress_every
-        ):
+        every = self.run.config.progress_every
+        if every and self.num_timesteps - self.last_progress >= every:
             self._progress()
         return True
 
@@ -219,11 +212,11 @@ class ProgressCallback(BaseCallback):
         def mean(values: deque[float] | deque[int]) -> float:
             return float(np.mean(values)) if values else float("nan")
 
-        recent = self.recent
+        run, recent = self.run, self.recent
         corr = f"  corr {fmt(mean(recent.corr))}" if recent.corr else ""
-        self.say(
-            f"[train] step {self.num_timesteps:>8d}/{self.config.total_timesteps}  "
-            f"{self.clock.session_rate(self.model.num_timesteps):.0f} steps/s  "
+        run.say(
+            f"[train] step {self.num_timesteps:>8d}/{run.config.total_timesteps}  "
+            f"{run.clock.session_rate(self.model.num_timesteps):.0f} steps/s  "
             f"last {len(recent.env)} episodes: "
             f"env return {fmt(mean(recent.env))}{corr}  train {fmt(mean(recent.train))}  "
             f"length {fmt(mean(recent.length))}"
@@ -237,41 +230,29 @@ class CheckpointCallback(BaseCallback):
     GWIL relabelling's, when there is one).
     """
 
-    def __init__(
-        self,
-        *,
-        config: TrainConfig,
-        out: Path,
-        episodes_log: CsvLog,
-        evals_log: CsvLog,
-        clock: RunClock,
-        extra_state: Callable[[], dict[str, Any]] | None = None,
-    ) -> None:
+    def __init__(self, run: Run, extra_state: Callable[[], dict[str, Any]] | None = None) -> None:
         super().__init__(verbose=0)
-        self.config = config
-        self.out = out
-        self.episodes_log = episodes_log
-        self.evals_log = evals_log
-        self.clock = clock
+        self.run = run
         self.extra_state = extra_state
-        self.last_checkpoint = clock.steps_before
+        self.last_checkpoint = run.clock.steps_before
 
     def _on_rollout_start(self) -> None:
         # BaseCallback refreshes num_timesteps only in on_step: read the model's counter here.
-        if self.model.num_timesteps - self.last_checkpoint >= self.config.checkpoint_every:
+        if self.model.num_timesteps - self.last_checkpoint >= self.run.config.checkpoint_every:
             self.save()
 
     def _on_step(self) -> bool:
         return True
 
     def save(self) -> None:
-        self.last_checkpoint = save_checkpoint(self.out, self.model, self._state)
+        self.last_checkpoint = save_checkpoint(self.run.out, self.model, self._state)
 
     def _state(self) -> dict[str, Any]:
+        run = self.run
         return {
-            "episodes_rows": self.episodes_log.rows,
-            "evaluations_rows": self.evals_log.rows,
-            "wall_s": self.clock.wall_total(),
-            "train_s": self.clock.train_total(),
+            "episodes_rows": run.episodes_log.rows,
+            "evaluations_rows": run.evals_log.rows,
+            "wall_s": run.clock.wall_total(),
+            "train_s": run.clock.train_total(),
             **(self.extra_state() if self.extra_state is not None else {}),
         }

@@ -39,6 +39,7 @@ from c4il_learner.callbacks import (
     EvaluationCallback,
     ProgressCallback,
     RecentEpisodes,
+    Run,
     RunClock,
 )
 from c4il_learner.config import SOLVED_RETURN, TrainConfig
@@ -229,30 +230,23 @@ def train(
             log_path=out / "gw_episodes.csv",
             state=found[1].get("gw") if found else None,
         )
-    clock = RunClock(session.state)
-    recent = RecentEpisodes()
-    evaluation = EvaluationCallback(
-        config=config,
-        evals_log=evals_log,
-        evaluations=session.evaluations,
-        eval_env=session.eval_env,
-        predict=predict,
-        clock=clock,
-        say=say,
-    )
-    checkpoint = CheckpointCallback(
+    run = Run(
         config=config,
         out=out,
         episodes_log=episodes_log,
         evals_log=evals_log,
-        clock=clock,
-        extra_state=(lambda: {"gw": relabel.state()}) if relabel is not None else None,
+        evaluations=session.evaluations,
+        clock=RunClock(session.state),
+        say=say,
     )
+    recent = RecentEpisodes()
+    evaluation = EvaluationCallback(run, session.eval_env, predict)
+    checkpoint = CheckpointCallback(run, (lambda: {"gw": relabel.state()}) if relabel is not None else None)
     # In the order the callbacks act at each step and rollout start (see c4il_learner.callbacks).
     callbacks: list[BaseCallback] = [
-        EpisodeLogCallback(episodes_log, clock, recent),
+        EpisodeLogCallback(run, recent),
         evaluation,
-        ProgressCallback(config=config, recent=recent, clock=clock, say=say),
+        ProgressCallback(run, recent),
         checkpoint,
     ]
     if relabel is not None:
@@ -267,7 +261,7 @@ def train(
                 progress_bar=False,
             )
         # Final evaluation (unless one ran at this very step) and a last checkpoint.
-        if not evaluation.evaluations or evaluation.evaluations[-1].step != evaluation.model.num_timesteps:
+        if not run.evaluations or run.evaluations[-1].step != evaluation.model.num_timesteps:
             evaluation.evaluate_now()
         checkpoint.save()
     finally:
@@ -285,13 +279,13 @@ def train(
     result = TrainResult(
         out_dir=out,
         num_timesteps=int(model.num_timesteps),
-        wall_time_s=clock.wall_total(),
-        train_steps_per_s=clock.train_rate(int(model.num_timesteps)),
-        evaluations=list(evaluation.evaluations),
+        wall_time_s=run.clock.wall_total(),
+        train_steps_per_s=run.clock.train_rate(int(model.num_timesteps)),
+        evaluations=list(run.evaluations),
         policy_path=policy_path,
         resumed_from_step=session.resumed_from,
         episodes=episodes_log.rows,
-        steps_to_solved=steps_to_solved(evaluation.evaluations),
+        steps_to_solved=steps_to_solved(run.evaluations),
         config=config.to_dict(),
     )
     atomic_write_text(out / "summary.json", json.dumps(result.to_dict(), indent=2) + "\n")
