@@ -27,10 +27,11 @@ import rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from c4il_learner.config import TrainConfig
 from c4il_learner.rewards import RewardMix
-from c4il_learner.ros_env import LinkConfig, RosVecEnv
+from c4il_learner.ros_env import RosVecEnv
 from c4il_learner.sim_env import make_env_factory
-from c4il_learner.training import TrainConfig
+from c4il_learner.sim_link import LinkConfig
 from c4il_matcher.matcher_node import MatcherNode
 from c4il_sim.node_runtime import EXECUTORS, make_executor, release
 from c4il_sim.sim_node import SimNode

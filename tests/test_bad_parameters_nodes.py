@@ -72,6 +72,9 @@ CASES = [
         "learner_node", ["-p", "namespaces:=[]"], ["namespaces", "not set"], id="learner-empty-list"
     ),
     pytest.param("learner_node", ["-p", "gamma:=1.5"], ["gamma", "out of range"], id="learner-float-range"),
+    pytest.param(
+        "learner_node", ["-p", "step_timeout:=0.0"], ["step_timeout", "> 0"], id="learner-zero-timeout"
+    ),
     pytest.param("learner_node", ["-p", "n_steps:=0"], ["n_steps", "out of range"], id="learner-int-range"),
     pytest.param(
         "composed_graph", ["-p", "reward_mode:=magic"], ["reward mode", "magic"], id="composed-unknown-mode"

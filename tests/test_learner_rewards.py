@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 import pytest
 
+from c4il_learner.config import TrainConfig
 from c4il_learner.errors import ConfigError, ExpertDataError
 from c4il_learner.rewards import (
     INFO_EXPERT_EPISODE,
@@ -24,7 +25,6 @@ from c4il_learner.rewards import (
     RewardMix,
 )
 from c4il_learner.sim_env import SimCoreEnv, build_correspondence
-from c4il_learner.training import TrainConfig
 
 BAG = Path(__file__).resolve().parents[1] / "bags" / "inverted_pendulum_expert"
 

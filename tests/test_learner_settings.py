@@ -87,7 +87,8 @@ def test_closed_range_is_what_a_ros_range_can_hold() -> None:
 
 
 def test_learner_node_parameters_carry_each_settings_description_and_range() -> None:
-    from c4il_learner.learner_node import MATCHER_SIDE, LearnerNode
+    from c4il_learner.learner_node import LINK_PARAMETERS, MATCHER_SIDE, LearnerNode
+    from c4il_learner.sim_link import LinkConfig
 
     rclpy.init()
     try:
@@ -105,6 +106,13 @@ def test_learner_node_parameters_carry_each_settings_description_and_range() -> 
                     integer = bool(desc.integer_range)
                     low, high = s.closed_range(integer=integer)
                     assert (ranges[0].from_value, ranges[0].to_value) == (low, high)
+            link_settings = {f.name: s for f, s in settings_of(LinkConfig)}
+            assert set(LINK_PARAMETERS.values()) == set(link_settings)
+            for name, field in LINK_PARAMETERS.items():
+                desc = node.describe_parameter(name)
+                assert desc.description == link_settings[field].doc
+                assert bool(desc.floating_point_range) == link_settings[field].bounded, name
+            assert node.links() == [LinkConfig()]  # the parameters' defaults are LinkConfig's
         finally:
             node.destroy_node()
     finally:

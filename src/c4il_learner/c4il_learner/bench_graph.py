@@ -28,11 +28,12 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from c4il_learner.config import TrainConfig
 from c4il_learner.demo import demo_commands
 from c4il_learner.graph_commands import LEARNER_ENV, main_process, shipped_bag, start_graph
 from c4il_learner.graph_launch import Graph, GraphError, NodeProcess, isolated_ros_env, launched
 from c4il_learner.learner_node import STEP_LATENCY_FILE
-from c4il_learner.training import TrainConfig, train
+from c4il_learner.training import train
 
 _PROGRESS = re.compile(r"\[train\] step\s+(\d+)/")
 _TICK = os.sysconf("SC_CLK_TCK")

@@ -131,7 +131,8 @@ def untrained_return(out: Path, seed: int, episodes: int) -> dict[str, float]:
     import gymnasium as gym
     from stable_baselines3 import PPO
 
-    from c4il_learner.training import TrainConfig, evaluate
+    from c4il_learner.config import TrainConfig
+    from c4il_learner.evaluation import evaluate
 
     config = TrainConfig.from_dict(json.loads((out / "learner" / "config.json").read_text()))
     env = gym.make(LEARNER_ENV)

@@ -234,7 +234,7 @@ def compare_runs(reference: Path, other: Path) -> str:
 
     :raises ConfigError: a folder holds no runs, or no run of ``other`` is in ``reference``.
     """
-    from c4il_learner.training import read_evaluations
+    from c4il_learner.evaluation import read_evaluations
 
     names = sorted(p.name for p in (other / "runs").glob("*") if (p / "evaluations.csv").exists())
     common = [n for n in names if (reference / "runs" / n / "evaluations.csv").exists()]

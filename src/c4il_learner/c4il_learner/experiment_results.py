@@ -77,7 +77,7 @@ def collect(
     kind: ExperimentKind = KINDS["ip2idp"],
 ) -> dict[str, Any]:
     """Everything the report needs, from the run folders under ``out_dir/runs``."""
-    from c4il_learner.training import read_evaluations
+    from c4il_learner.evaluation import read_evaluations
 
     solved = kind.solved_return if kind.solved_return is not None else math.inf
 

@@ -28,11 +28,13 @@ from rclpy.exceptions import ParameterException, ParameterUninitializedException
 from rclpy.executors import Executor
 from rclpy.node import Node
 
+from c4il_learner.config import TrainConfig
 from c4il_learner.errors import LearnerError
 from c4il_learner.rewards import RewardMix
-from c4il_learner.ros_env import LinkConfig, RosVecEnv
-from c4il_learner.settings import Setting, default_of, settings_of
-from c4il_learner.training import TrainConfig, train
+from c4il_learner.ros_env import RosVecEnv
+from c4il_learner.settings import Setting, check_ranges, default_of, settings_of
+from c4il_learner.sim_link import LinkConfig
+from c4il_learner.training import train
 from c4il_sim.node_runtime import run_node
 
 #: Written into the run folder after training: the step latency through the graph.
@@ -64,6 +66,19 @@ def descriptor(setting: Setting, kind: type) -> ParameterDescriptor:
     return desc
 
 
+# The learner node's parameters of where its simulators are -> the `LinkConfig` field each sets;
+# ``namespaces`` and ``reward_topics`` list one value per simulator.
+LINK_PARAMETERS = {
+    "namespaces": "namespace",
+    "reward_topics": "reward_topic",
+    "sim_auto_reset": "auto_reset",
+    "step_timeout": "step_timeout",
+    "service_timeout": "service_timeout",
+    "outage_timeout": "outage_timeout",
+}
+PER_LINK = ("namespaces", "reward_topics")
+
+
 class LearnerNode(Node):
     """Holds the parameters; the training loop spins this node while it waits for steps."""
 
@@ -85,51 +100,11 @@ class LearnerNode(Node):
             if isinstance(default, tuple):
                 default = list(default)
             self.declare_parameter(f.name, default, descriptor(setting, type(default)))
-        self.declare_parameter(
-            "namespaces",
-            ["/learner"],
-            ParameterDescriptor(
-                description="namespace of each lock-step sim_node to train on", read_only=True
-            ),
-        )
-        self.declare_parameter(
-            "reward_topics",
-            ["/correspondence/reward"],
-            ParameterDescriptor(
-                description="the matcher's CorrespondenceReward topic for each namespace (same order)",
-                read_only=True,
-            ),
-        )
-        self.declare_parameter(
-            "sim_auto_reset",
-            False,
-            ParameterDescriptor(
-                description="the simulators start their next episode by themselves (sim_node "
-                "auto_reset:=true): take its first step instead of calling reset",
-                read_only=True,
-            ),
-        )
-        self.declare_parameter(
-            "step_timeout",
-            5.0,
-            ParameterDescriptor(description="seconds to wait for a step's result and reward", read_only=True),
-        )
-        self.declare_parameter(
-            "service_timeout",
-            20.0,
-            ParameterDescriptor(
-                description="seconds to wait for a simulator to appear / reset", read_only=True
-            ),
-        )
-        self.declare_parameter(
-            "outage_timeout",
-            600.0,
-            ParameterDescriptor(
-                description="seconds to ride out a simulator or matcher that stopped answering (killed, "
-                "restarting) before failing; 0 = as long as it takes",
-                read_only=True,
-            ),
-        )
+        links = {f.name: (f, s) for f, s in settings_of(LinkConfig)}
+        for name, field in LINK_PARAMETERS.items():
+            f, setting = links[field]
+            default = [default_of(f)] if name in PER_LINK else default_of(f)
+            self.declare_parameter(name, default, descriptor(setting, type(default_of(f))))
 
     def value(self, name: str) -> Any:
         try:
@@ -161,25 +136,18 @@ class LearnerNode(Node):
                 f"reward_topics must name one topic per namespace; got {len(topics)} topics for "
                 f"{len(namespaces)} namespaces {namespaces}"
             )
-        step_timeout = float(self.value("step_timeout"))
-        service_timeout = float(self.value("service_timeout"))
-        outage_timeout = float(self.value("outage_timeout"))
-        if step_timeout <= 0 or service_timeout <= 0 or outage_timeout < 0:
-            raise LearnerError(
-                "step_timeout and service_timeout must be > 0 seconds, outage_timeout >= 0; got "
-                f"{step_timeout}, {service_timeout}, {outage_timeout}"
-            )
-        return [
+        timeouts = {
+            name: float(self.value(name)) for name in ("step_timeout", "service_timeout", "outage_timeout")
+        }
+        links = [
             LinkConfig(
-                namespace=ns,
-                reward_topic=topic,
-                step_timeout=step_timeout,
-                service_timeout=service_timeout,
-                auto_reset=bool(self.value("sim_auto_reset")),
-                outage_timeout=outage_timeout,
+                namespace=ns, reward_topic=topic, auto_reset=bool(self.value("sim_auto_reset")), **timeouts
             )
             for ns, topic in zip(namespaces, topics, strict=True)
         ]
+        for link in links:
+            check_ranges(link)
+        return links
 
 
 def train_on_graph(node: LearnerNode, executor: Executor | None = None) -> int:

@@ -15,9 +15,10 @@ import numpy as np
 from numpy.typing import NDArray
 from stable_baselines3.common.vec_env import DummyVecEnv
 
+from c4il_learner.config import TrainConfig
 from c4il_learner.errors import ConfigError, ExpertDataError
 from c4il_learner.rewards import CorrespondenceRewardWrapper, ExpertTrajectories, RewardMix
-from c4il_learner.training import EnvFactory, EvalEnvFactory, TrainConfig
+from c4il_learner.training import EnvFactory, EvalEnvFactory
 
 
 class SimCoreEnv(gym.Env[NDArray[np.float64], NDArray[np.float64]]):

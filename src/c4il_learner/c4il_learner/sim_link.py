@@ -46,6 +46,7 @@ from rclpy.executors import Executor, ExternalShutdownException
 from rclpy.node import Node
 
 from c4il_learner.errors import LearnerError
+from c4il_learner.settings import setting
 from c4il_sim.node_runtime import STEP_QOS, make_executor, release
 
 # Results older than this many steps are dropped from the buffers (they can no longer be awaited).
@@ -60,27 +61,35 @@ class RosTimeoutError(LearnerError):
 
 @dataclass(frozen=True)
 class LinkConfig:
-    """Where one simulator and its matcher are.
+    """Where one simulator and its matcher are, and how long to wait for them (each field's
+    `setting` is also the learner node's parameter of it: `c4il_learner.learner_node`)."""
 
-    :param namespace: the sim_node's namespace (``/learner``): its ``action``, ``step_result`` and
-        ``reset`` live under it.
-    :param reward_topic: the matcher's CorrespondenceReward topic for this simulator.
-    :param step_timeout: seconds to wait for a step's result (and its reward) before re-sending
-        once and then failing.
-    :param service_timeout: seconds to wait for the reset service to appear and to answer.
-    :param auto_reset: the simulator starts its next episode by itself when one ends (sim_node
-        ``auto_reset:=true``): after a final step `RosVecEnv` takes the new episode's step 0 from
-        ``step_result`` instead of calling ``reset``.
-    :param outage_timeout: seconds to ride out a simulator or matcher that stopped answering
-        (re-sending, restoring a restarted simulator) before failing; 0 = as long as it takes.
-    """
-
-    namespace: str = "/learner"
-    reward_topic: str = "/correspondence/reward"
-    step_timeout: float = 5.0
-    service_timeout: float = 20.0
-    auto_reset: bool = False
-    outage_timeout: float = 600.0
+    namespace: str = setting(
+        "/learner",
+        "Namespace of a lock-step sim_node: its action, step_result and reset live under it.",
+    )
+    reward_topic: str = setting(
+        "/correspondence/reward", "The matcher's CorrespondenceReward topic for that simulator."
+    )
+    step_timeout: float = setting(
+        5.0,
+        "Seconds to wait for a step's result (and its reward) before re-sending once and then failing.",
+        above=0,
+    )
+    service_timeout: float = setting(
+        20.0, "Seconds to wait for a simulator's reset service to appear and to answer.", above=0
+    )
+    auto_reset: bool = setting(
+        False,
+        "The simulators start their next episode by themselves (sim_node auto_reset:=true): after a "
+        "final step the learner takes the new episode's step 0 from step_result instead of calling reset.",
+    )
+    outage_timeout: float = setting(
+        600.0,
+        "Seconds to ride out a simulator or matcher that stopped answering (re-sending, restoring a "
+        "restarted simulator) before failing; 0 = as long as it takes.",
+        low=0,
+    )
 
     def topic(self, name: str) -> str:
         return f"{self.namespace.rstrip('/')}/{name}"

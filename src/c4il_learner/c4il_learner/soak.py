@@ -158,7 +158,8 @@ def driver(
     from rclpy.signals import SignalHandlerOptions
 
     from c4il_learner.rewards import RewardMix
-    from c4il_learner.ros_env import LinkConfig, RosVecEnv
+    from c4il_learner.ros_env import RosVecEnv
+    from c4il_learner.sim_link import LinkConfig
 
     context = Context()
     # No rclpy signal handlers: Ctrl-C stays Python's KeyboardInterrupt.

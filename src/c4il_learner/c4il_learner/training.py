@@ -42,11 +42,10 @@ from c4il_learner.callbacks import (
     Run,
     RunClock,
 )
-from c4il_learner.config import SOLVED_RETURN, TrainConfig
+from c4il_learner.config import TrainConfig
 from c4il_learner.evaluation import (
     EVALUATIONS_HEADER,
     EvalRecord,
-    evaluate,
     fmt,
     read_evaluations,
     steps_to_solved,
@@ -62,22 +61,6 @@ from c4il_learner.run_folder import (
     latest_checkpoint,
     load_finished,
 )
-
-# Some of these names live in the modules above and are named here for the callers that import
-# them from this module.
-__all__ = [
-    "EPISODES_HEADER",
-    "EVALUATIONS_HEADER",
-    "SOLVED_RETURN",
-    "EnvFactory",
-    "EvalEnvFactory",
-    "EvalRecord",
-    "TrainConfig",
-    "TrainResult",
-    "evaluate",
-    "read_evaluations",
-    "train",
-]
 
 EnvLike = Any  # gym.Env or stable_baselines3 VecEnv (SB3's types are not typed for mypy here)
 EnvFactory = Callable[[], EnvLike]
