@@ -38,8 +38,9 @@ from rclpy.task import Future
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from c4il_sim.bags import DEFAULT_TOPIC, Demonstration, read_demonstration
 from c4il_sim.conventions import episode_tag
+from c4il_sim.demonstration import DEFAULT_TOPIC, Demonstration
+from c4il_sim.demonstration_reader import read_demonstration
 from c4il_sim.errors import SimError
 from c4il_sim.node_runtime import LATCHED_QOS, STEP_QOS, STREAM_QOS, run_node
 from c4il_sim.playback import PACES, RealtimeSchedule, lockstep_sample

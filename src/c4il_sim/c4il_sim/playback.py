@@ -19,7 +19,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from c4il_sim.bags import BagError, Demonstration
+from c4il_sim.demonstration import BagError, Demonstration
 
 # Spacing used between episodes (and for one-sample episodes) when the bag gives none to measure.
 _FALLBACK_DT_NS = 20_000_000

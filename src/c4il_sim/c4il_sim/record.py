@@ -19,8 +19,10 @@ import time
 from pathlib import Path
 from types import FrameType
 
-from c4il_sim.bags import DEFAULT_TOPIC, STORAGES, DemonstrationWriter, RecordingInfo
+from c4il_sim.demonstration import DEFAULT_TOPIC, RecordingInfo
+from c4il_sim.demonstration_writer import DemonstrationWriter
 from c4il_sim.errors import SimError
+from c4il_sim.rosbag2_storage import STORAGES
 
 # The environment ids `SimCore` supports; listed here too so that `c4il record --help` needs no
 # MuJoCo import (SimCore itself rejects anything else with the same list).

@@ -9,7 +9,7 @@ Episode boundaries of a live stream come from, in this order:
 3. nothing: the whole stream is one episode.
 
 The samples are kept in memory and written when recording stops, through
-`c4il_sim.bags.DemonstrationWriter` (temporary path, renamed when complete).
+`c4il_sim.demonstration_writer.DemonstrationWriter` (temporary path, renamed when complete).
 """
 
 from __future__ import annotations
@@ -23,7 +23,9 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from c4il_sim.bags import BagError, DemonstrationWriter, RecordingInfo, Storage
+from c4il_sim.demonstration import BagError, RecordingInfo
+from c4il_sim.demonstration_writer import DemonstrationWriter
+from c4il_sim.rosbag2_storage import Storage
 
 _TAG = re.compile(r"^episode_(\d+)(?:[/:.]sample_\d+)?$")
 

@@ -26,9 +26,10 @@ from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
-from c4il_sim.bags import DEFAULT_TOPIC, STORAGES, BagError, RecordingInfo
+from c4il_sim.demonstration import DEFAULT_TOPIC, BagError, RecordingInfo
 from c4il_sim.errors import SimError
 from c4il_sim.recorder import JointStateBuffer
+from c4il_sim.rosbag2_storage import STORAGES
 
 # After max_samples, StepResults of the last steps may still be on their way.
 _SETTLE_S = 0.5

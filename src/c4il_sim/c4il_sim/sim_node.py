@@ -297,7 +297,7 @@ class SimNode(Node):
         js = self._joint_msg
         js.header.stamp = stamp
         # The episode in the frame id (a JointState names no TF frame): a plain `ros2 bag record`
-        # of this topic keeps its episode boundaries (c4il_sim.bags reads them back).
+        # of this topic keeps its episode boundaries (c4il_sim.demonstration_reader reads them back).
         js.header.frame_id = episode_tag(core.episode_id)
         # array('d', bytes) takes the buffer as is: no per-element conversion by the message setter.
         js.position = array("d", core.joint_positions().tobytes())
