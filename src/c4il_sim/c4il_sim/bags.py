@@ -30,43 +30,26 @@ Layout of a bag written here (the *demonstration format*):
 This module is the public facade that the other packages import from (a thin one, on purpose: the
 format's records are `c4il_sim.demonstration`, the rosbag2-faithful storage
 `c4il_sim.rosbag2_storage`, writing `c4il_sim.demonstration_writer` and reading
-`c4il_sim.demonstration_reader`); it documents the layout and gathers the public names.
+`c4il_sim.demonstration_reader`); it documents the layout and gathers the public names
+(``import X as X``: the explicit re-export of typed packages).
 """
 
 from __future__ import annotations
 
-from c4il_sim.demonstration import (
-    DEFAULT_TOPIC,
-    FORMAT_VERSION,
-    JOINT_STATE_TYPE,
-    PARTIAL_MARKER,
-    PARTIAL_SUFFIX,
-    BagError,
-    Demonstration,
-    Episode,
-    EpisodeSource,
-    RecordingInfo,
-)
-from c4il_sim.demonstration_reader import read_demonstration
-from c4il_sim.demonstration_writer import DemonstrationWriter, partial_path
-from c4il_sim.rosbag2_storage import OFFERED_QOS, ROS_DISTRO, STORAGES, Storage
-
-__all__ = [
-    "DEFAULT_TOPIC",
-    "FORMAT_VERSION",
-    "JOINT_STATE_TYPE",
-    "OFFERED_QOS",
-    "PARTIAL_MARKER",
-    "PARTIAL_SUFFIX",
-    "ROS_DISTRO",
-    "STORAGES",
-    "BagError",
-    "Demonstration",
-    "DemonstrationWriter",
-    "Episode",
-    "EpisodeSource",
-    "RecordingInfo",
-    "Storage",
-    "partial_path",
-    "read_demonstration",
-]
+from c4il_sim.demonstration import DEFAULT_TOPIC as DEFAULT_TOPIC
+from c4il_sim.demonstration import FORMAT_VERSION as FORMAT_VERSION
+from c4il_sim.demonstration import JOINT_STATE_TYPE as JOINT_STATE_TYPE
+from c4il_sim.demonstration import PARTIAL_MARKER as PARTIAL_MARKER
+from c4il_sim.demonstration import PARTIAL_SUFFIX as PARTIAL_SUFFIX
+from c4il_sim.demonstration import BagError as BagError
+from c4il_sim.demonstration import Demonstration as Demonstration
+from c4il_sim.demonstration import Episode as Episode
+from c4il_sim.demonstration import EpisodeSource as EpisodeSource
+from c4il_sim.demonstration import RecordingInfo as RecordingInfo
+from c4il_sim.demonstration_reader import read_demonstration as read_demonstration
+from c4il_sim.demonstration_writer import DemonstrationWriter as DemonstrationWriter
+from c4il_sim.demonstration_writer import partial_path as partial_path
+from c4il_sim.rosbag2_storage import OFFERED_QOS as OFFERED_QOS
+from c4il_sim.rosbag2_storage import ROS_DISTRO as ROS_DISTRO
+from c4il_sim.rosbag2_storage import STORAGES as STORAGES
+from c4il_sim.rosbag2_storage import Storage as Storage
