@@ -27,9 +27,10 @@ import json
 import sys
 import time
 from collections.abc import Sequence
+from typing import Any
 
 from c4il_msgs.msg import StepResult
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.duration import Duration
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
@@ -42,14 +43,60 @@ from c4il_sim.conventions import episode_tag
 from c4il_sim.demonstration import DEFAULT_TOPIC, Demonstration
 from c4il_sim.demonstration_reader import read_demonstration
 from c4il_sim.errors import SimError
-from c4il_sim.node_runtime import LATCHED_QOS, STEP_QOS, STREAM_QOS, run_node
+from c4il_sim.node_runtime import LATCHED_QOS, STEP_QOS, STREAM_QOS, descriptor, run_node
 from c4il_sim.playback import PACES, RealtimeSchedule, lockstep_sample
 
 MODES = ("realtime", "lockstep")
 
 
-def _text(description: str) -> ParameterDescriptor:
-    return ParameterDescriptor(description=description, read_only=True)
+def _parameters() -> list[tuple[str, Any, ParameterDescriptor]]:
+    """The node's parameters: (name, default, descriptor), all read-only."""
+    return [
+        ("bag", "", descriptor("the demonstration: a rosbag2 folder, or a .mcap / .db3 file")),
+        ("bag_topic", "", descriptor("the bag's JointState topic to play ('': the only / the recorded one)")),
+        ("topic", DEFAULT_TOPIC, descriptor("where the expert joint states are published")),
+        ("mode", "realtime", descriptor("'realtime' or 'lockstep'")),
+        ("rate", 1.0, descriptor("realtime playback speed (1.0: as recorded)", floats=(0.01, 100.0))),
+        (
+            "loop",
+            True,
+            descriptor("realtime: start again at the first episode after the last; false: exit 0"),
+        ),
+        (
+            "pace",
+            "recorded",
+            descriptor("realtime: keep the spacing of 'recorded' (receive) times or 'header' stamps"),
+        ),
+        (
+            "wait_for_subscribers",
+            1,
+            descriptor(
+                "realtime: start playing once this many subscribers are matched (0: at once)", ints=(0, 1000)
+            ),
+        ),
+        (
+            "start_delay",
+            0.0,
+            descriptor(
+                "realtime: seconds to wait before playing (after the subscribers)", floats=(0.0, 3600.0)
+            ),
+        ),
+        (
+            "joint_names",
+            Parameter.Type.STRING_ARRAY,
+            descriptor("the joints to play, in this order (needed when the messages carry no names)"),
+        ),
+        (
+            "step_result_topic",
+            "/learner/step_result",
+            descriptor("lockstep: the learner's c4il_msgs/StepResult"),
+        ),
+        (
+            "info_topic",
+            "/expert/demonstration_info",
+            descriptor("latched JSON description of the demonstration"),
+        ),
+    ]
 
 
 class BagPlayerNode(Node):
@@ -57,62 +104,12 @@ class BagPlayerNode(Node):
 
     def __init__(self) -> None:
         super().__init__("bag_player")
-        bag = self.declare_parameter(
-            "bag", "", _text("the demonstration: a rosbag2 folder, or a .mcap / .db3 file")
-        ).value
-        bag_topic = self.declare_parameter(
-            "bag_topic", "", _text("the bag's JointState topic to play ('': the only / the recorded one)")
-        ).value
-        topic = self.declare_parameter(
-            "topic", DEFAULT_TOPIC, _text("where the expert joint states are published")
-        ).value
-        mode = self.declare_parameter("mode", "realtime", _text("'realtime' or 'lockstep'")).value
-        rate = self.declare_parameter(
-            "rate",
-            1.0,
-            ParameterDescriptor(
-                description="realtime playback speed (1.0: as recorded)",
-                read_only=True,
-                floating_point_range=[FloatingPointRange(from_value=0.01, to_value=100.0)],
-            ),
-        ).value
-        loop = self.declare_parameter(
-            "loop", True, _text("realtime: start again at the first episode after the last; false: exit 0")
-        ).value
-        pace = self.declare_parameter(
-            "pace",
-            "recorded",
-            _text("realtime: keep the spacing of 'recorded' (receive) times or 'header' stamps"),
-        ).value
-        wait_for = self.declare_parameter(
-            "wait_for_subscribers",
-            1,
-            ParameterDescriptor(
-                description="realtime: start playing once this many subscribers are matched (0: at once)",
-                read_only=True,
-                integer_range=[IntegerRange(from_value=0, to_value=1000)],
-            ),
-        ).value
-        start_delay = self.declare_parameter(
-            "start_delay",
-            0.0,
-            ParameterDescriptor(
-                description="realtime: seconds to wait before playing (after the subscribers)",
-                read_only=True,
-                floating_point_range=[FloatingPointRange(from_value=0.0, to_value=3600.0)],
-            ),
-        ).value
-        joint_names = self.declare_parameter(
-            "joint_names",
-            Parameter.Type.STRING_ARRAY,
-            _text("the joints to play, in this order (needed when the messages carry no names)"),
-        ).value
-        step_topic = self.declare_parameter(
-            "step_result_topic", "/learner/step_result", _text("lockstep: the learner's c4il_msgs/StepResult")
-        ).value
-        info_topic = self.declare_parameter(
-            "info_topic", "/expert/demonstration_info", _text("latched JSON description of the demonstration")
-        ).value
+        value = {p.name: p.value for p in self.declare_parameters("", _parameters())}
+        bag, bag_topic, topic = value["bag"], value["bag_topic"], value["topic"]
+        mode, rate, loop, pace = value["mode"], value["rate"], value["loop"], value["pace"]
+        wait_for, start_delay = value["wait_for_subscribers"], value["start_delay"]
+        joint_names, step_topic = value["joint_names"], value["step_result_topic"]
+        info_topic = value["info_topic"]
 
         if mode not in MODES:
             raise SimError(f"parameter mode must be one of {list(MODES)}, got {mode!r}")

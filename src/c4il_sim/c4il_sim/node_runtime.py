@@ -1,4 +1,5 @@
-"""What every C4IL node shares with rclpy: QoS profiles, the executor, the spin loop, and ``main()``.
+"""What every C4IL node shares with rclpy: QoS profiles, parameter descriptors, the executor, the spin
+loop, and ``main()``.
 
 Executors (``C4IL_EXECUTOR``): ``events`` (default), rclpy's C++ ``EventsExecutor``, spends about
 half the CPU of the Python ``SingleThreadedExecutor`` per message (it does not rebuild a wait set
@@ -23,6 +24,7 @@ from typing import Final
 
 import rclpy
 import rclpy.logging
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.context import Context
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
@@ -64,6 +66,30 @@ StartErrors = tuple[type[BaseException], ...]
 
 class StartError(Exception):
     """A node cannot start; the message says what was wrong and what was expected."""
+
+
+def descriptor(
+    description: str,
+    *,
+    read_only: bool = True,
+    constraints: str = "",
+    floats: tuple[float, float] | None = None,
+    ints: tuple[int, int] | None = None,
+    step: int = 0,
+) -> ParameterDescriptor:
+    """A parameter's descriptor: read-only unless said (a node reads its parameters once, at start).
+
+    :param floats: the range of a double parameter, ``(from, to)``; rclpy enforces it.
+    :param ints: the range of an integer parameter, ``(from, to)`` with ``step``; rclpy enforces it.
+    """
+    out = ParameterDescriptor(
+        description=description, read_only=read_only, additional_constraints=constraints
+    )
+    if floats is not None:
+        out.floating_point_range = [FloatingPointRange(from_value=floats[0], to_value=floats[1])]
+    if ints is not None:
+        out.integer_range = [IntegerRange(from_value=ints[0], to_value=ints[1], step=step)]
+    return out
 
 
 def executor_kind() -> str:

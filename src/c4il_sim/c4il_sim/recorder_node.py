@@ -19,7 +19,6 @@ from pathlib import Path
 
 import rclpy
 from c4il_msgs.msg import StepResult
-from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -28,15 +27,12 @@ from sensor_msgs.msg import JointState
 
 from c4il_sim.demonstration import DEFAULT_TOPIC, BagError, RecordingInfo
 from c4il_sim.errors import SimError
+from c4il_sim.node_runtime import descriptor
 from c4il_sim.recorder import JointStateBuffer
 from c4il_sim.rosbag2_storage import STORAGES
 
 # After max_samples, StepResults of the last steps may still be on their way.
 _SETTLE_S = 0.5
-
-
-def _descriptor(description: str, **kwargs: object) -> ParameterDescriptor:
-    return ParameterDescriptor(description=description, read_only=True, **kwargs)
 
 
 class RecorderNode(Node):
@@ -45,25 +41,20 @@ class RecorderNode(Node):
     def __init__(self) -> None:
         super().__init__("recorder_node")
         topic = self.declare_parameter(
-            "topic", DEFAULT_TOPIC, _descriptor("the JointState topic to record")
+            "topic", DEFAULT_TOPIC, descriptor("the JointState topic to record")
         ).value
         step_topic = self.declare_parameter(
-            "step_result_topic", "", _descriptor("c4il_msgs/StepResult of the same steps ('': none)")
+            "step_result_topic", "", descriptor("c4il_msgs/StepResult of the same steps ('': none)")
         ).value
-        out = self.declare_parameter(
-            "out", "", _descriptor("the bag folder to create (must not exist)")
-        ).value
-        self.storage = self.declare_parameter("storage", "mcap", _descriptor("'mcap' or 'sqlite3'")).value
+        out = self.declare_parameter("out", "", descriptor("the bag folder to create (must not exist)")).value
+        self.storage = self.declare_parameter("storage", "mcap", descriptor("'mcap' or 'sqlite3'")).value
         self.max_samples = self.declare_parameter(
             "max_samples",
             0,
-            _descriptor(
-                "stop after this many joint states (0: until stopped)",
-                integer_range=[IntegerRange(from_value=0, to_value=2**31 - 1, step=1)],
-            ),
+            descriptor("stop after this many joint states (0: until stopped)", ints=(0, 2**31 - 1), step=1),
         ).value
         best_effort = self.declare_parameter(
-            "best_effort", False, _descriptor("subscribe best-effort (to record sensor-data publishers)")
+            "best_effort", False, descriptor("subscribe best-effort (to record sensor-data publishers)")
         ).value
         if not out:
             raise SimError("parameter out is required: the bag folder to create")
