@@ -32,6 +32,8 @@ Modes:
 
 The node resets once at start (episode 1). Clients in lock-step call ``reset`` before their first
 action and answer the StepResult they got.
+
+Its parameters, their table and their validation are `c4il_sim.sim_config`.
 """
 
 from __future__ import annotations
@@ -42,7 +44,6 @@ import time
 from array import array
 from collections import Counter, deque
 from collections.abc import Sequence
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -54,9 +55,6 @@ from c4il_msgs.msg import Action, StepResult
 from c4il_msgs.srv import Reset
 from numpy.typing import NDArray
 from rcl_interfaces.msg import (
-    FloatingPointRange,
-    IntegerRange,
-    ParameterDescriptor,
     SetParametersResult,
 )
 from rclpy.node import Node
@@ -65,45 +63,17 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Header, String
 
 from c4il_sim.conventions import episode_tag
-from c4il_sim.env_core import SUPPORTED_ENVS, SimCore, StepOutcome
+from c4il_sim.env_core import SimCore, StepOutcome
 from c4il_sim.errors import SimError
 from c4il_sim.node_runtime import LATCHED_QOS, STEP_QOS, run_node
 from c4il_sim.policy import Policy, load_policy
+from c4il_sim.sim_config import SimNodeConfig, declare_sim_parameters
 
-__all__ = ["MODES", "STEP_QOS", "SimNode", "SimNodeConfig", "main"]
+__all__ = ["STEP_QOS", "SimNode", "SimNodeConfig", "main"]
 
-MODES = ("lockstep", "realtime")
 REJECT_LOG_PERIOD = 1.0  # seconds between two log lines about the same kind of rejected action
 
 STATUS_QOS = LATCHED_QOS
-
-
-@dataclass(frozen=True)
-class SimNodeConfig:
-    """The node's parameters, validated."""
-
-    env_id: str
-    """One of SUPPORTED_ENVS."""
-    seed: int | None
-    """Seed of the first episode (parameter -1: random)."""
-    mode: str
-    """'lockstep' or 'realtime'."""
-    policy: str
-    """Path of a saved SB3 PPO model driving the simulator ('' = none)."""
-    realtime_factor: float
-    """Speed of realtime mode relative to the environment's own rate (1 = real time)."""
-    max_episode_steps: int | None
-    """Time limit in steps (parameter 0: the environment's default)."""
-    status_period: float
-    """Seconds between ~/status messages."""
-    auto_reset: bool = False
-    """Lock-step: start the next episode at once when one ends (no reset call needed)."""
-
-
-def _descriptor(description: str, *, read_only: bool = True, constraints: str = "", **ranges: Any) -> Any:
-    return ParameterDescriptor(
-        description=description, read_only=read_only, additional_constraints=constraints, **ranges
-    )
 
 
 class SimNode(Node):
@@ -112,7 +82,7 @@ class SimNode(Node):
     def __init__(self, node_name: str = "sim_node", **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)
         try:
-            self.config = self._declare_parameters()
+            self.config: SimNodeConfig = declare_sim_parameters(self)
             self.core = SimCore(self.config.env_id, self.config.seed, self.config.max_episode_steps)
             self.policy: Policy | None = None
             if self.config.policy:
@@ -157,103 +127,6 @@ class SimNode(Node):
         self._publish_status()
 
     # -- configuration -----------------------------------------------------------------------
-
-    def _declare_parameters(self) -> SimNodeConfig:
-        declared = [
-            (
-                "env_id",
-                "InvertedPendulum-v5",
-                _descriptor(
-                    "Gymnasium MuJoCo environment id", constraints="one of " + ", ".join(SUPPORTED_ENVS)
-                ),
-            ),
-            (
-                "seed",
-                -1,
-                _descriptor(
-                    "seed of the first episode (-1: random)",
-                    integer_range=[IntegerRange(from_value=-1, to_value=2**31 - 1)],
-                ),
-            ),
-            (
-                "mode",
-                "lockstep",
-                _descriptor(
-                    "lockstep: step on each action answering the current step; realtime: step every dt",
-                    constraints="lockstep or realtime",
-                ),
-            ),
-            (
-                "policy",
-                "",
-                _descriptor(
-                    "saved stable-baselines3 PPO .zip that drives the simulator ('' = none); needs realtime"
-                ),
-            ),
-            (
-                "realtime_factor",
-                1.0,
-                _descriptor(
-                    "realtime mode: speed relative to the environment's own rate (1.0 = real time)",
-                    read_only=False,
-                    floating_point_range=[FloatingPointRange(from_value=0.01, to_value=100.0)],
-                ),
-            ),
-            (
-                "max_episode_steps",
-                0,
-                _descriptor(
-                    "time limit in steps (0: the environment's default)",
-                    integer_range=[IntegerRange(from_value=0, to_value=100_000_000)],
-                ),
-            ),
-            (
-                "status_period",
-                1.0,
-                _descriptor(
-                    "seconds between ~/status messages",
-                    floating_point_range=[FloatingPointRange(from_value=0.05, to_value=3600.0)],
-                ),
-            ),
-            (
-                "auto_reset",
-                False,
-                _descriptor(
-                    "lockstep: when an episode ends, start the next at once (no seed) and publish its "
-                    "step 0, as a vectorised env does; the reset service still works"
-                ),
-            ),
-        ]
-        try:
-            for name, default, descriptor in declared:
-                self.declare_parameter(name, default, descriptor)
-        except rclpy.exceptions.ParameterException as exc:
-            raise SimError(f"bad parameter: {exc}") from None
-
-        def get(name: str) -> Any:
-            return self.get_parameter(name).value
-
-        mode = str(get("mode"))
-        if mode not in MODES:
-            raise SimError(f"unknown mode {mode!r}; expected one of {', '.join(MODES)}")
-        policy = str(get("policy"))
-        if policy and mode != "realtime":
-            raise SimError(
-                f"policy {policy!r} drives the simulator by itself, which needs mode:=realtime "
-                "(lockstep steps only on actions)"
-            )
-        seed = int(get("seed"))
-        max_steps = int(get("max_episode_steps"))
-        return SimNodeConfig(
-            env_id=str(get("env_id")),
-            seed=None if seed < 0 else seed,
-            mode=mode,
-            policy=policy,
-            realtime_factor=float(get("realtime_factor")),
-            max_episode_steps=max_steps or None,
-            status_period=float(get("status_period")),
-            auto_reset=bool(get("auto_reset")),
-        )
 
     def _load_policy(self, path: str) -> Policy:
         policy = load_policy(path, observation_dim=self.core.observation_dim, action_dim=self.core.action_dim)

@@ -1,0 +1,119 @@
+"""sim_node's parameters: their table (names, defaults, descriptions, ranges) and the validated,
+read-only configuration they give (`SimNodeConfig`). The node only wires.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import rclpy.exceptions
+from rclpy.node import Node
+
+from c4il_sim.env_core import SUPPORTED_ENVS
+from c4il_sim.errors import SimError
+from c4il_sim.node_runtime import descriptor
+
+MODES = ("lockstep", "realtime")
+
+
+@dataclass(frozen=True)
+class SimNodeConfig:
+    """The node's parameters, validated."""
+
+    env_id: str
+    """One of SUPPORTED_ENVS."""
+    seed: int | None
+    """Seed of the first episode (parameter -1: random)."""
+    mode: str
+    """'lockstep' or 'realtime'."""
+    policy: str
+    """Path of a saved SB3 PPO model driving the simulator ('' = none)."""
+    realtime_factor: float
+    """Speed of realtime mode relative to the environment's own rate (1 = real time)."""
+    max_episode_steps: int | None
+    """Time limit in steps (parameter 0: the environment's default)."""
+    status_period: float
+    """Seconds between ~/status messages."""
+    auto_reset: bool = False
+    """Lock-step: start the next episode at once when one ends (no reset call needed)."""
+
+
+def declare_sim_parameters(node: Node) -> SimNodeConfig:
+    """Declare sim_node's parameters on ``node`` and validate them; raises SimError when bad."""
+    declared = [
+        (
+            "env_id",
+            "InvertedPendulum-v5",
+            descriptor("Gymnasium MuJoCo environment id", constraints="one of " + ", ".join(SUPPORTED_ENVS)),
+        ),
+        ("seed", -1, descriptor("seed of the first episode (-1: random)", ints=(-1, 2**31 - 1))),
+        (
+            "mode",
+            "lockstep",
+            descriptor(
+                "lockstep: step on each action answering the current step; realtime: step every dt",
+                constraints="lockstep or realtime",
+            ),
+        ),
+        (
+            "policy",
+            "",
+            descriptor(
+                "saved stable-baselines3 PPO .zip that drives the simulator ('' = none); needs realtime"
+            ),
+        ),
+        (
+            "realtime_factor",
+            1.0,
+            descriptor(
+                "realtime mode: speed relative to the environment's own rate (1.0 = real time)",
+                read_only=False,
+                floats=(0.01, 100.0),
+            ),
+        ),
+        (
+            "max_episode_steps",
+            0,
+            descriptor("time limit in steps (0: the environment's default)", ints=(0, 100_000_000)),
+        ),
+        ("status_period", 1.0, descriptor("seconds between ~/status messages", floats=(0.05, 3600.0))),
+        (
+            "auto_reset",
+            False,
+            descriptor(
+                "lockstep: when an episode ends, start the next at once (no seed) and publish its "
+                "step 0, as a vectorised env does; the reset service still works"
+            ),
+        ),
+    ]
+    try:
+        for name, default, desc in declared:
+            node.declare_parameter(name, default, desc)
+    except rclpy.exceptions.ParameterException as exc:
+        raise SimError(f"bad parameter: {exc}") from None
+
+    def get(name: str) -> Any:
+        return node.get_parameter(name).value
+
+    mode = str(get("mode"))
+    if mode not in MODES:
+        raise SimError(f"unknown mode {mode!r}; expected one of {', '.join(MODES)}")
+    policy = str(get("policy"))
+    if policy and mode != "realtime":
+        raise SimError(
+            f"policy {policy!r} drives the simulator by itself, which needs mode:=realtime "
+            "(lockstep steps only on actions)"
+        )
+    seed = int(get("seed"))
+    max_steps = int(get("max_episode_steps"))
+    return SimNodeConfig(
+        env_id=str(get("env_id")),
+        seed=None if seed < 0 else seed,
+        mode=mode,
+        policy=policy,
+        realtime_factor=float(get("realtime_factor")),
+        max_episode_steps=max_steps or None,
+        status_period=float(get("status_period")),
+        auto_reset=bool(get("auto_reset")),
+    )
