@@ -53,6 +53,12 @@ CASES = [
     pytest.param("sim_node", ["-p", "max_episode_steps:=1.5"], ["max_episode_steps"], id="sim-double-as-int"),
     pytest.param("sim_node", ["--bogus"], ["--bogus"], id="sim-unknown-option"),
     pytest.param(
+        "sim_node",
+        ["-p", "qos_overrides./joint_states.publisher.reliability:=bogus"],
+        ["qos_overrides", "reliability", "bogus"],
+        id="sim-unknown-qos-override",
+    ),
+    pytest.param(
         "bag_player", ["-p", f"bag:={BAG}", "-p", "rate:=1000.0"], ["rate", "range"], id="bag-rate-range"
     ),
     pytest.param("bag_player", ["-p", "loop:=maybe"], ["loop", "BOOL"], id="bag-string-as-bool"),
@@ -61,6 +67,12 @@ CASES = [
     ),
     pytest.param(
         "bag_player", ["-p", "bag:={bag}", "-p", "pace:=wall"], ["pace", "wall"], id="bag-unknown-pace"
+    ),
+    pytest.param(
+        "bag_player",
+        ["-p", "bag:={bag}", "-p", "qos_overrides./expert/joint_states.publisher.depth:=abc"],
+        ["qos_overrides", "depth", "INTEGER"],
+        id="bag-qos-override-type",
     ),
     pytest.param(
         "learner_node",

@@ -12,9 +12,21 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.parameter import Parameter
+from rclpy.qos import ReliabilityPolicy
+from sensor_msgs.msg import JointState
 
 from c4il_sim.conventions import episode_tag, next_episode_index, parse_episode_tag, stamp_ns, stamp_of
-from c4il_sim.node_runtime import EXECUTORS
+from c4il_sim.node_runtime import (
+    EXECUTORS,
+    STEP_QOS,
+    STREAM_QOS,
+    descriptor,
+    retunable_publisher,
+    retunable_subscription,
+)
 from ros_procs import start_node, wait_for
 
 pytestmark = pytest.mark.ros
@@ -40,6 +52,41 @@ def test_conventions_round_trip() -> None:
     for ns in (0, 1, 999_999_999, 1_000_000_000, 1_797_000_000_123_456_789):
         assert stamp_ns(stamp_of(ns)) == ns
     assert [next_episode_index(4, seeded) for seeded in (True, False)] == [0, 5]
+
+
+def test_descriptor_is_read_only_unless_said_with_its_range() -> None:
+    rate = descriptor("speed", floats=(0.01, 100.0))
+    assert rate.read_only and rate.description == "speed" and not rate.integer_range
+    assert (rate.floating_point_range[0].from_value, rate.floating_point_range[0].to_value) == (0.01, 100.0)
+    count = descriptor("count", read_only=False, constraints="positive", ints=(0, 9), step=1)
+    assert not count.read_only and count.additional_constraints == "positive"
+    assert [(r.from_value, r.to_value, r.step) for r in count.integer_range] == [(0, 9, 1)]
+
+
+def test_retunable_endpoints_take_qos_overrides_and_leave_the_shared_profile() -> None:
+    context = Context()
+    rclpy.init(context=context)
+    try:
+        overrides = [
+            Parameter("qos_overrides./retuned.publisher.reliability", value="best_effort"),
+            Parameter("qos_overrides./recorded.subscription.depth", value=7),
+        ]
+        node = rclpy.create_node("retune_probe", context=context, parameter_overrides=overrides)
+        retuned = retunable_publisher(node, JointState, "/retuned", STEP_QOS)
+        plain = retunable_publisher(node, JointState, "/plain", STEP_QOS)
+        recorded = retunable_subscription(node, JointState, "/recorded", lambda _msg: None, STREAM_QOS)
+        assert retuned.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT
+        assert retuned.qos_profile.depth == STEP_QOS.depth
+        assert plain.qos_profile == STEP_QOS
+        assert recorded.qos_profile.depth == 7
+        # The shared profiles are copied, never changed by an override.
+        assert STEP_QOS.reliability == ReliabilityPolicy.RELIABLE and STREAM_QOS.depth == 10
+        # rclpy declares the overridable policies as read-only parameters, defaults from the profile.
+        assert node.get_parameter("qos_overrides./plain.publisher.depth").value == STEP_QOS.depth
+        assert node.describe_parameter("qos_overrides./plain.publisher.reliability").read_only
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
 
 
 @pytest.mark.slow

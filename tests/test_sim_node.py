@@ -16,7 +16,7 @@ from c4il_msgs.msg import Action, StepResult
 from c4il_msgs.srv import Reset
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
-from rclpy.qos import qos_profile_sensor_data
+from rclpy.qos import ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
@@ -216,6 +216,34 @@ def test_missing_policy_file_fails_at_start(tmp_path: Path) -> None:
 def test_out_of_range_parameter_fails_at_start() -> None:
     code, output = _failing_start({"realtime_factor": 1000.0})
     assert code != 0 and "realtime_factor" in output and "Traceback" not in output
+
+
+def _offered_reliability(client: RosClient, topic: str, proc: NodeProcess) -> list[ReliabilityPolicy]:
+    """The reliability each publisher of ``topic`` offers, as the ROS graph reports it."""
+    node = client.node
+    client.spin_until(
+        lambda: bool(node.get_publishers_info_by_topic(topic)), 30.0, f"a publisher of {topic}", proc
+    )
+    return [info.qos_profile.reliability for info in node.get_publishers_info_by_topic(topic)]
+
+
+def test_joint_states_qos_is_overridable_the_ros_way() -> None:
+    """``qos_overrides./<ns>/joint_states.publisher.reliability`` retunes joint_states; without it the
+    publisher offers its default (reliable); step_result, a lock-step protocol topic, stays reliable."""
+    override = {"qos_overrides./qos_be/joint_states.publisher.reliability": "best_effort"}
+    with (
+        start_node("sim_node", ns="/qos_default") as default,
+        start_node("sim_node", ns="/qos_be", params=override) as retuned,
+        ros_client("qos_probe") as client,
+    ):
+        assert _offered_reliability(client, "/qos_default/joint_states", default) == [
+            ReliabilityPolicy.RELIABLE
+        ]
+        assert _offered_reliability(client, "/qos_be/joint_states", retuned) == [
+            ReliabilityPolicy.BEST_EFFORT
+        ]
+        assert _offered_reliability(client, "/qos_be/step_result", retuned) == [ReliabilityPolicy.RELIABLE]
+        assert default.alive() and retuned.alive()
 
 
 @pytest.fixture(scope="module")

@@ -18,7 +18,8 @@ Published messages carry ``header.frame_id = episode_<k>/sample_<i>`` (the exper
 the sample's index in it, see `c4il_sim.bags`). The demonstration's description (JSON in
 std_msgs/String) is latched on ``info_topic``. It plays bags of any origin (``ros2 bag record``
 too); ``bag_topic`` picks the JointState topic when a bag has several, ``joint_names`` the joints
-(needed when the messages carry no names).
+(needed when the messages carry no names). The replay's history, depth and reliability may be retuned
+the ROS way (``-p qos_overrides./<topic>.publisher.reliability:=best_effort``).
 """
 
 from __future__ import annotations
@@ -43,7 +44,7 @@ from c4il_sim.conventions import episode_tag
 from c4il_sim.demonstration import DEFAULT_TOPIC, Demonstration
 from c4il_sim.demonstration_reader import read_demonstration
 from c4il_sim.errors import SimError
-from c4il_sim.node_runtime import LATCHED_QOS, STEP_QOS, STREAM_QOS, descriptor, run_node
+from c4il_sim.node_runtime import LATCHED_QOS, STEP_QOS, STREAM_QOS, descriptor, retunable_publisher, run_node
 from c4il_sim.playback import PACES, RealtimeSchedule, lockstep_sample
 
 MODES = ("realtime", "lockstep")
@@ -131,12 +132,14 @@ class BagPlayerNode(Node):
         # Lock-step: nothing may be dropped. Real time is a stream (like `ros2 bag play`): reliable so
         # that reliable and best-effort subscribers receive it, shallow so a slow one gets no old data.
         qos = STEP_QOS if mode == "lockstep" else STREAM_QOS
-        self._pub = self.create_publisher(JointState, topic, qos)
+        # These are the defaults; a user may retune the replay (qos_overrides./<topic>.publisher.*).
+        self._pub = retunable_publisher(self, JointState, topic, qos)
         self._info_pub = self.create_publisher(String, info_topic, LATCHED_QOS)
         self._info_pub.publish(String(data=json.dumps(self._describe())))
 
         if mode == "lockstep":
             self._lengths = [len(e) for e in self.demo.episodes]
+            # The learner's steps: a lock-step protocol topic, its profile fixed (no step may be lost).
             self.create_subscription(StepResult, step_topic, self._on_step_result, STEP_QOS)
             self.get_logger().info(f"lockstep: {step_topic} -> {topic}; {self.demo.summary()}")
         else:

@@ -1,5 +1,5 @@
-"""What every C4IL node shares with rclpy: QoS profiles, parameter descriptors, the executor, the spin
-loop, and ``main()``.
+"""What every C4IL node shares with rclpy: QoS profiles (and endpoints a user may retune with
+``qos_overrides``), parameter descriptors, the executor, the spin loop, and ``main()``.
 
 Executors (``C4IL_EXECUTOR``): ``events`` (default), rclpy's C++ ``EventsExecutor``, spends about
 half the CPU of the Python ``SingleThreadedExecutor`` per message (it does not rebuild a wait set
@@ -14,22 +14,27 @@ robot description or bag; one line says what), 1 when it failed while running.
 
 from __future__ import annotations
 
+import copy
 import os
 import signal
 import sys
 import threading
-from collections.abc import Callable, Sequence
-from contextlib import suppress
-from typing import Final
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager, suppress
+from typing import Any, Final
 
 import rclpy
 import rclpy.logging
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.context import Context
+from rclpy.exceptions import ParameterException
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.publisher import Publisher
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos_overriding_options import QoSOverridingOptions
+from rclpy.subscription import Subscription
 from rclpy.task import Future
 
 #: Lock-step traffic (actions, step results, joint states, rewards): nothing may be lost, and a
@@ -90,6 +95,51 @@ def descriptor(
     if ints is not None:
         out.integer_range = [IntegerRange(from_value=ints[0], to_value=ints[1], step=step)]
     return out
+
+
+#: The policies a user may override on a retunable endpoint: history, depth, reliability.
+_RETUNABLE: Final = QoSOverridingOptions.with_default_policies()
+
+
+@contextmanager
+def _overrides_checked(node: Node, kind: str, topic: str) -> Iterator[None]:
+    """Turn what rclpy raises for a bad ``qos_overrides`` value into a StartError naming the topic.
+
+    rclpy raises a ParameterException for a value of the wrong type, a RuntimeError for an unknown
+    policy name and an RCLError (a RuntimeError too) for a profile the middleware refuses.
+    """
+    try:
+        yield
+    except (ParameterException, RuntimeError) as exc:
+        if not node.context.ok():
+            raise  # a signal shut the context down during start-up: not a bad override
+        raise StartError(
+            f"cannot create the {kind} of {topic} (check its qos_overrides parameters): {exc}"
+        ) from None
+
+
+def retunable_publisher(node: Node, msg_type: Any, topic: str, qos: QoSProfile) -> Publisher:
+    """``node.create_publisher`` whose history, depth and reliability a user may override the ROS
+    way (``-p qos_overrides./<topic>.publisher.reliability:=best_effort``; rclpy declares these
+    read-only parameters, their defaults from ``qos``). For streams a user may want to match to a
+    reader of their own (joint states); protocol topics keep their fixed profile.
+
+    :raises StartError: an override rclpy refuses (a wrong type, an unknown policy value).
+    """
+    # rclpy writes the overrides into the profile it is given: a copy, so that the shared one stays.
+    with _overrides_checked(node, "publisher", topic):
+        return node.create_publisher(msg_type, topic, copy.copy(qos), qos_overriding_options=_RETUNABLE)
+
+
+def retunable_subscription(
+    node: Node, msg_type: Any, topic: str, callback: Callable[[Any], None], qos: QoSProfile
+) -> Subscription:
+    """``node.create_subscription`` with overridable history, depth and reliability, as
+    `retunable_publisher` (``qos_overrides./<topic>.subscription.<policy>``)."""
+    with _overrides_checked(node, "subscription", topic):
+        return node.create_subscription(
+            msg_type, topic, callback, copy.copy(qos), qos_overriding_options=_RETUNABLE
+        )
 
 
 def executor_kind() -> str:

@@ -7,7 +7,8 @@ Records until stopped (SIGINT / SIGTERM) or until ``max_samples`` joint states w
 then writes the bag (`c4il_sim.recorder`: episodes from the StepResults when a
 ``step_result_topic`` is given, else from ``episode_<k>`` frame ids) and exits. Malformed joint
 states (unknown joints, wrong lengths, NaN, stamps going back) are refused, logged and counted;
-they never stop the recording.
+they never stop the recording. The recorded topic's subscription may be retuned the ROS way
+(``-p qos_overrides./<topic>.subscription.reliability:=best_effort``, history, depth).
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ from sensor_msgs.msg import JointState
 
 from c4il_sim.demonstration import DEFAULT_TOPIC, BagError, RecordingInfo
 from c4il_sim.errors import SimError
-from c4il_sim.node_runtime import descriptor
+from c4il_sim.node_runtime import StartError, descriptor, retunable_subscription
 from c4il_sim.recorder import JointStateBuffer
 from c4il_sim.rosbag2_storage import STORAGES
 
@@ -71,7 +72,9 @@ class RecorderNode(Node):
         )
         self.buffer = JointStateBuffer()
         self.done_at: float | None = None
-        self._js_sub = self.create_subscription(JointState, topic, self._on_joint_state, qos)
+        # The recorded stream may be retuned (qos_overrides./<topic>.subscription.*) to match its
+        # publisher; the StepResults are the simulator's lock-step protocol topic: fixed.
+        self._js_sub = retunable_subscription(self, JointState, topic, self._on_joint_state, qos)
         self.topic = self._js_sub.topic_name
         if step_topic:
             self.create_subscription(StepResult, step_topic, self._on_step, qos)
@@ -127,7 +130,7 @@ def main(args: Sequence[str] | None = None) -> int:
         node = RecorderNode()
         while rclpy.ok() and (node.done_at is None or time.monotonic() - node.done_at < _SETTLE_S):
             rclpy.spin_once(node, timeout_sec=0.1)
-    except (SimError, ParameterException) as err:
+    except (SimError, ParameterException, StartError) as err:
         print(f"recorder_node: {err}", file=sys.stderr)
         return 1
     except (KeyboardInterrupt, ExternalShutdownException):

@@ -16,7 +16,9 @@ Interface (all names relative, so ``__ns`` namespaces them):
 QoS: joint_states, step_result and action are RELIABLE, KEEP_LAST depth 100, VOLATILE. Lock-step
 training must not lose a single message, and a reliable publisher also serves best-effort
 (sensor-data) subscribers, so every consumer can match. ``~/status`` is reliable, transient local,
-depth 1.
+depth 1. joint_states' history, depth and reliability may be retuned the ROS way
+(``-p qos_overrides./<ns>/joint_states.publisher.reliability:=best_effort``); the other topics are
+the lock-step protocol and keep theirs.
 
 Modes:
 
@@ -65,7 +67,7 @@ from std_msgs.msg import Header, String
 from c4il_sim.conventions import episode_tag
 from c4il_sim.env_core import SimCore, StepOutcome
 from c4il_sim.errors import SimError
-from c4il_sim.node_runtime import LATCHED_QOS, STEP_QOS, run_node
+from c4il_sim.node_runtime import LATCHED_QOS, STEP_QOS, retunable_publisher, run_node
 from c4il_sim.policy import Policy, load_policy
 from c4il_sim.sim_config import SimNodeConfig, declare_sim_parameters
 
@@ -107,7 +109,10 @@ class SimNode(Node):
         # Kept as the fields of the two messages (cheap per step); messages are built only to resend.
         self._recent: deque[tuple[Any, ...]] = deque(maxlen=2)
 
-        self._joint_pub = self.create_publisher(JointState, "joint_states", STEP_QOS)
+        # A user may retune joint_states (qos_overrides, e.g. best effort to a visualiser only).
+        # step_result, action and reset are the lock-step protocol the learner depends on (nothing
+        # lost, nothing stale): their profile is fixed.
+        self._joint_pub = retunable_publisher(self, JointState, "joint_states", STEP_QOS)
         self._step_pub = self.create_publisher(StepResult, "step_result", STEP_QOS)
         self._status_pub = self.create_publisher(String, "~/status", STATUS_QOS)
         self.create_subscription(Action, "action", self._on_action, STEP_QOS)
