@@ -7,7 +7,8 @@ Records until stopped (SIGINT / SIGTERM) or until ``max_samples`` joint states w
 then writes the bag (`c4il_sim.recorder`: episodes from the StepResults when a
 ``step_result_topic`` is given, else from ``episode_<k>`` frame ids) and exits. Malformed joint
 states (unknown joints, wrong lengths, NaN, stamps going back) are refused, logged and counted;
-they never stop the recording.
+they never stop the recording. The recorded topic's subscription may be retuned the ROS way
+(``-p qos_overrides./<topic>.subscription.reliability:=best_effort``, history, depth).
 """
 
 from __future__ import annotations
@@ -19,23 +20,20 @@ from pathlib import Path
 
 import rclpy
 from c4il_msgs.msg import StepResult
-from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
-from c4il_sim.bags import DEFAULT_TOPIC, STORAGES, BagError, RecordingInfo
+from c4il_sim.demonstration import DEFAULT_TOPIC, BagError, RecordingInfo
 from c4il_sim.errors import SimError
+from c4il_sim.node_runtime import StartError, descriptor, retunable_subscription
 from c4il_sim.recorder import JointStateBuffer
+from c4il_sim.rosbag2_storage import STORAGES
 
 # After max_samples, StepResults of the last steps may still be on their way.
 _SETTLE_S = 0.5
-
-
-def _descriptor(description: str, **kwargs: object) -> ParameterDescriptor:
-    return ParameterDescriptor(description=description, read_only=True, **kwargs)
 
 
 class RecorderNode(Node):
@@ -44,25 +42,20 @@ class RecorderNode(Node):
     def __init__(self) -> None:
         super().__init__("recorder_node")
         topic = self.declare_parameter(
-            "topic", DEFAULT_TOPIC, _descriptor("the JointState topic to record")
+            "topic", DEFAULT_TOPIC, descriptor("the JointState topic to record")
         ).value
         step_topic = self.declare_parameter(
-            "step_result_topic", "", _descriptor("c4il_msgs/StepResult of the same steps ('': none)")
+            "step_result_topic", "", descriptor("c4il_msgs/StepResult of the same steps ('': none)")
         ).value
-        out = self.declare_parameter(
-            "out", "", _descriptor("the bag folder to create (must not exist)")
-        ).value
-        self.storage = self.declare_parameter("storage", "mcap", _descriptor("'mcap' or 'sqlite3'")).value
+        out = self.declare_parameter("out", "", descriptor("the bag folder to create (must not exist)")).value
+        self.storage = self.declare_parameter("storage", "mcap", descriptor("'mcap' or 'sqlite3'")).value
         self.max_samples = self.declare_parameter(
             "max_samples",
             0,
-            _descriptor(
-                "stop after this many joint states (0: until stopped)",
-                integer_range=[IntegerRange(from_value=0, to_value=2**31 - 1, step=1)],
-            ),
+            descriptor("stop after this many joint states (0: until stopped)", ints=(0, 2**31 - 1), step=1),
         ).value
         best_effort = self.declare_parameter(
-            "best_effort", False, _descriptor("subscribe best-effort (to record sensor-data publishers)")
+            "best_effort", False, descriptor("subscribe best-effort (to record sensor-data publishers)")
         ).value
         if not out:
             raise SimError("parameter out is required: the bag folder to create")
@@ -79,7 +72,9 @@ class RecorderNode(Node):
         )
         self.buffer = JointStateBuffer()
         self.done_at: float | None = None
-        self._js_sub = self.create_subscription(JointState, topic, self._on_joint_state, qos)
+        # The recorded stream may be retuned (qos_overrides./<topic>.subscription.*) to match its
+        # publisher; the StepResults are the simulator's lock-step protocol topic: fixed.
+        self._js_sub = retunable_subscription(self, JointState, topic, self._on_joint_state, qos)
         self.topic = self._js_sub.topic_name
         if step_topic:
             self.create_subscription(StepResult, step_topic, self._on_step, qos)
@@ -135,7 +130,7 @@ def main(args: Sequence[str] | None = None) -> int:
         node = RecorderNode()
         while rclpy.ok() and (node.done_at is None or time.monotonic() - node.done_at < _SETTLE_S):
             rclpy.spin_once(node, timeout_sec=0.1)
-    except (SimError, ParameterException) as err:
+    except (SimError, ParameterException, StartError) as err:
         print(f"recorder_node: {err}", file=sys.stderr)
         return 1
     except (KeyboardInterrupt, ExternalShutdownException):
