@@ -23,7 +23,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.exceptions import ParameterException, ParameterUninitializedException
 from rclpy.executors import Executor
 from rclpy.node import Node
@@ -35,7 +35,7 @@ from c4il_learner.ros_env import RosVecEnv
 from c4il_learner.settings import Setting, check_ranges, default_of, settings_of
 from c4il_learner.sim_link import LinkConfig
 from c4il_learner.training import train
-from c4il_sim.node_runtime import run_node
+from c4il_sim.node_runtime import descriptor, run_node
 
 #: Written into the run folder after training: the step latency through the graph.
 STEP_LATENCY_FILE = "step_latency.json"
@@ -54,16 +54,14 @@ MATCHER_SIDE = (
 )
 
 
-def descriptor(setting: Setting, kind: type) -> ParameterDescriptor:
-    """A read-only ROS parameter descriptor with the setting's description and range."""
-    desc = ParameterDescriptor(description=setting.doc, read_only=True)
-    if setting.bounded and kind is int:
-        low, high = setting.closed_range(integer=True)
-        desc.integer_range = [IntegerRange(from_value=int(low), to_value=int(high), step=0)]
-    elif setting.bounded and kind is float:
-        low, high = setting.closed_range(integer=False)
-        desc.floating_point_range = [FloatingPointRange(from_value=low, to_value=high, step=0.0)]
-    return desc
+def describe(setting: Setting, kind: type) -> ParameterDescriptor:
+    """The read-only ROS parameter descriptor of a setting: its description and range."""
+    if not setting.bounded or kind not in (int, float):
+        return descriptor(setting.doc)
+    low, high = setting.closed_range(integer=kind is int)
+    if kind is int:
+        return descriptor(setting.doc, ints=(int(low), int(high)))
+    return descriptor(setting.doc, floats=(low, high))
 
 
 # The learner node's parameters of where its simulators are -> the `LinkConfig` field each sets;
@@ -99,12 +97,12 @@ class LearnerNode(Node):
                 default = [""] if f.name == "expert_joint_names" else ""  # '' reads as None
             if isinstance(default, tuple):
                 default = list(default)
-            self.declare_parameter(f.name, default, descriptor(setting, type(default)))
+            self.declare_parameter(f.name, default, describe(setting, type(default)))
         links = {f.name: (f, s) for f, s in settings_of(LinkConfig)}
         for name, field in LINK_PARAMETERS.items():
             f, setting = links[field]
             default = [default_of(f)] if name in PER_LINK else default_of(f)
-            self.declare_parameter(name, default, descriptor(setting, type(default_of(f))))
+            self.declare_parameter(name, default, describe(setting, type(default_of(f))))
 
     def value(self, name: str) -> Any:
         try:
