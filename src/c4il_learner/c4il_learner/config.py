@@ -66,260 +66,100 @@ class TrainConfig:
     fewer steps, and it is the thesis' own.
     """
 
-    env_id: str = setting(
-        "InvertedDoublePendulum-v5",
-        "Gymnasium id of the learner environment (the in-process factory builds it).",
-        flag="--env",
-    )
-    reward_mode: str = setting(
-        "env",
-        (
-            "Training reward: ``env`` (vanilla RL), ``correspondence`` (r_corr only), ``combined``, or "
-            "GWIL's baseline, ``gw`` (its Gromov-Wasserstein reward only) or ``gw_combined`` (with r_env)."
-        ),
-        flag="--reward",
-    )
-    w_env: float = setting(
-        0.5,
-        "Weight of the environment reward in ``combined`` mode (thesis: 0.5, on the raw reward).",
-        flag="--w-env",
-    )
-    w_corr: float = setting(
-        0.5,
-        (
-            "Weight of the correspondence reward in ``combined`` mode (thesis: 0.5, on r_corr in (0,1]), and "
-            "of GWIL's reward (in [-1, 0]) in ``gw_combined``."
-        ),
-        flag="--w-corr",
-    )
-    expert_bag: str | None = setting(
-        None,
-        (
-            "rosbag2 folder of the expert demonstration (needed unless ``reward_mode`` is ``env``; with "
-            "``env`` it is optional and only adds the correspondence return to the logs)."
-        ),
-        flag="--expert-bag",
-        parse=str,
-    )
-    expert_topic: str | None = setting(
-        None,
-        "The demonstration's JointState topic, when its bag has several (None: the only one).",
-        flag="--expert-topic",
-        parse=str,
-    )
-    expert_joint_names: tuple[str, ...] | None = setting(
-        None,
-        (
-            "The demonstration's joints in its messages' order, for bags whose JointState messages carry no "
-            "names (None: the names in the messages)."
-        ),
-        flag="--expert-joint-names",
-        parse=names,
-    )
-    expert_robot: str = setting(
-        "inverted_pendulum",
-        "Expert embodiment for c4il_matcher's ``load_robot`` (a shipped name or a file path).",
-        flag="--expert-robot",
-    )
-    learner_robot: str = setting(
-        "inverted_double_pendulum",
-        "Learner embodiment for c4il_matcher's ``load_robot``.",
-        flag="--learner-robot",
-    )
-    alignment: str = setting(
-        "time",
-        (
-            "Which expert sample a learner step is compared with: ``time`` (sample t of the current expert "
-            "episode) or ``nearest`` (the expert sample with the highest reward)."
-        ),
-        flag="--alignment",
-    )
-    preset: str = setting(
-        "body",
-        (
-            "Correspondence preset of c4il_matcher (graph rule, matching, reward): ``body`` (the default: "
-            "graphs of the body, fused Gromov-Wasserstein, a reward normalised by reach and pairs) or "
-            "``thesis`` (the thesis' setting); see ``c4il_matcher.presets``."
-        ),
-        flag="--preset",
-    )
-    tau: float | None = setting(
-        None,
-        "Temperature of r = exp(-d / tau); None: the preset's (``body`` 0.5, ``thesis`` 1).",
-        flag="--tau",
-        parse=float,
-        above=0,
-    )
-    match_overrides: dict[str, Any] = setting(
-        doc=(
-            "Fields of c4il_matcher's ``MatchParams`` set on top of the preset, e.g. reference poses "
-            "(``learner_reference``: {joint: value}), ``base_offset``, ``scale_by_reach``, ``learner_axes``."
-        ),
-        factory=dict,
-        flag="--match",
-        parse=json_object,
-    )
-    total_timesteps: int = setting(
-        300_000,
-        "Training budget in environment steps (all environments together).",
-        flag="--timesteps",
-        above=0,
-    )
-    seed: int = setting(
-        0,
-        "Seed of the policy, PPO's sampling and the training environments.",
-        flag="--seed",
-    )
-    out_dir: str = setting(
-        "runs/train",
-        "Output folder (created; an unfinished run found there is resumed).",
-        flag="--out",
-    )
-    n_envs: int = setting(
-        1,
-        "Number of training environments (the in-process factory's DummyVecEnv size).",
-        flag="--n-envs",
-        above=0,
-    )
-    learning_rate: float = setting(
-        3e-4,
-        "Adam step size, constant (thesis 3e-4; rl-zoo 1.55e-4).",
-        flag="--lr",
-    )
-    n_steps: int = setting(
-        2048,
-        (
-            "Rollout length per environment between updates (SB3's default; the thesis' 64-frame batches "
-            "were TorchRL collector batches; rl-zoo 128)."
-        ),
-        flag="--n-steps",
-        above=0,
-    )
-    batch_size: int = setting(
-        64,
-        "Minibatch size (thesis 64; rl-zoo 128 in effect).",
-        flag="--batch-size",
-        above=0,
-    )
-    n_epochs: int = setting(
-        10,
-        "Passes over each rollout (thesis and rl-zoo: 10).",
-        flag="--n-epochs",
-        above=0,
-    )
-    gamma: float = setting(
-        0.99,
-        "Discount factor (thesis 0.99; rl-zoo 0.98).",
-        flag="--gamma",
-        above=0,
-        high=1,
-    )
-    gae_lambda: float = setting(
-        0.95,
-        "GAE lambda (thesis 0.95; rl-zoo 0.8).",
-        flag="--gae-lambda",
-        low=0,
-        high=1,
-    )
-    clip_range: float = setting(
-        0.2,
-        "PPO clip range (thesis 0.2; rl-zoo 0.4).",
-        flag="--clip-range",
-    )
-    ent_coef: float = setting(
-        0.0,
-        "Entropy bonus coefficient (thesis 0; rl-zoo 1.05e-6).",
-        flag="--ent-coef",
-    )
-    vf_coef: float = setting(
-        0.5,
-        "Value loss coefficient (thesis critic_coef 0.5; rl-zoo 0.696).",
-        flag="--vf-coef",
-    )
-    max_grad_norm: float = setting(
-        0.5,
-        "Gradient clipping norm (SB3's default and rl-zoo's: 0.5).",
-        flag="--max-grad-norm",
-    )
-    net_arch: tuple[int, ...] = setting(
-        (128,),
-        "Hidden layers of the policy and the value networks (thesis: one layer of 128).",
-        flag="--net-arch",
-        parse=int_list,
-    )
-    normalize: bool = setting(
-        True,
-        (
-            "Normalise observations and training rewards with running statistics (VecNormalize), as rl-zoo "
-            "does for this task; it also puts the three reward modes on a comparable scale for PPO (only the "
-            "ratio of w_env to w_corr inside ``combined`` matters, not the overall scale)."
-        ),
-        flag="--no-normalize",
-    )
-    eval_every: int = setting(
-        10_000,
-        "Evaluate every this many training steps (and once at the end).",
-        flag="--eval-every",
-        above=0,
-    )
-    eval_episodes: int = setting(
-        5,
-        "Deterministic evaluation episodes per evaluation.",
-        flag="--eval-episodes",
-        low=0,
-    )
-    eval_seed: int = setting(
-        1_000_000,
-        (
-            "Seed of the first evaluation episode (episode i uses eval_seed + i); kept apart from the "
-            "training seeds so that no mode is tuned on the evaluation episodes."
-        ),
-    )
-    checkpoint_every: int = setting(
-        20_000,
-        "Write a checkpoint every this many steps (at the next rollout boundary).",
-        flag="--checkpoint-every",
-        above=0,
-    )
-    progress_every: int = setting(
-        5_000,
-        "Print a progress line every this many steps (0: quiet).",
-        flag="--progress-every",
-        low=0,
-    )
-    gw_solver: str = setting(
-        "exact",
-        "GWIL's coupling in the ``gw`` modes: ``exact`` (POT's conditional gradient) or ``entropic``.",
-        flag="--gw-solver",
-    )
-    gw_max_states: int = setting(
-        200,
-        "Most states of each trajectory in one GWIL coupling, evenly spaced (0: every state).",
-        flag="--gw-max-states",
-        low=0,
-    )
-    gw_drop_positions: tuple[str, ...] = setting(
-        ("rootx",),
-        (
-            "Expert joints whose position GWIL's expert state leaves out: unbounded root translations, as "
-            "Gymnasium's observations do (HalfCheetah's ``rootx``); names not in the bag are ignored."
-        ),
-        flag="--gw-drop-positions",
-        parse=names,
-    )
-    gw_offset: float = setting(
-        0.0,
-        (
-            "Added to every r_GW, in [-1, 0] (GWIL: 0). A reward that is never positive pays a learner to "
-            "end its episodes early where falling ends them (both experiments here); 1 puts r_GW in "
-            "[0, 1], the range of r_corr."
-        ),
-        flag="--gw-offset",
-    )
-    device: str = setting(
-        "cpu",
-        "Torch device; the small MLPs of this task run fastest on one CPU thread.",
-    )
+    # A table, formatted by hand: each setting's default, flag and range on its first line, its
+    # description (the --help text and the ROS parameter's) under it.
+    # fmt: off
+    env_id: str = setting("InvertedDoublePendulum-v5", "--env", doc=
+        "Gymnasium id of the learner environment (the in-process factory builds it).")
+    reward_mode: str = setting("env", "--reward", doc=
+        "Training reward: ``env`` (vanilla RL), ``correspondence`` (r_corr only), ``combined``, or GWIL's "
+        "baseline, ``gw`` (its Gromov-Wasserstein reward only) or ``gw_combined`` (with r_env).")
+    w_env: float = setting(0.5, "--w-env", doc=
+        "Weight of the environment reward in ``combined`` mode (thesis: 0.5, on the raw reward).")
+    w_corr: float = setting(0.5, "--w-corr", doc=
+        "Weight of the correspondence reward in ``combined`` mode (thesis: 0.5, on r_corr in (0,1]), and of "
+        "GWIL's reward (in [-1, 0]) in ``gw_combined``.")
+    expert_bag: str | None = setting(None, "--expert-bag", parse=str, doc=
+        "rosbag2 folder of the expert demonstration (needed unless ``reward_mode`` is ``env``; with ``env`` "
+        "it is optional and only adds the correspondence return to the logs).")
+    expert_topic: str | None = setting(None, "--expert-topic", parse=str, doc=
+        "The demonstration's JointState topic, when its bag has several (None: the only one).")
+    expert_joint_names: tuple[str, ...] | None = setting(None, "--expert-joint-names", parse=names, doc=
+        "The demonstration's joints in its messages' order, for bags whose JointState messages carry no "
+        "names (None: the names in the messages).")
+    expert_robot: str = setting("inverted_pendulum", "--expert-robot", doc=
+        "Expert embodiment for c4il_matcher's ``load_robot`` (a shipped name or a file path).")
+    learner_robot: str = setting("inverted_double_pendulum", "--learner-robot", doc=
+        "Learner embodiment for c4il_matcher's ``load_robot``.")
+    alignment: str = setting("time", "--alignment", doc=
+        "Which expert sample a learner step is compared with: ``time`` (sample t of the current expert "
+        "episode) or ``nearest`` (the expert sample with the highest reward).")
+    preset: str = setting("body", "--preset", doc=
+        "Correspondence preset of c4il_matcher (graph rule, matching, reward): ``body`` (the default: graphs "
+        "of the body, fused Gromov-Wasserstein, a reward normalised by reach and pairs) or ``thesis`` (the "
+        "thesis' setting); see ``c4il_matcher.presets``.")
+    tau: float | None = setting(None, "--tau", parse=float, above=0, doc=
+        "Temperature of r = exp(-d / tau); None: the preset's (``body`` 0.5, ``thesis`` 1).")
+    match_overrides: dict[str, Any] = setting(flag="--match", factory=dict, parse=json_object, doc=
+        "Fields of c4il_matcher's ``MatchParams`` set on top of the preset, e.g. reference poses "
+        "(``learner_reference``: {joint: value}), ``base_offset``, ``scale_by_reach``, ``learner_axes``.")
+    total_timesteps: int = setting(300_000, "--timesteps", above=0, doc=
+        "Training budget in environment steps (all environments together).")
+    seed: int = setting(0, "--seed", doc="Seed of the policy, PPO's sampling and the training environments.")
+    out_dir: str = setting("runs/train", "--out", doc=
+        "Output folder (created; an unfinished run found there is resumed).")
+    n_envs: int = setting(1, "--n-envs", above=0, doc=
+        "Number of training environments (the in-process factory's DummyVecEnv size).")
+    learning_rate: float = setting(3e-4, "--lr", doc=
+        "Adam step size, constant (thesis 3e-4; rl-zoo 1.55e-4).")
+    n_steps: int = setting(2048, "--n-steps", above=0, doc=
+        "Rollout length per environment between updates (SB3's default; the thesis' 64-frame batches were "
+        "TorchRL collector batches; rl-zoo 128).")
+    batch_size: int = setting(64, "--batch-size", above=0, doc=
+        "Minibatch size (thesis 64; rl-zoo 128 in effect).")
+    n_epochs: int = setting(10, "--n-epochs", above=0, doc=
+        "Passes over each rollout (thesis and rl-zoo: 10).")
+    gamma: float = setting(0.99, "--gamma", above=0, high=1, doc=
+        "Discount factor (thesis 0.99; rl-zoo 0.98).")
+    gae_lambda: float = setting(0.95, "--gae-lambda", low=0, high=1, doc=
+        "GAE lambda (thesis 0.95; rl-zoo 0.8).")
+    clip_range: float = setting(0.2, "--clip-range", doc="PPO clip range (thesis 0.2; rl-zoo 0.4).")
+    ent_coef: float = setting(0.0, "--ent-coef", doc="Entropy bonus coefficient (thesis 0; rl-zoo 1.05e-6).")
+    vf_coef: float = setting(0.5, "--vf-coef", doc=
+        "Value loss coefficient (thesis critic_coef 0.5; rl-zoo 0.696).")
+    max_grad_norm: float = setting(0.5, "--max-grad-norm", doc=
+        "Gradient clipping norm (SB3's default and rl-zoo's: 0.5).")
+    net_arch: tuple[int, ...] = setting((128,), "--net-arch", parse=int_list, doc=
+        "Hidden layers of the policy and the value networks (thesis: one layer of 128).")
+    normalize: bool = setting(True, "--no-normalize", doc=
+        "Normalise observations and training rewards with running statistics (VecNormalize), as rl-zoo does "
+        "for this task; it also puts the three reward modes on a comparable scale for PPO (only the ratio of "
+        "w_env to w_corr inside ``combined`` matters, not the overall scale).")
+    eval_every: int = setting(10_000, "--eval-every", above=0, doc=
+        "Evaluate every this many training steps (and once at the end).")
+    eval_episodes: int = setting(5, "--eval-episodes", low=0, doc=
+        "Deterministic evaluation episodes per evaluation.")
+    eval_seed: int = setting(1_000_000, doc=
+        "Seed of the first evaluation episode (episode i uses eval_seed + i); kept apart from the training "
+        "seeds so that no mode is tuned on the evaluation episodes.")
+    checkpoint_every: int = setting(20_000, "--checkpoint-every", above=0, doc=
+        "Write a checkpoint every this many steps (at the next rollout boundary).")
+    progress_every: int = setting(5_000, "--progress-every", low=0, doc=
+        "Print a progress line every this many steps (0: quiet).")
+    gw_solver: str = setting("exact", "--gw-solver", doc=
+        "GWIL's coupling in the ``gw`` modes: ``exact`` (POT's conditional gradient) or ``entropic``.")
+    gw_max_states: int = setting(200, "--gw-max-states", low=0, doc=
+        "Most states of each trajectory in one GWIL coupling, evenly spaced (0: every state).")
+    gw_drop_positions: tuple[str, ...] = setting(("rootx",), "--gw-drop-positions", parse=names, doc=
+        "Expert joints whose position GWIL's expert state leaves out: unbounded root translations, as "
+        "Gymnasium's observations do (HalfCheetah's ``rootx``); names not in the bag are ignored.")
+    gw_offset: float = setting(0.0, "--gw-offset", doc=
+        "Added to every r_GW, in [-1, 0] (GWIL: 0). A reward that is never positive pays a learner to end "
+        "its episodes early where falling ends them (both experiments here); 1 puts r_GW in [0, 1], the "
+        "range of r_corr.")
+    device: str = setting("cpu", doc=
+        "Torch device; the small MLPs of this task run fastest on one CPU thread.")
+    # fmt: on
 
     def validate(self) -> None:
         """Raise `ConfigError` naming the first invalid setting."""

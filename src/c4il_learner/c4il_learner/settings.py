@@ -2,7 +2,7 @@
 range, and the command lines (`c4il train`, `c4il experiment`) and the learner node's ROS
 parameters are derived from it, so that none of them restates a default, a description or a bound.
 
-    total_timesteps: int = setting(300_000, "Training budget in steps.", flag="--timesteps", low=1)
+    total_timesteps: int = setting(300_000, "--timesteps", above=0, doc="Training budget in steps.")
 
 ROS-free and light (no torch, no SB3): command lines import it before checking their arguments.
 """
@@ -75,10 +75,10 @@ def _num(x: float | None) -> str:
 
 def setting(
     default: Any = dataclasses.MISSING,
-    doc: str = "",
-    *,
-    factory: Callable[[], Any] | None = None,
     flag: str | None = None,
+    *,
+    doc: str,
+    factory: Callable[[], Any] | None = None,
     parse: Callable[[str], Any] | None = None,
     low: float | None = None,
     above: float | None = None,

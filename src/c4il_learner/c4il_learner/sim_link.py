@@ -64,32 +64,23 @@ class LinkConfig:
     """Where one simulator and its matcher are, and how long to wait for them (each field's
     `setting` is also the learner node's parameter of it: `c4il_learner.learner_node`)."""
 
-    namespace: str = setting(
-        "/learner",
-        "Namespace of a lock-step sim_node: its action, step_result and reset live under it.",
-    )
-    reward_topic: str = setting(
-        "/correspondence/reward", "The matcher's CorrespondenceReward topic for that simulator."
-    )
-    step_timeout: float = setting(
-        5.0,
-        "Seconds to wait for a step's result (and its reward) before re-sending once and then failing.",
-        above=0,
-    )
-    service_timeout: float = setting(
-        20.0, "Seconds to wait for a simulator's reset service to appear and to answer.", above=0
-    )
-    auto_reset: bool = setting(
-        False,
-        "The simulators start their next episode by themselves (sim_node auto_reset:=true): after a "
-        "final step the learner takes the new episode's step 0 from step_result instead of calling reset.",
-    )
-    outage_timeout: float = setting(
-        600.0,
+    # A table formatted by hand, as TrainConfig's.
+    # fmt: off
+    namespace: str = setting("/learner", doc=
+        "Namespace of a lock-step sim_node: its action, step_result and reset live under it.")
+    reward_topic: str = setting("/correspondence/reward", doc=
+        "The matcher's CorrespondenceReward topic for that simulator.")
+    step_timeout: float = setting(5.0, above=0, doc=
+        "Seconds to wait for a step's result (and its reward) before re-sending once and then failing.")
+    service_timeout: float = setting(20.0, above=0, doc=
+        "Seconds to wait for a simulator's reset service to appear and to answer.")
+    auto_reset: bool = setting(False, doc=
+        "The simulators start their next episode by themselves (sim_node auto_reset:=true): after a final "
+        "step the learner takes the new episode's step 0 from step_result instead of calling reset.")
+    outage_timeout: float = setting(600.0, low=0, doc=
         "Seconds to ride out a simulator or matcher that stopped answering (re-sending, restoring a "
-        "restarted simulator) before failing; 0 = as long as it takes.",
-        low=0,
-    )
+        "restarted simulator) before failing; 0 = as long as it takes.")
+    # fmt: on
 
     def topic(self, name: str) -> str:
         return f"{self.namespace.rstrip('/')}/{name}"
