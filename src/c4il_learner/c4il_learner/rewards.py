@@ -24,10 +24,9 @@ each mode does not matter, only the ratio inside ``combined``.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator, Sequence
-from contextlib import contextmanager
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any, Final, Protocol, SupportsFloat, cast
+from typing import Any, Final, Protocol, SupportsFloat
 
 import gymnasium as gym
 import numpy as np
@@ -116,37 +115,11 @@ class RewardModel(Protocol):
     def distance_batch(self, q_learner: Any, q_expert: Any) -> Any: ...
 
 
-@contextmanager
-def _as_learner_error() -> Iterator[None]:
-    try:
-        yield
-    except _alignment.ExpertDataError as exc:
-        raise ExpertDataError(str(exc)) from exc
-
-
 class ExpertTrajectories(_alignment.ExpertTrajectories):
     """c4il_matcher's `~c4il_matcher.expert_alignment.ExpertTrajectories` (the one alignment both
     training paths use), raising c4il_learner's `ExpertDataError`."""
 
-    def __post_init__(self) -> None:
-        with _as_learner_error():
-            super().__post_init__()
-
-    @classmethod
-    def from_demonstration(cls, demo: Any, joint_names: Sequence[str]) -> ExpertTrajectories:
-        with _as_learner_error():
-            return cast(ExpertTrajectories, super().from_demonstration(demo, joint_names))
-
-    @classmethod
-    def load(
-        cls,
-        bag: str,
-        joint_names: Sequence[str],
-        topic: str | None = None,
-        bag_joint_names: Sequence[str] | None = None,
-    ) -> ExpertTrajectories:
-        with _as_learner_error():
-            return cast(ExpertTrajectories, super().load(bag, joint_names, topic, bag_joint_names))
+    error_type = ExpertDataError
 
 
 JointReader = Callable[[], FloatArray]

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Final
+from typing import Any, ClassVar, Final, Self
 
 import numpy as np
 from numpy.typing import NDArray
@@ -53,6 +53,9 @@ class ExpertTrajectories:
         every reward as the expert episode it used.
     """
 
+    #: What a bad demonstration raises: a subclass (c4il_learner's) sets its own package's error.
+    error_type: ClassVar[type[Exception]] = ExpertDataError
+
     joint_names: tuple[str, ...]
     episodes: tuple[FloatArray, ...]
     numbers: tuple[int, ...] = ()
@@ -63,21 +66,21 @@ class ExpertTrajectories:
 
     def __post_init__(self) -> None:
         if not self.episodes:
-            raise ExpertDataError("the expert demonstration has no episodes")
+            raise self.error_type("the expert demonstration has no episodes")
         n = len(self.joint_names)
         for i, e in enumerate(self.episodes):
             if e.ndim != 2 or e.shape[1] != n or e.shape[0] == 0:
-                raise ExpertDataError(f"expert episode {i} has shape {e.shape}; expected (T>0, {n})")
+                raise self.error_type(f"expert episode {i} has shape {e.shape}; expected (T>0, {n})")
             if not np.isfinite(e).all():
-                raise ExpertDataError(f"expert episode {i} holds non-finite joint positions")
+                raise self.error_type(f"expert episode {i} holds non-finite joint positions")
         object.__setattr__(self, "_lengths", tuple(len(e) for e in self.episodes))
         if not self.numbers:
             object.__setattr__(self, "numbers", tuple(range(1, len(self.episodes) + 1)))
         elif len(self.numbers) != len(self.episodes):
-            raise ExpertDataError(f"{len(self.numbers)} episode numbers for {len(self.episodes)} episodes")
+            raise self.error_type(f"{len(self.numbers)} episode numbers for {len(self.episodes)} episodes")
 
     @classmethod
-    def from_demonstration(cls, demo: Any, joint_names: Sequence[str]) -> ExpertTrajectories:
+    def from_demonstration(cls, demo: Any, joint_names: Sequence[str]) -> Self:
         """Take the columns ``joint_names`` (the expert robot's joints, in its order) of a
         `c4il_sim.bags.Demonstration`.
 
@@ -86,7 +89,7 @@ class ExpertTrajectories:
         have = list(demo.joint_names)
         missing = [n for n in joint_names if n not in have]
         if missing:
-            raise ExpertDataError(
+            raise cls.error_type(
                 f"joints {missing} of the expert robot are missing from the demonstration "
                 f"{getattr(demo, 'path', '')}; it has {have}"
             )
@@ -104,7 +107,7 @@ class ExpertTrajectories:
         joint_names: Sequence[str],
         topic: str | None = None,
         bag_joint_names: Sequence[str] | None = None,
-    ) -> ExpertTrajectories:
+    ) -> Self:
         """Read a demonstration bag (`c4il_sim.bags.read_demonstration`) and keep ``joint_names``.
 
         :param topic: the bag's JointState topic (None: the only one, or the recorded one).
@@ -116,7 +119,7 @@ class ExpertTrajectories:
         try:
             demo = read_demonstration(bag, topic=topic, joint_names=bag_joint_names)
         except SimError as exc:
-            raise ExpertDataError(f"cannot read the expert demonstration {bag}: {exc}") from exc
+            raise cls.error_type(f"cannot read the expert demonstration {bag}: {exc}") from exc
         return cls.from_demonstration(demo, joint_names)
 
     @property
