@@ -5,6 +5,7 @@ configuration they give, and the matching parameters on top of a preset. The nod
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -114,6 +115,70 @@ def _array(value: Any) -> list[float] | None:
         return None
     values = [float(v) for v in value]
     return values or None
+
+
+def _value(node: Node, name: str) -> Any:
+    """The current value of parameter ``name``; None for an array declared without a default and not set."""
+    try:
+        return node.get_parameter(name).value
+    except rclpy.exceptions.ParameterUninitializedException:
+        return None
+
+
+def _width(value: Any) -> float | None:
+    """A sigma parameter: 0 means "none" (MatchParams' None)."""
+    return float(value) or None
+
+
+def _names(value: Any) -> tuple[str, ...]:
+    """A STRING_ARRAY of joint names, '' entries left out (its default for none is [''], typed)."""
+    return tuple(n for n in (value or []) if n)
+
+
+#: The MatcherNodeConfig fields that are their parameter's value as it is (the same name), and its type.
+_CONFIG_FIELDS: dict[str, Callable[[Any], Any]] = {
+    "expert_bag": str,
+    "expert_bag_topic": str,
+    "learner_robot": str,
+    "expert_robot": str,
+    "learner_description_topic": str,
+    "expert_description_topic": str,
+    "description_timeout": float,
+    "learner_topic": str,
+    "expert_topic": str,
+    "reward_topic": str,
+    "matching_topic": str,
+    "status_period": float,
+    "log_period": float,
+    "markers_topic": str,
+    "markers_period": float,
+    "markers_frame": str,
+    "markers_offset": float,
+}
+
+#: How each matching parameter but base_offset becomes its MatchParams field (the same name).
+_MATCH_FIELDS: dict[str, Callable[[Any], Any]] = {
+    "graph": str,
+    "w_rot": float,
+    "rotation": str,
+    "type_mask": bool,
+    "directed_edges": bool,
+    "sigma_e": _width,
+    "sigma_v": _width,
+    "sigma_s": _width,
+    "tau": float,
+    "normalise": bool,
+    "scale_by_reach": bool,
+    "from_root": bool,
+    "learner_axes": str,
+    "expert_axes": str,
+    "learner_reference": _array,
+    "expert_reference": _array,
+    "expert_held": _names,
+    "solver": str,
+    "fgw_alpha": float,
+    "shape_weight": float,
+}
 
 
 def declare_matcher_parameters(node: Node) -> tuple[MatcherNodeConfig, MatchParams]:
@@ -236,10 +301,7 @@ def declare_matcher_parameters(node: Node) -> tuple[MatcherNodeConfig, MatchPara
         raise MatcherStartError(f"bad parameter type: {exc} (write arrays of floats as [0.0, 1.0])") from None
 
     def get(name: str) -> Any:
-        try:
-            return node.get_parameter(name).value
-        except rclpy.exceptions.ParameterUninitializedException:
-            return None  # an array declared without a default and not set
+        return _value(node, name)
 
     qos = str(get("joint_state_qos"))
     if qos not in JOINT_STATE_QOS:
@@ -258,27 +320,11 @@ def declare_matcher_parameters(node: Node) -> tuple[MatcherNodeConfig, MatchPara
     except MatcherError as exc:
         raise MatcherStartError(str(exc)) from None
     config = MatcherNodeConfig(
-        expert_bag=str(get("expert_bag")),
-        expert_bag_topic=str(get("expert_bag_topic")),
+        **{name: convert(get(name)) for name, convert in _CONFIG_FIELDS.items()},
         expert_bag_joint_names=tuple(get("expert_bag_joint_names") or ()) or None,
-        learner_robot=str(get("learner_robot")),
-        expert_robot=str(get("expert_robot")),
-        learner_description_topic=str(get("learner_description_topic")),
-        expert_description_topic=str(get("expert_description_topic")),
-        description_timeout=float(get("description_timeout")),
-        learner_topic=str(get("learner_topic")),
-        expert_topic=str(get("expert_topic")),
         learner_step_topic="" if no_topic(str(get("learner_step_topic"))) else str(get("learner_step_topic")),
-        reward_topic=str(get("reward_topic")),
-        matching_topic=str(get("matching_topic")),
         joint_state_qos=qos,
         stream=stream,
-        status_period=float(get("status_period")),
-        log_period=float(get("log_period")),
-        markers_topic=str(get("markers_topic")),
-        markers_period=float(get("markers_period")),
-        markers_frame=str(get("markers_frame")),
-        markers_offset=float(get("markers_offset")),
     )
     return config, pre
 
@@ -287,12 +333,7 @@ def match_params(node: Node, preset: MatchParams, changed: dict[str, Any]) -> Ma
     """MatchParams from the current parameters overlaid with ``changed`` (validated)."""
 
     def get(name: str) -> Any:
-        if name in changed:
-            return changed[name]
-        try:
-            return node.get_parameter(name).value
-        except rclpy.exceptions.ParameterUninitializedException:
-            return None  # an array declared without a default and not set
+        return changed[name] if name in changed else _value(node, name)
 
     offset = _array(get("base_offset")) or [0.0, 0.0, 0.0]
     if len(offset) != 3:
@@ -300,26 +341,7 @@ def match_params(node: Node, preset: MatchParams, changed: dict[str, Any]) -> Ma
     # On top of the preset: a field no parameter names keeps the preset's value.
     params = dataclasses.replace(
         preset,
-        graph=str(get("graph")),
-        w_rot=float(get("w_rot")),
-        rotation=str(get("rotation")),
-        type_mask=bool(get("type_mask")),
-        directed_edges=bool(get("directed_edges")),
-        sigma_e=float(get("sigma_e")) or None,
-        sigma_v=float(get("sigma_v")) or None,
-        sigma_s=float(get("sigma_s")) or None,
-        tau=float(get("tau")),
-        normalise=bool(get("normalise")),
+        **{name: convert(get(name)) for name, convert in _MATCH_FIELDS.items()},
         base_offset=(offset[0], offset[1], offset[2]),
-        scale_by_reach=bool(get("scale_by_reach")),
-        from_root=bool(get("from_root")),
-        learner_axes=str(get("learner_axes")),
-        expert_axes=str(get("expert_axes")),
-        learner_reference=_array(get("learner_reference")),
-        expert_reference=_array(get("expert_reference")),
-        expert_held=tuple(n for n in (get("expert_held") or []) if n),
-        solver=str(get("solver")),
-        fgw_alpha=float(get("fgw_alpha")),
-        shape_weight=float(get("shape_weight")),
     )
     return params.validate()
