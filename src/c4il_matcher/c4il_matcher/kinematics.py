@@ -71,6 +71,9 @@ class KinematicChain:
         self.parents: IntArray = np.array([j.parent for j in joints], dtype=np.intp)
         self.types: list[str] = [j.type for j in joints]
         self.joint_names: list[str] = [j.name for j in joints if j.type in MOVABLE_TYPES]
+        # A chain never changes after construction: its sizes are plain attributes.
+        self.n_nodes: int = n
+        self.n_joints: int = len(self.joint_names)
         self.joint_index: dict[str, int] = {name: i for i, name in enumerate(self.joint_names)}
         #: node index of each configuration variable, shape (n_joints,)
         self.movable_nodes: IntArray = np.array(
@@ -108,14 +111,6 @@ class KinematicChain:
     def axis_of(self, k: int) -> FloatArray:
         """Unit axis (3,) of node k's joint, in its joint frame."""
         return self.axes[k]
-
-    @property
-    def n_nodes(self) -> int:
-        return len(self.node_names)
-
-    @property
-    def n_joints(self) -> int:
-        return len(self.joint_names)
 
     # ---------------------------------------------------------------- configurations
     def as_array(self, q: Configuration, *, where: str = "configuration") -> FloatArray:
