@@ -66,7 +66,7 @@ from __future__ import annotations
 import sys
 import time
 from collections import Counter
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -443,39 +443,42 @@ class MatcherNode(Node):
             f"{where} message failed: {type(exc).__name__}: {exc}", throttle_duration_sec=2.0
         )
 
-    def _on_expert(self, msg: JointState) -> None:
-        assert self.stream is not None
-        self._newest["expert"] = msg
+    def _feed(self, where: str, take: Callable[[], list[RewardOut]]) -> None:
+        """Publish the rewards ``take`` (one stream input) completes; a skipped sample is logged, a
+        failure counted under ``where`` (`_failed`)."""
         try:
-            stamp = stamp_ns(msg.header.stamp)
-            self._publish(self.stream.on_expert(stamp, msg.name, msg.position, msg.header.frame_id))
+            self._publish(take())
         except SampleError as err:
             self._skipped(err)
         except Exception as exc:
-            self._failed("expert", exc)
+            self._failed(where, exc)
+
+    def _on_expert(self, msg: JointState) -> None:
+        stream = self.stream
+        assert stream is not None
+        self._newest["expert"] = msg
+        self._feed(
+            "expert",
+            lambda: stream.on_expert(stamp_ns(msg.header.stamp), msg.name, msg.position, msg.header.frame_id),
+        )
 
     def _on_learner(self, msg: JointState) -> None:
-        assert self.stream is not None
+        stream = self.stream
+        assert stream is not None
         self._newest["learner"] = msg
-        try:
-            self._publish(self.stream.on_learner_state(stamp_ns(msg.header.stamp), msg.name, msg.position))
-        except SampleError as err:
-            self._skipped(err)
-        except Exception as exc:
-            self._failed("learner", exc)
+        self._feed(
+            "learner", lambda: stream.on_learner_state(stamp_ns(msg.header.stamp), msg.name, msg.position)
+        )
 
     def _on_step(self, msg: StepResult) -> None:
-        assert self.stream is not None
-        try:
-            self._publish(
-                self.stream.on_learner_step(
-                    stamp_ns(msg.header.stamp), msg.episode_id, msg.step_id, msg.episode_index
-                )
-            )
-        except SampleError as err:
-            self._skipped(err)
-        except Exception as exc:
-            self._failed("learner_step", exc)
+        stream = self.stream
+        assert stream is not None
+        self._feed(
+            "learner_step",
+            lambda: stream.on_learner_step(
+                stamp_ns(msg.header.stamp), msg.episode_id, msg.step_id, msg.episode_index
+            ),
+        )
 
     # -- markers -----------------------------------------------------------------------------
 
