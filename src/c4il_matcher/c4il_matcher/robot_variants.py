@@ -23,8 +23,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from c4il_matcher.descriptions import urdf_root
 from c4il_matcher.errors import RobotDescriptionError
-from c4il_matcher.graph import urdf_root
 
 FloatArray = NDArray[np.float64]
 
