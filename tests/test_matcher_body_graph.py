@@ -145,8 +145,8 @@ def test_every_matching_field_is_a_matcher_node_parameter() -> None:
     stay at the preset's value while c4il train's in-process path uses another."""
     import dataclasses
 
+    from c4il_matcher.match_params import MatchParams
     from c4il_matcher.matcher_node import MATCH_PARAMETERS
-    from c4il_matcher.reward import MatchParams
 
     fields = {f.name for f in dataclasses.fields(MatchParams)} - {"max_iter", "tol"}
     assert set(MATCH_PARAMETERS) == fields

@@ -6,8 +6,10 @@ import numpy as np
 import pytest
 
 from c4il_matcher.affinity import FactorisedAffinity
+from c4il_matcher.correspond import correspond
 from c4il_matcher.errors import ParameterError
 from c4il_matcher.graph import GraphArrays
+from c4il_matcher.match_params import MatchParams
 from c4il_matcher.matching import (
     SOLVERS,
     SolverOptions,
@@ -17,7 +19,6 @@ from c4il_matcher.matching import (
     power_iteration,
     power_iteration_dense,
 )
-from c4il_matcher.reward import MatchParams, correspond
 from c4il_matcher.robots import load_robot, random_robot
 
 

@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 
 from c4il_matcher.errors import ConfigurationError, ParameterError
+from c4il_matcher.match_params import MatchParams
 from c4il_matcher.presets import PRESETS, preset_params
-from c4il_matcher.reward import CorrespondenceModel, MatchParams
+from c4il_matcher.reward import CorrespondenceModel
 from c4il_matcher.robots import load_robot, random_robot
 
 # The thesis' setting (node per joint, sum, tau = 1, spectral): what most tests below pin down.

@@ -48,10 +48,11 @@ def _best(fn: Callable[[], object], number: int, repeat: int) -> float:
 
 def run(args: argparse.Namespace) -> int:
     from c4il_matcher.affinity import FactorisedAffinity
+    from c4il_matcher.correspond import correspond
     from c4il_matcher.errors import MatcherError
     from c4il_matcher.matching import SolverOptions, power_iteration, power_iteration_dense
     from c4il_matcher.presets import DEFAULT_PRESET, PRESETS
-    from c4il_matcher.reward import CorrespondenceModel, correspond
+    from c4il_matcher.reward import CorrespondenceModel
     from c4il_matcher.robots import load_robot, random_robot
 
     if args.batch < 1 or args.repeat < 1 or args.nodes < 2:

@@ -178,7 +178,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 # -------------------------------------------------------------------- presets and solvers
 def available_presets() -> tuple[list[str], str, Callable[[str], Any]]:
     """(preset names, the default preset, name -> MatchParams), falling back to 'thesis' = MatchParams()."""
-    from c4il_matcher.reward import MatchParams
+    from c4il_matcher.match_params import MatchParams
 
     try:
         presets = importlib.import_module("c4il_matcher.presets")

@@ -51,7 +51,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 def _in_process(mode: str, n: int, rng: np.random.Generator) -> float:
     """Microseconds per reward of the ROS-free core on the same kind of inputs."""
-    from c4il_matcher.reward import CorrespondenceModel, MatchParams
+    from c4il_matcher.match_params import MatchParams
+    from c4il_matcher.reward import CorrespondenceModel
     from c4il_matcher.reward_stream import ModelScorer, RewardStream, StreamConfig
     from c4il_matcher.robots import load_robot
 

@@ -15,9 +15,9 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from c4il_matcher.errors import MatcherError, ParameterError
+from c4il_matcher.match_params import GRAPH_RULES, ROTATION_MODES, MatchParams
 from c4il_matcher.matching import SOLVERS
 from c4il_matcher.presets import DEFAULT_PRESET, PRESETS
-from c4il_matcher.reward import GRAPH_RULES, ROTATION_MODES, MatchParams
 from c4il_matcher.reward_stream import ALIGNMENTS, StreamConfig
 
 #: Values of the ``joint_state_qos`` parameter.

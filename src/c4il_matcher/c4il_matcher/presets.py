@@ -20,7 +20,7 @@ import dataclasses
 from typing import Any
 
 from c4il_matcher.errors import ParameterError
-from c4il_matcher.reward import MatchParams
+from c4il_matcher.match_params import MatchParams
 
 PRESETS: dict[str, MatchParams] = {
     "thesis": MatchParams(

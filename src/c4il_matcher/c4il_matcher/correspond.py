@@ -1,0 +1,120 @@
+"""Solving the correspondence of two graphs: affinities (Eq. 3.5), the factorised K (Eq. 3.4),
+the solver, Hungarian and the bidirectional rule (thesis section 3.3, METHOD.md sections 2-3).
+
+ROS-free and model-free: graph arrays (poses already in the common frame) in, a
+:class:`~c4il_matcher.matching.Correspondence` out. :class:`~c4il_matcher.reward.CorrespondenceModel`
+calls it once, at the reference configurations.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from numpy.typing import NDArray
+
+from c4il_matcher.affinity import DirectedAffinity, FactorisedAffinity, edge_affinity, node_affinity
+from c4il_matcher.graph import GraphArrays
+from c4il_matcher.match_params import SIGMA_LENGTH_FRACTION, MatchParams
+from c4il_matcher.matching import Correspondence, MatchingProblem, SolverOptions, solve
+
+FloatArray = NDArray[np.float64]
+
+
+def correspond(
+    learner: GraphArrays, expert: GraphArrays, params: MatchParams, started: float | None = None
+) -> tuple[Correspondence, float, float]:
+    """Affinities (Eq. 3.5), the factorised K (Eq. 3.4), the solver, Hungarian and the bidirectional rule.
+
+    :param learner: the learner graph's arrays (poses already in the common frame).
+    :param expert: the expert graph's arrays.
+    :returns: the correspondence and the sigma_e, sigma_v used.
+    """
+    from c4il_matcher.se3 import pairwise_d_r
+
+    p = params.validate()
+    started = time.perf_counter() if started is None else started
+    len_l, len_e = learner.edge_lengths(), expert.edge_lengths()
+    sigma_e, sigma_v = _default_sigmas(p, len_l, len_e)
+    allowed = None
+    if p.type_mask and learner.kinds is not None and expert.kinds is not None:
+        allowed = _kind_mask(learner.kinds, expert.kinds)
+    ke = edge_affinity(len_l, len_e, sigma_e)
+    kv = node_affinity(
+        learner.poses,
+        expert.poses,
+        sigma_v,
+        p.w_rot,
+        learner.features[:, :2],
+        expert.features[:, :2],
+        p.sigma_s,
+    )
+    mask = None if allowed is None else allowed.astype(np.float64)
+    affinity: FactorisedAffinity | DirectedAffinity
+    if p.directed_edges:
+        affinity = DirectedAffinity(learner.edges, expert.edges, ke, kv, mask)
+    else:
+        affinity = FactorisedAffinity.build(learner.incidence(), expert.incidence(), ke, kv, mask)
+    g1, g2 = _tree_distances(learner, len_l), _tree_distances(expert, len_e)
+    size = max(float(g1.max(initial=0.0)), float(g2.max(initial=0.0)), 1e-12)
+    problem = MatchingProblem(
+        affinity=affinity,
+        node_cost=pairwise_d_r(learner.poses, expert.poses, p.w_rot) / size
+        + p.shape_weight * _shape_cost(learner, expert),
+        structure1=g1 / max(float(g1.max(initial=0.0)), 1e-12),
+        structure2=g2 / max(float(g2.max(initial=0.0)), 1e-12),
+        allowed=allowed,
+        fgw_alpha=p.fgw_alpha,
+    )
+    corr = solve(
+        problem,
+        learner.names,
+        expert.names,
+        p.solver,
+        SolverOptions(max_iter=p.max_iter, tol=p.tol),
+        started=started,
+    )
+    return corr, sigma_e, sigma_v
+
+
+def _shape_cost(g1: GraphArrays, g2: GraphArrays) -> FloatArray:
+    """How differently each pair of nodes sits in its tree: subtree size and height below, each
+    as a fraction of its graph's."""
+
+    def shape(g: GraphArrays) -> FloatArray:
+        f = g.features
+        size, height = f[:, 2] / max(float(f[:, 2].max()), 1.0), f[:, 3] / max(float(f[:, 3].max()), 1.0)
+        return np.stack([size, height], axis=1)
+
+    a, b = shape(g1), shape(g2)
+    return np.abs(a[:, None, :] - b[None, :, :]).sum(axis=-1)
+
+
+def _kind_mask(kinds1: list[str], kinds2: list[str]) -> NDArray[np.bool_]:
+    """allowed[i, a]: same kind, or a kind the other graph lacks (then any partner)."""
+    k1, k2 = np.array(kinds1), np.array(kinds2)
+    allowed = k1[:, None] == k2[None, :]
+    allowed[~allowed.any(axis=1), :] = True
+    allowed[:, ~allowed.any(axis=0)] = True
+    return allowed
+
+
+def _tree_distances(graph: GraphArrays, lengths: FloatArray) -> FloatArray:
+    """(n, n) path lengths along the graph's edges (geodesic distances on the tree)."""
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import shortest_path
+
+    n = graph.n_nodes
+    if not len(graph.edges):
+        return np.zeros((n, n))
+    w = np.maximum(lengths, 1e-12)  # a zero-length edge still connects
+    adj = csr_matrix((w, (graph.edges[:, 0], graph.edges[:, 1])), shape=(n, n))
+    return np.asarray(shortest_path(adj, directed=False))
+
+
+def _default_sigmas(p: MatchParams, len_l: FloatArray, len_e: FloatArray) -> tuple[float, float]:
+    lengths = np.concatenate([len_l, len_e])
+    lengths = lengths[lengths > 1e-9]
+    scale = float(lengths.mean()) if lengths.size else 1.0
+    auto = (SIGMA_LENGTH_FRACTION * scale) ** 2
+    return (p.sigma_e if p.sigma_e is not None else auto, p.sigma_v if p.sigma_v is not None else auto)

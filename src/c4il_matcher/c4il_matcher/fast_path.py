@@ -1,0 +1,102 @@
+"""The per-step hot path of the reward: d_C for one configuration pair, through MuJoCo.
+
+:class:`~c4il_matcher.reward.CorrespondenceModel` builds one :class:`FastPath` per model; the
+batched path (numpy forward kinematics) is the model's own and gives the same distances.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from c4il_matcher.common_frame import Side
+from c4il_matcher.kinematics import MujocoKinematics
+
+FloatArray = NDArray[np.float64]
+
+
+def _as_slice(index: NDArray[np.intp]) -> slice | NDArray[np.intp]:
+    """A contiguous ascending index as a slice (cheaper to assign through), else the index itself."""
+    if len(index) and np.array_equal(index, np.arange(index[0], index[0] + len(index))):
+        return slice(int(index[0]), int(index[0]) + len(index))
+    return index
+
+
+_ONES3 = np.ones(3)
+_ONES9 = np.ones(9)
+# ||R_l - R_e||_F = 2 sqrt(2) sin(theta / 2): the angle from nine differences (well conditioned
+# near 0, where rewards are decided; within 1e-8 rad near pi).
+_HALF_CHORD = 1.0 / (2.0 * math.sqrt(2.0))
+
+
+class FastPath:
+    """d_C for one configuration pair through a shared MuJoCo model of both robots.
+
+    Every array it touches is a view into MuJoCo's memory or precomputed, so a call is one
+    ``mj_kinematics`` and about a dozen small numpy operations (``take`` on flat views; the
+    rotation angle from the Frobenius distance of the two rotation matrices, the same angle as
+    the trace form of the batched path).
+    """
+
+    def __init__(self, learner: Side, expert: Side, w_rot: float) -> None:
+        self.mj = MujocoKinematics(
+            [
+                (
+                    side.graph.chain,
+                    side.frame.scale,
+                    side.frame.offset,
+                    side.frame.rotation,
+                    side.frame.corrections,
+                )
+                for side in (learner, expert)
+            ]
+        )
+        data = self.mj.data
+        sites_l = self.mj.site_ids[0][learner.nodes]
+        sites_e = self.mj.site_ids[1][expert.nodes]
+        self.index_l, self.index_e = (_as_slice(i) for i in self.mj.qpos_index)
+        self.qpos = data.qpos  # a view: writing it writes MuJoCo's qpos
+        self.xpos = data.site_xpos.ravel()
+        self.xmat = data.site_xmat.ravel()
+        for view, source in ((self.xpos, data.site_xpos), (self.xmat, data.site_xmat)):
+            if not np.shares_memory(view, source):  # pragma: no cover - MuJoCo arrays are contiguous
+                raise RuntimeError("MuJoCo site arrays are not contiguous")
+        # One take per array: row 0 the learner's entries, row 1 the expert's.
+        xyz = np.arange(3)
+        self.pos_idx = np.stack([sites_l[:, None] * 3 + xyz, sites_e[:, None] * 3 + xyz])
+        nine = np.arange(9)
+        self.rot_idx = np.stack([sites_l[:, None] * 9 + nine, sites_e[:, None] * 9 + nine])
+        self.w_rot = w_rot
+        self.qscale = self.mj.qscale if self.mj.needs_qscale else None
+        # Scales per side, written with the configuration in one multiply when both are slices.
+        self.scale_l: FloatArray | None = None
+        self.scale_e: FloatArray = np.ones(0)
+        if self.qscale is not None and isinstance(self.index_l, slice) and isinstance(self.index_e, slice):
+            self.scale_l, self.scale_e = self.qscale[self.index_l].copy(), self.qscale[self.index_e].copy()
+            self.view_l, self.view_e = self.qpos[self.index_l], self.qpos[self.index_e]
+        self.model = self.mj.model
+        self.data = data
+        self.kinematics = self.mj._kinematics
+
+    def distance(self, ql: FloatArray, qe: FloatArray) -> float:
+        if self.scale_l is not None:
+            np.multiply(ql, self.scale_l, out=self.view_l)
+            np.multiply(qe, self.scale_e, out=self.view_e)
+        else:
+            qpos = self.qpos
+            qpos[self.index_l] = ql
+            qpos[self.index_e] = qe
+            if self.qscale is not None:
+                np.multiply(qpos, self.qscale, out=qpos)
+        self.kinematics(self.model, self.data)
+        p = self.xpos.take(self.pos_idx)
+        dp = p[0] - p[1]
+        total = sum(np.sqrt((dp * dp) @ _ONES3).tolist())
+        if self.w_rot != 0.0:
+            r = self.xmat.take(self.rot_idx)
+            dr = r[0] - r[1]
+            half_sin = np.minimum(np.sqrt((dr * dr) @ _ONES9) * _HALF_CHORD, 1.0)
+            total += 2.0 * self.w_rot * sum(np.arcsin(half_sin).tolist())
+        return total

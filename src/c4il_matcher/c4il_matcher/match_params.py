@@ -1,0 +1,179 @@
+"""The parameters of the correspondence and of the reward (:class:`MatchParams`), validated.
+
+Their defaults are the ``body`` preset (:mod:`c4il_matcher.presets`); ``axes_rotation`` reads the
+``*_axes`` parameters.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from c4il_matcher.errors import ParameterError
+from c4il_matcher.kinematics import Configuration
+from c4il_matcher.matching import SOLVERS
+
+FloatArray = NDArray[np.float64]
+
+#: Fraction of the typical link length used as the affinity length scale (see :class:`MatchParams`).
+SIGMA_LENGTH_FRACTION = 0.5
+
+#: Node rules, rotation modes.
+GRAPH_RULES = ("joint", "body")
+ROTATION_MODES = ("absolute", "relative")
+_AXES = {"x": 0, "y": 1, "z": 2}
+
+
+@dataclass(frozen=True)
+class MatchParams:
+    """Parameters of the correspondence and of the reward. The defaults are the ``body`` preset
+    (:mod:`c4il_matcher.presets`); the thesis' setting is the ``thesis`` preset.
+
+    :param graph: node rule of both graphs, ``body`` (a node per bend and end point, helper frames
+        dropped, co-located joints merged) or ``joint`` (the thesis' node per frame); see
+        :mod:`c4il_matcher.graph`.
+    :param w_rot: weight of the rotation term of d_R, length per radian (thesis: 1 m/rad; under
+        ``scale_by_reach`` the length is the robot's reach; 0 = positions only).
+    :param rotation: ``relative`` compares each node's rotation away from its reference posture,
+        R(q) R(q_ref)^T (conventions of joint frames cancel); ``absolute`` compares the frames
+        themselves (the thesis).
+    :param type_mask: pair nodes of the same kind only (root with root, joint with joint, end point
+        with end point) while the other graph has a node of that kind.
+    :param directed_edges: edges run parent -> child: the K of the K-based solvers scores an edge
+        only against edges of the same orientation (:class:`~c4il_matcher.affinity.DirectedAffinity`);
+        False: Eq. 3.4's undirected K, as in the thesis (and its preset).
+    :param sigma_e: edge-affinity width of K^e, in m^2 (length^2 when ``scale_by_reach``). None: chosen
+        from the robots' scale as ``(0.5 * l)^2``, l the mean non-zero edge length of both graphs at
+        the reference pose. A length mismatch of half a typical link then weighs e^-1, so affinities
+        grade smoothly over the robot's own scale. The thesis' reference code used 0.001 (a 3 cm scale):
+        for 0.6 m pendulum links that makes every affinity nearly 0 or 1.
+    :param sigma_v: node-affinity width of K^v, same unit and same default rule as ``sigma_e``
+        (a node half a link away, or 0.5 rad off with ``w_rot`` 1, weighs e^-1 at 0.6 m links).
+    :param sigma_s: width of the structural term of K^v on (degree, depth); a difference of one
+        in either weighs exp(-1 / sigma_s). None disables the structural term.
+    :param tau: reward temperature, r = exp(-d_C / tau) (thesis: 1).
+    :param normalise: divide d_C by the number of pairs (a mean, so r does not vanish with size).
+    :param base_offset: (x, y, z) added to every expert position: where the expert's base sits in
+        the learner's base frame (both for matching and reward; in units of reach when
+        ``scale_by_reach``).
+    :param scale_by_reach: divide each robot's positions by its reach (largest node distance from
+        its root at the reference pose), so robots of different size compare by shape.
+    :param from_root: measure positions from each robot's root node (where a description puts its
+        base frame, at the feet or at the pelvis, is a convention too); False: from the base frame
+        as the description has it (the thesis).
+    :param learner_axes: the learner's forward and up axes in its base frame, as ``"x,z"`` (REP 103,
+        the default), ``"-y,z"``, ``"x,y"`` ...: its poses are turned so that these become x and z.
+    :param expert_axes: the same for the expert.
+    :param learner_reference: reference configuration of the learner (Mapping or array); None = zeros.
+    :param expert_reference: reference configuration of the expert; None = zeros.
+    :param expert_held: expert joints held at their reference value in every comparison: motion the
+        learner's joint states cannot show, such as HalfCheetah's ``rootx``, its unbounded forward
+        travel (an ant's travel is its free base, not a joint); empty: none.
+    :param solver: name of the matching solver (see :data:`c4il_matcher.matching.SOLVERS`).
+    :param fgw_alpha: weight of the structure term (intra-graph path lengths) of the ``fgw`` and
+        ``srfgw`` solvers against their node costs, in [0, 1].
+    :param shape_weight: weight, in the fgw node cost, of how differently two nodes sit in their
+        trees (subtree size and height below, as fractions of the graph's): a head (a short
+        branch) then does not take the place of a shoulder (the root of an arm) beside it.
+    :param max_iter: most solver iterations.
+    :param tol: solver convergence tolerance.
+    """
+
+    graph: str = "body"
+    w_rot: float = 0.1
+    rotation: str = "relative"
+    type_mask: bool = True
+    directed_edges: bool = True
+    sigma_e: float | None = None
+    sigma_v: float | None = None
+    sigma_s: float | None = None
+    tau: float = 0.5
+    normalise: bool = True
+    base_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    scale_by_reach: bool = True
+    from_root: bool = True
+    learner_axes: str = "x,z"
+    expert_axes: str = "x,z"
+    learner_reference: Configuration | None = None
+    expert_reference: Configuration | None = None
+    expert_held: tuple[str, ...] = ()
+    solver: str = "srfgw"
+    fgw_alpha: float = 0.85
+    shape_weight: float = 0.3
+    max_iter: int = 1000
+    tol: float = 1e-8
+
+    def validate(self) -> MatchParams:
+        """Check every field; returns self. Raises :class:`ParameterError` naming the bad one."""
+
+        def positive(name: str, value: float | None, allow_none: bool) -> None:
+            if value is None and allow_none:
+                return
+            if (
+                not isinstance(value, int | float)
+                or isinstance(value, bool)
+                or not math.isfinite(value)
+                or value <= 0
+            ):
+                raise ParameterError(
+                    f"{name} must be a finite number > 0{' or None' if allow_none else ''}; got {value!r}"
+                )
+
+        if self.graph not in GRAPH_RULES:
+            raise ParameterError(f"graph must be one of {list(GRAPH_RULES)}; got {self.graph!r}")
+        if self.rotation not in ROTATION_MODES:
+            raise ParameterError(f"rotation must be one of {list(ROTATION_MODES)}; got {self.rotation!r}")
+        positive("sigma_e", self.sigma_e, True)
+        positive("sigma_v", self.sigma_v, True)
+        positive("sigma_s", self.sigma_s, True)
+        positive("tau", self.tau, False)
+        positive("tol", self.tol, False)
+        if not isinstance(self.w_rot, int | float) or not math.isfinite(self.w_rot) or self.w_rot < 0:
+            raise ParameterError(f"w_rot must be a finite number >= 0; got {self.w_rot!r}")
+        if not isinstance(self.fgw_alpha, int | float) or not 0.0 <= self.fgw_alpha <= 1.0:
+            raise ParameterError(f"fgw_alpha must be a number in [0, 1]; got {self.fgw_alpha!r}")
+        if not isinstance(self.shape_weight, int | float) or not 0.0 <= self.shape_weight < math.inf:
+            raise ParameterError(f"shape_weight must be a finite number >= 0; got {self.shape_weight!r}")
+        try:
+            offset = [float(v) for v in self.base_offset]
+        except (TypeError, ValueError):
+            raise ParameterError(
+                f"base_offset must be three numbers (x, y, z); got {self.base_offset!r}"
+            ) from None
+        if len(offset) != 3 or not all(math.isfinite(v) for v in offset):
+            raise ParameterError(
+                f"base_offset must be three finite numbers (x, y, z); got {self.base_offset!r}"
+            )
+        axes_rotation(self.learner_axes, "learner_axes")
+        axes_rotation(self.expert_axes, "expert_axes")
+        if self.solver not in SOLVERS:
+            raise ParameterError(f"unknown solver {self.solver!r}; expected one of {sorted(SOLVERS)}")
+        if isinstance(self.expert_held, str) or not all(isinstance(n, str) for n in self.expert_held):
+            raise ParameterError(f"expert_held must be a list of joint names; got {self.expert_held!r}")
+        if not isinstance(self.max_iter, int) or self.max_iter < 1:
+            raise ParameterError(f"max_iter must be an integer >= 1; got {self.max_iter!r}")
+        return self
+
+
+def axes_rotation(spec: str, where: str = "axes") -> FloatArray:
+    """The rotation A (3, 3) that turns a base frame with forward and up axes ``spec`` ("x,z",
+    "-y,z", ...) into x-forward, z-up: A @ forward = e_x, A @ up = e_z."""
+    try:
+        parts = [t.strip() for t in spec.split(",")]
+        vecs = []
+        for t in parts:
+            sign = -1.0 if t.startswith("-") else 1.0
+            v = np.zeros(3)
+            v[_AXES[t.lstrip("+-")]] = sign
+            vecs.append(v)
+        forward, up = vecs
+    except (AttributeError, KeyError, ValueError):
+        raise ParameterError(
+            f"{where} must name the forward and the up axis, like 'x,z' or '-y,z'; got {spec!r}"
+        ) from None
+    if abs(float(forward @ up)) > 0.5:
+        raise ParameterError(f"{where}: the forward and up axes must differ; got {spec!r}")
+    return np.stack([forward, np.cross(up, forward), up])
