@@ -13,8 +13,7 @@ import numpy as np
 import pytest
 
 from c4il_matcher.errors import ParameterError
-from c4il_matcher.reward import CorrespondenceModel, MatchParams
-from c4il_matcher.reward_stream import (
+from c4il_matcher.joint_samples import (
     DUPLICATE_JOINT,
     DUPLICATE_STAMP,
     MISSING_JOINT,
@@ -22,9 +21,13 @@ from c4il_matcher.reward_stream import (
     NON_FINITE_POSITION,
     NON_FINITE_REWARD,
     JointSelector,
+    SampleError,
+)
+from c4il_matcher.match_params import MatchParams
+from c4il_matcher.reward import CorrespondenceModel
+from c4il_matcher.reward_stream import (
     ModelScorer,
     RewardStream,
-    SampleError,
     StreamConfig,
     parse_episode_tag,
 )

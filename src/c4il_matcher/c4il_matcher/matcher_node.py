@@ -87,7 +87,9 @@ from visualization_msgs.msg import MarkerArray
 from c4il_matcher.errors import MatcherError
 from c4il_matcher.expert_alignment import ExpertTrajectories
 from c4il_matcher.graph import EmbodimentGraph
+from c4il_matcher.joint_samples import FloatArray, SampleError
 from c4il_matcher.markers import correspondence_markers
+from c4il_matcher.match_params import MatchParams
 from c4il_matcher.matcher_config import (
     FROM_TOPIC,
     JOINT_STATE_QOS,
@@ -99,16 +101,10 @@ from c4il_matcher.matcher_config import (
     match_params,
 )
 from c4il_matcher.matcher_diagnostics import MatcherDiagnostics
-from c4il_matcher.reward import CorrespondenceModel, MatchParams
-from c4il_matcher.reward_stream import (
-    DemonstrationAlignment,
-    FloatArray,
-    ModelScorer,
-    RewardOut,
-    RewardStream,
-    SampleError,
-)
+from c4il_matcher.reward import CorrespondenceModel
+from c4il_matcher.reward_stream import ModelScorer, RewardOut, RewardStream
 from c4il_matcher.robots import load_robot, load_robot_from_urdf_string
+from c4il_matcher.stream_alignment import DemonstrationAlignment
 from c4il_sim.bags import Demonstration, read_demonstration
 from c4il_sim.conventions import stamp_ns, stamp_of
 from c4il_sim.errors import SimError

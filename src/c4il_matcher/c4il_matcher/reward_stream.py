@@ -5,21 +5,10 @@ nanoseconds, joint names, positions, a frame id, step ids) and returns the rewar
 complete. The node only converts messages; everything that can go wrong with a sample is decided
 here and counted, so it is unit-tested without rclpy.
 
-- :class:`JointSelector` takes a robot's joints by name out of a joint-state sample: any order,
-  extra joints ignored, a missing joint or a non-finite position of a needed joint makes the sample
-  skipped (:class:`SampleError` with a ``reason``); velocities and efforts are never read, so NaN
-  there is harmless.
-- Expert alignment (METHOD.md section 5), one class each:
-
-  * :class:`TimeAlignment` (``time``): the expert sample whose stamp is identical to the learner
-    state's. ``bag_player`` in lock-step stamps expert sample t of an episode with the stamp of the
-    learner's step t, so the index mapping (step t -> sample t) lives in the player and the matcher
-    pairs by stamp; samples wait in a bounded buffer until their learner state comes.
-  * :class:`NearestAlignment` (``nearest``): the expert sample closest to the learner state in
-    correspondence distance, among the last ``capacity`` samples received (time-free; one batched
-    distance per learner state).
-  * :class:`LatestAlignment` (``latest``): the most recent expert sample (a live expert, a robot).
-
+- :mod:`c4il_matcher.joint_samples` takes a robot's joints out of each joint-state sample
+  (a bad sample is skipped, with a reason).
+- :mod:`c4il_matcher.stream_alignment` holds the expert samples and picks the one each learner
+  state is compared with (``time``, ``nearest``, ``latest``, or a demonstration).
 - Pairing: with ``use_steps`` the learner's JointState and its StepResult (identical stamps) are
   joined so that the reward carries the step's ``episode_id`` / ``step_id``; a reward is emitted as
   soon as every piece for its stamp is there. Pieces that wait are bounded: at most
@@ -40,66 +29,61 @@ Counters (``counts[role]``, roles ``expert``, ``learner``, ``learner_step``, ``r
 from __future__ import annotations
 
 import math
-from array import array
 from collections import Counter, OrderedDict
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
-from c4il_matcher.errors import MatcherError, ParameterError
+from c4il_matcher.errors import ParameterError
 from c4il_matcher.expert_alignment import ExpertTrajectories
+from c4il_matcher.joint_samples import (
+    DUPLICATE_JOINT,
+    DUPLICATE_STAMP,
+    MISSING_JOINT,
+    MISSING_POSITION,
+    NON_FINITE_POSITION,
+    NON_FINITE_REWARD,
+    JointSelector,
+    SampleError,
+)
 from c4il_matcher.reward import CorrespondenceModel
+from c4il_matcher.stream_alignment import (
+    Alignment,
+    DemonstrationAlignment,
+    ExpertSample,
+    Ids,
+    LatestAlignment,
+    NearestAlignment,
+    Scorer,
+    TimeAlignment,
+)
 from c4il_sim.conventions import parse_episode_tag
 
+# The skip reasons live in joint_samples; they stay importable from here, where
+# tests/test_bad_input_properties.py imports them.
+__all__ = [
+    "ALIGNMENTS",
+    "DUPLICATE_JOINT",
+    "DUPLICATE_STAMP",
+    "MISSING_JOINT",
+    "MISSING_POSITION",
+    "NON_FINITE_POSITION",
+    "NON_FINITE_REWARD",
+    "ROLES",
+    "JointSelector",
+    "ModelScorer",
+    "RewardOut",
+    "RewardStream",
+    "SampleError",
+    "StreamConfig",
+]
+
 FloatArray = NDArray[np.float64]
-IntArray = NDArray[np.intp]
-#: A learner step's (episode_id, step_id, episode_index); zeros for a robot without steps.
-Ids = tuple[int, int, int]
 
 ALIGNMENTS = ("time", "nearest", "latest")
 ROLES = ("expert", "learner", "learner_step", "reward")
-
-# Reasons a sample is skipped (the keys of ``skipped.<reason>``).
-MISSING_JOINT = "missing_joint"
-MISSING_POSITION = "missing_position"
-NON_FINITE_POSITION = "non_finite_position"
-DUPLICATE_JOINT = "duplicate_joint"
-DUPLICATE_STAMP = "duplicate_stamp"
-NON_FINITE_REWARD = "non_finite_reward"
-
-# Name lists seen per topic are few (usually one); the cache only guards against a publisher that
-# changes its list with every message.
-_SELECTOR_CACHE = 64
-
-
-class SampleError(MatcherError, ValueError):
-    """A joint-state sample cannot be used; ``reason`` is one of the skip reasons above."""
-
-    def __init__(self, reason: str, message: str) -> None:
-        super().__init__(message)
-        self.reason = reason
-
-
-class Scorer(Protocol):
-    """What the stream needs of a correspondence model (c4il_matcher.reward.CorrespondenceModel).
-
-    Configurations are in each graph's joint order: ``q_l`` (n_l,), ``q_e`` (n_e,), ``Q_e`` (N, n_e).
-    """
-
-    def distance(self, q_l: FloatArray, q_e: FloatArray) -> float:
-        """d_C between one learner and one expert configuration."""
-        ...
-
-    def distances(self, q_l: FloatArray, q_e: FloatArray) -> FloatArray:
-        """d_C of one learner configuration against N expert ones, shape (N,)."""
-        ...
-
-    def reward_of(self, distance: float) -> float:
-        """r = exp(-d_C / tau)."""
-        ...
 
 
 class ModelScorer:
@@ -124,24 +108,6 @@ class ModelScorer:
 
 
 @dataclass(frozen=True)
-class ExpertSample:
-    """One expert joint-state sample, in the expert graph's joint order.
-
-    :param stamp_ns: header stamp in nanoseconds.
-    :param q: positions, shape (n_e,).
-    :param episode: expert episode (from a ``episode_<k>`` frame id; 0 when not tagged).
-    :param index: sample index inside that episode (from the tag when it says, else counted).
-    :param arrival: 0-based count of expert samples received before this one.
-    """
-
-    stamp_ns: int
-    q: FloatArray
-    episode: int
-    index: int
-    arrival: int
-
-
-@dataclass(frozen=True)
 class RewardOut:
     """A reward ready to publish (the fields of c4il_msgs/CorrespondenceReward)."""
 
@@ -152,224 +118,6 @@ class RewardOut:
     distance: float
     expert_episode: int
     expert_sample: int
-
-
-class JointSelector:
-    """Takes a robot's joints, by name, out of joint-state samples.
-
-    :param joint_names: the robot's joint names in graph order (n,).
-    :param topic: the topic the samples come from (named in error messages).
-    """
-
-    def __init__(self, joint_names: Sequence[str], topic: str) -> None:
-        self.joint_names = list(joint_names)
-        self.topic = topic
-        # names -> (index of each joint in the sample, positions needed) or the error they give
-        self._cache: dict[tuple[str, ...], tuple[IntArray, int] | SampleError] = {}
-
-    def _index(self, names: tuple[str, ...]) -> tuple[IntArray, int] | SampleError:
-        position = {}
-        for i, name in enumerate(names):
-            if name in position:
-                # Two values for one joint: which one is meant cannot be decided.
-                return SampleError(
-                    DUPLICATE_JOINT, f"joint {name!r} appears twice in JointState on {self.topic}"
-                )
-            position[name] = i
-        missing = [n for n in self.joint_names if n not in position]
-        if missing:
-            return SampleError(
-                MISSING_JOINT,
-                f"joint(s) {missing} missing from JointState on {self.topic}; got {list(names)}, "
-                f"need {self.joint_names}",
-            )
-        index = np.array([position[n] for n in self.joint_names], dtype=np.intp)
-        return index, int(index.max()) + 1 if index.size else 0
-
-    def select(self, names: Sequence[str], positions: Sequence[float]) -> FloatArray:
-        """The positions of the robot's joints, shape (n,), in graph order.
-
-        :param names: the sample's joint names (any order, extra names allowed).
-        :param positions: the sample's positions, aligned with ``names``.
-        :raises SampleError: a needed joint is missing, has no position or a non-finite one.
-        """
-        key = tuple(names)
-        entry = self._cache.get(key)
-        if entry is None:
-            if len(self._cache) >= _SELECTOR_CACHE:
-                self._cache.clear()
-            entry = self._cache[key] = self._index(key)
-        if isinstance(entry, SampleError):
-            raise entry
-        index, needed = entry
-        # rclpy gives an array('d'): frombuffer reads it without a copy.
-        if isinstance(positions, array) and positions.typecode == "d":
-            pos = np.frombuffer(positions, dtype=np.float64)
-        else:
-            pos = np.asarray(positions, dtype=np.float64).reshape(-1)
-        if pos.shape[0] < needed:
-            raise SampleError(
-                MISSING_POSITION,
-                f"JointState on {self.topic} has {pos.shape[0]} position(s) for {len(key)} name(s); "
-                f"need the positions of {self.joint_names}",
-            )
-        q = pos.take(index)
-        # One reduction: a NaN or an infinity makes the sum non-finite (the exact check below
-        # runs only then, so an overflowing sum of huge finite values is not mistaken for one).
-        if not math.isfinite(q.sum()) and not np.isfinite(q).all():
-            bad = [n for n, v in zip(self.joint_names, q.tolist(), strict=True) if not math.isfinite(v)]
-            raise SampleError(
-                NON_FINITE_POSITION, f"non-finite position of joint(s) {bad} in JointState on {self.topic}"
-            )
-        return q
-
-
-class TimeAlignment:
-    """The expert sample with the learner state's stamp; samples wait (bounded) for their learner.
-
-    :param capacity: at most this many unmatched expert samples are kept (oldest dropped first).
-    """
-
-    name = "time"
-
-    def __init__(self, capacity: int) -> None:
-        self.capacity = capacity
-        self._by_stamp: OrderedDict[int, ExpertSample] = OrderedDict()
-        self.dropped = 0
-
-    def add(self, sample: ExpertSample) -> int:
-        """Buffer ``sample``; returns how many samples the full buffer let go (oldest first)."""
-        self._by_stamp[sample.stamp_ns] = sample
-        n = 0
-        while len(self._by_stamp) > self.capacity:
-            self._by_stamp.popitem(last=False)
-            n += 1
-        self.dropped += n
-        return n
-
-    def __contains__(self, stamp_ns: int) -> bool:
-        return stamp_ns in self._by_stamp
-
-    def match(self, stamp_ns: int, q_l: FloatArray, ids: Ids, scorer: Scorer) -> ExpertSample | None:
-        return self._by_stamp.pop(stamp_ns, None)
-
-    def prune(self, before_ns: int) -> int:
-        """Drop samples stamped before ``before_ns``; returns how many."""
-        n = 0
-        while self._by_stamp:
-            stamp = next(iter(self._by_stamp))
-            if stamp >= before_ns:
-                break
-            del self._by_stamp[stamp]
-            n += 1
-        self.dropped += n
-        return n
-
-    def __len__(self) -> int:
-        return len(self._by_stamp)
-
-
-class NearestAlignment:
-    """The closest expert sample (correspondence distance) among the last ``capacity`` received.
-
-    :param capacity: size of the ring buffer of expert samples.
-    :param n_joints: the expert's number of joints (columns of the buffer).
-    """
-
-    name = "nearest"
-
-    def __init__(self, capacity: int, n_joints: int) -> None:
-        self.capacity = capacity
-        self._q = np.zeros((capacity, n_joints))
-        self._samples: list[ExpertSample | None] = [None] * capacity
-        self._next = 0
-        self._size = 0
-        self.dropped = 0
-
-    def add(self, sample: ExpertSample) -> int:
-        # An overwritten sample was a candidate, not a piece waiting for its learner: no drop.
-        self._q[self._next] = sample.q
-        self._samples[self._next] = sample
-        self._next = (self._next + 1) % self.capacity
-        self._size = min(self._size + 1, self.capacity)
-        return 0
-
-    def match(self, stamp_ns: int, q_l: FloatArray, ids: Ids, scorer: Scorer) -> ExpertSample | None:
-        if self._size == 0:
-            return None
-        # The buffer's first _size rows are filled (ring order does not matter for a minimum).
-        d = scorer.distances(q_l, self._q[: self._size])
-        best = int(np.argmin(d))
-        return self._samples[best]
-
-    def prune(self, before_ns: int) -> int:
-        return 0
-
-    def __len__(self) -> int:
-        return self._size
-
-
-class LatestAlignment:
-    """The most recent expert sample."""
-
-    name = "latest"
-
-    def __init__(self) -> None:
-        self._last: ExpertSample | None = None
-        self.dropped = 0
-
-    def add(self, sample: ExpertSample) -> int:
-        self._last = sample
-        return 0
-
-    def match(self, stamp_ns: int, q_l: FloatArray, ids: Ids, scorer: Scorer) -> ExpertSample | None:
-        return self._last
-
-    def prune(self, before_ns: int) -> int:
-        return 0
-
-    def __len__(self) -> int:
-        return 0 if self._last is None else 1
-
-
-class DemonstrationAlignment:
-    """Expert samples taken from a whole demonstration the matcher holds (no expert topic):
-    `c4il_matcher.expert_alignment`, the alignment ``c4il train`` uses in process.
-
-    ``time`` needs the learner's step ids (the sample follows the StepResult's ``episode_index``
-    and ``step_id``); ``nearest`` searches the demonstration's distinct states.
-
-    :param expert: the demonstration, in the expert graph's joint order.
-    :param alignment: ``time`` or ``nearest``.
-    """
-
-    def __init__(self, expert: ExpertTrajectories, alignment: str) -> None:
-        if alignment not in ("time", "nearest"):
-            raise ParameterError(
-                f"alignment {alignment!r} cannot take samples from a demonstration; use time or nearest"
-            )
-        self.name = alignment
-        self.expert = expert
-        self.dropped = 0
-
-    def add(self, sample: ExpertSample) -> int:
-        raise MatcherError("expert samples come from the demonstration, not from a topic")
-
-    def match(self, stamp_ns: int, q_l: FloatArray, ids: Ids, scorer: Scorer) -> ExpertSample | None:
-        if self.name == "time":
-            e, t = self.expert.time_index(ids[2], ids[1])
-        else:
-            e, t = self.expert.nearest_index(q_l, scorer.distances)
-        return ExpertSample(stamp_ns, self.expert.sample(e, t), self.expert.numbers[e], t, 0)
-
-    def prune(self, before_ns: int) -> int:
-        return 0
-
-    def __len__(self) -> int:
-        return self.expert.n_samples
-
-
-Alignment = TimeAlignment | NearestAlignment | LatestAlignment | DemonstrationAlignment
 
 
 @dataclass(frozen=True)
