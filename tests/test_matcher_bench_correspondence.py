@@ -14,7 +14,7 @@ from typing import Any
 import pytest
 
 from c4il_learner.cli import main
-from c4il_matcher import bench_correspondence as bc
+from c4il_matcher import bench_truth as bc
 from c4il_matcher.robots import load_robot
 
 ROBOTS_DIR = Path(__file__).parent / "data" / "robots"
