@@ -1,5 +1,6 @@
 """What matcher_node reports on ``/diagnostics``: the state of the correspondence and, per topic,
-the stream's counters (received, skipped, published, dropped and their reasons).
+the stream's counters (received, skipped, published, dropped and their reasons); and its periodic
+one-line progress log.
 
 A topic's status is WARN while samples are being skipped or dropped (the counts moved since the
 last report) and OK again once they are not.
@@ -27,6 +28,7 @@ class MatcherDiagnostics:
         self.node_name = node_name
         self.hardware_id = hardware_id
         self._trouble: dict[str, tuple[int, int]] = {}  # (skipped, dropped) at the last report
+        self._last_log_totals: tuple[int, ...] = ()
 
     def _status(self, name: str, level: bytes, message: str, values: Mapping[str, Any]) -> DiagnosticStatus:
         return DiagnosticStatus(
@@ -95,3 +97,23 @@ class MatcherDiagnostics:
             message = ", ".join(f"{k} {counts[k]}" for k in ("received", "skipped", "published", "dropped"))
             out.append(self._status(f"{role} {topic}", level, message, counts))
         return out
+
+    def progress_line(self, stream: RewardStream, last: RewardOut | None) -> str | None:
+        """The progress log line; None while nothing moved since the last one (one line per period
+        while samples flow, quiet otherwise)."""
+        c = stream.counts
+        published = c["reward"]["published"]
+        totals = tuple(sum(counter.values()) for counter in c.values())
+        if totals == self._last_log_totals:
+            return None
+        self._last_log_totals = totals
+        last_text = f", last r={last.reward:.4f} d={last.distance:.4f}" if last is not None else ""
+        republished = c["reward"]["republished"]
+        again = f", {republished} again for re-sent steps" if republished else ""
+        return (
+            f"rewards {published} (dropped {c['reward']['dropped']}, pending {stream.n_pending}"
+            f"{again}); "
+            f"learner {c['learner']['received']} received / {c['learner']['skipped']} skipped; "
+            f"expert {c['expert']['received']} / {c['expert']['skipped']}; "
+            f"steps {c['learner_step']['received']}{last_text}"
+        )

@@ -64,12 +64,10 @@ and republishes it.
 from __future__ import annotations
 
 import sys
-import time
 from collections import Counter
 from collections.abc import Callable, Sequence
 from typing import Any
 
-import numpy as np
 from c4il_msgs.msg import Correspondence, CorrespondenceReward, NodePair, StepResult
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import (
@@ -78,20 +76,15 @@ from rcl_interfaces.msg import (
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.qos import qos_profile_sensor_data
 from rclpy.task import Future
 from sensor_msgs.msg import JointState
-from std_msgs.msg import String
-from visualization_msgs.msg import MarkerArray
 
 from c4il_matcher.errors import MatcherError
 from c4il_matcher.expert_alignment import ExpertTrajectories
-from c4il_matcher.graph import EmbodimentGraph
-from c4il_matcher.joint_samples import FloatArray, SampleError
-from c4il_matcher.markers import correspondence_markers
+from c4il_matcher.joint_samples import SampleError
 from c4il_matcher.match_params import MatchParams
 from c4il_matcher.matcher_config import (
-    FROM_TOPIC,
     JOINT_STATE_QOS,
     MATCH_PARAMETERS,
     SIDES,
@@ -101,10 +94,10 @@ from c4il_matcher.matcher_config import (
     match_params,
 )
 from c4il_matcher.matcher_diagnostics import MatcherDiagnostics
+from c4il_matcher.matcher_markers import MatcherMarkers
+from c4il_matcher.matcher_robots import MatcherRobots
 from c4il_matcher.reward import CorrespondenceModel
 from c4il_matcher.reward_stream import ModelScorer, RewardOut, RewardStream
-from c4il_matcher.robots import load_robot, load_robot_from_urdf_string
-from c4il_matcher.stream_alignment import DemonstrationAlignment
 from c4il_sim.bags import Demonstration, read_demonstration
 from c4il_sim.conventions import stamp_ns, stamp_of
 from c4il_sim.errors import SimError
@@ -113,10 +106,6 @@ from c4il_sim.node_runtime import LATCHED_QOS, STEP_QOS, run_node
 __all__ = ["JOINT_STATE_QOS", "MatcherNode", "MatcherNodeConfig", "MatcherStartError", "main"]
 
 RELIABLE_QOS = STEP_QOS
-# A visualisation stream: only the newest array matters.
-MARKERS_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE)
-#: A failing marker publish is logged the first time and then every this many times.
-MARKERS_LOG_EVERY = 100
 
 
 class MatcherNode(Node):
@@ -143,16 +132,13 @@ class MatcherNode(Node):
             self.get_logger().info(f"expert samples from {cfg.expert_bag}: {self.demonstration.summary()}")
             for note in self.demonstration.notes:
                 self.get_logger().warning(f"{cfg.expert_bag}: {note}")
-        self.graphs: dict[str, EmbodimentGraph | None] = dict.fromkeys(SIDES)
         self.model: CorrespondenceModel | None = None
         self.stream: RewardStream | None = None
         # Checked parameters and the model solved with them, installed once rclpy has set them.
         self._candidate: tuple[MatchParams, CorrespondenceModel | None] | None = None
         self.errors: Counter[str] = Counter()
         self._last: RewardOut | None = None
-        self._last_log_totals: tuple[int, ...] = ()
         self._subscriptions_made = False
-        self._description_error = ""  # why the last robot_description was rejected
         self._diagnostics = MatcherDiagnostics(self.get_name(), self.get_fully_qualified_name())
 
         self._reward_msg = CorrespondenceReward()
@@ -165,49 +151,33 @@ class MatcherNode(Node):
             Correspondence, cfg.matching_topic, LATCHED_QOS, event_callbacks=quiet
         )
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10, event_callbacks=quiet)
-        # Markers: the sample callbacks only keep the newest message of each side; the timer reads
-        # them, so the reward path pays one assignment per sample.
+        # The sample callbacks only keep the newest message of each side, for the markers' timer.
         self._newest: dict[str, JointState | None] = dict.fromkeys(SIDES)
-        # What the last array was drawn from (the expert's, with a demonstration: a RewardOut).
-        self._drawn: dict[str, JointState | RewardOut | None] = dict.fromkeys(SIDES)
-        self._drawn_q: dict[str, FloatArray | None] = dict.fromkeys(SIDES)
-        self._markers_reset = True  # a DELETEALL first: the first array and the first after a re-solve
-        self._markers_pub = None
+        self._markers: MatcherMarkers | None = None
         if cfg.markers_period > 0:
             if not cfg.markers_frame:
                 self.destroy_node()
                 raise MatcherStartError(
                     "markers_frame must name a frame (markers_period 0 turns markers off)"
                 )
-            self._markers_pub = self.create_publisher(
-                MarkerArray, cfg.markers_topic, MARKERS_QOS, event_callbacks=quiet
+            self._markers = MatcherMarkers(
+                self, cfg, self._newest, self.errors, self.demonstration is not None
             )
 
         try:
-            for side in SIDES:
-                spec = cfg.learner_robot if side == "learner" else cfg.expert_robot
-                if spec not in FROM_TOPIC:
-                    self.graphs[side] = self._load(side, spec)
-                else:
-                    topic = self._description_topic(side)
-                    self.create_subscription(
-                        String, topic, lambda msg, side=side: self._on_description(side, msg), LATCHED_QOS
-                    )
-                    self.get_logger().info(f"{side} robot: waiting for its URDF on {topic}")
+            self.robots = MatcherRobots(self, cfg, self.errors, lambda: self.params.graph, self._install)
+            self.graphs = self.robots.graphs
             if all(self.graphs.values()):
                 self._install()
         except BaseException:
             self.destroy_node()
             raise
-        self._started = time.monotonic()
-        self._deadline = self._started + cfg.description_timeout
-        self._next_wait_log = self._started + 10.0
         #: Done with a MatcherStartError when the node must stop (no robot description in time).
-        self.failure: Future = Future()
-        self._wait_timer = None if self.model is not None else self.create_timer(0.1, self._check_deadline)
+        self.failure: Future = self.robots.failure
+        self.robots.wait()
         self.create_timer(cfg.status_period, self._publish_diagnostics)
         self.create_timer(cfg.log_period, self._log_line)
-        if self._markers_pub is not None:
+        if self._markers is not None:
             self.create_timer(cfg.markers_period, self._publish_markers)
         self.add_on_set_parameters_callback(self._check_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
@@ -239,82 +209,6 @@ class MatcherNode(Node):
             self._set_model(model)
 
     # -- robots and the correspondence ---------------------------------------------------------
-
-    def _description_topic(self, side: str) -> str:
-        cfg = self.config
-        return cfg.learner_description_topic if side == "learner" else cfg.expert_description_topic
-
-    def _load(self, side: str, spec: str) -> EmbodimentGraph:
-        try:
-            graph = load_robot(spec)
-        except MatcherError as exc:
-            raise MatcherStartError(f"cannot load the {side} robot {spec!r}: {exc}") from None
-        self.get_logger().info(f"{side} robot {spec!r}: {self._describe(graph)}")
-        return graph
-
-    def _describe(self, graph: EmbodimentGraph) -> str:
-        """Joints, and the nodes of the graph rule in force (with what that rule dropped)."""
-        nodes = graph.with_rule(self.params.graph)
-        dropped = f", {len(nodes.dropped)} frames dropped" if nodes.dropped else ""
-        return f"joints {graph.joint_names}, nodes ({nodes.rule} rule) {nodes.node_names}{dropped}"
-
-    def _on_description(self, side: str, msg: String) -> None:
-        topic = self._description_topic(side)
-        try:
-            graph = load_robot_from_urdf_string(msg.data, source=topic)
-        except MatcherError as exc:
-            self.errors[f"{side}_description"] += 1
-            self._description_error = f"the last URDF on {topic} was rejected: {exc}"
-            self.get_logger().error(f"cannot use the {side} URDF from {topic}: {exc}")
-            return
-        old = self.graphs[side]
-        self.graphs[side] = graph
-        self.get_logger().info(
-            f"{side} robot from {topic}: {self._describe(graph)}"
-            + (" (replaces the previous description)" if old is not None else "")
-        )
-        if all(self.graphs.values()):
-            try:
-                self._install()
-            except MatcherError as exc:
-                self.graphs[side] = old
-                self.errors[f"{side}_description"] += 1
-                self.get_logger().error(f"cannot match with the {side} URDF from {topic}: {exc}")
-                return
-            if self._wait_timer is not None:
-                self.destroy_timer(self._wait_timer)
-                self._wait_timer = None
-
-    def _check_deadline(self) -> None:
-        if self.model is not None:
-            return
-        now = time.monotonic()
-        if self.config.description_timeout <= 0 or now < self._deadline:
-            if now >= self._next_wait_log:  # a node that waits says what for
-                self._next_wait_log = now + 10.0
-                missing = [self._description_topic(s) for s in SIDES if self.graphs[s] is None]
-                if now > self._started + 1.0:
-                    self.get_logger().info(
-                        f"still waiting for a robot_description on {', '.join(missing)}"
-                        + (f" ({self._description_error})" if self._description_error else "")
-                    )
-            return
-        missing = [self._description_topic(s) for s in SIDES if self.graphs[s] is None]
-        detail = self._description_error
-        if self._wait_timer is not None:
-            self.destroy_timer(self._wait_timer)
-            self._wait_timer = None
-        # Not raised here: an executor may swallow a callback's exception. main() spins until
-        # this future is done and raises it.
-        self.failure.set_result(
-            MatcherStartError(
-                f"no usable robot_description on {', '.join(missing)} "
-                f"within {self.config.description_timeout:g} s "
-                f"(a std_msgs/String with URDF text, reliable + transient local, as robot_state_publisher "
-                f"publishes it); set learner_robot / expert_robot to a built-in name or a file instead"
-                + (f"; {detail}" if detail else "")
-            )
-        )
 
     def _build(self, params: MatchParams) -> CorrespondenceModel:
         learner, expert = self.graphs["learner"], self.graphs["expert"]
@@ -362,10 +256,8 @@ class MatcherNode(Node):
         msg.solver = corr.solver
         msg.solve_seconds = float(corr.solve_seconds)
         self._matching_pub.publish(msg)
-        # New pairs (maybe new robots): redraw from scratch, reading the newest samples again.
-        self._markers_reset = True
-        self._drawn = dict.fromkeys(SIDES)
-        self._drawn_q = dict.fromkeys(SIDES)
+        if self._markers is not None:
+            self._markers.reset()
         self.get_logger().info(
             f"correspondence ({corr.solver}, {corr.solve_seconds * 1e3:.2f} ms): "
             + ", ".join(f"{a}<->{b}" for a, b in corr.named_pairs())
@@ -476,70 +368,9 @@ class MatcherNode(Node):
             ),
         )
 
-    # -- markers -----------------------------------------------------------------------------
-
     def _publish_markers(self) -> None:
-        # A timer callback: whatever goes wrong is counted (errors.markers), never raised.
-        try:
-            self._draw_markers()
-        except Exception as exc:
-            self.errors["markers"] += 1
-            n = self.errors["markers"]
-            if n == 1 or n % MARKERS_LOG_EVERY == 0:
-                self.get_logger().error(
-                    f"markers not published ({n} times so far): {type(exc).__name__}: {exc}"
-                )
-
-    def _configuration(self, side: str) -> bool:
-        """Read the newest sample of ``side`` into ``_drawn_q`` if it is new; whether it was."""
-        assert self.stream is not None
-        # With a demonstration, the expert is the sample of the newest reward, from the bag.
-        from_bag = side == "expert" and self.demonstration is not None
-        newest = self._last if from_bag else self._newest[side]
-        if newest is None or newest is self._drawn[side]:
-            return False
-        self._drawn[side] = newest
-        if isinstance(newest, RewardOut):
-            alignment = self.stream.alignment
-            assert isinstance(alignment, DemonstrationAlignment)
-            expert = alignment.expert
-            q = expert.sample(expert.numbers.index(newest.expert_episode), newest.expert_sample)
-        else:
-            selector = self.stream.learner if side == "learner" else self.stream.expert
-            try:
-                q = selector.select(newest.name, newest.position)
-            except SampleError:
-                return False  # skipped (and counted) by the reward path; the last good one stays
-        self._drawn_q[side] = np.array(q, dtype=np.float64)
-        return True
-
-    def _draw_markers(self) -> None:
-        model, stream, pub = self.model, self.stream, self._markers_pub
-        if model is None or stream is None or pub is None:
-            return
-        new = [self._configuration(side) for side in SIDES]
-        q_l, q_e = self._drawn_q["learner"], self._drawn_q["expert"]
-        if q_l is None or q_e is None or not (any(new) or self._markers_reset):
-            return
-        corr, cfg = model.correspondence, self.config
-        # Scores are the solver's relaxed assignment at each pair, scaled so that the largest is 1:
-        # already in [0, 1] (markers.py clamps anyway).
-        markers = correspondence_markers(
-            model.learner.poses(q_l)[:, :3, 3],
-            model.learner.edges,
-            model.expert.poses(q_e)[:, :3, 3],
-            model.expert.edges,
-            np.array(corr.pairs, dtype=np.intp).reshape(-1, 2),
-            np.array(corr.pair_scores, dtype=np.float64),
-            frame_id=cfg.markers_frame,
-            stamp=self.get_clock().now().to_msg(),
-            offset=(0.0, cfg.markers_offset, 0.0),
-            learner_names=model.learner.node_names,
-            expert_names=model.expert.node_names,
-            delete_all=self._markers_reset,
-        )
-        pub.publish(markers)
-        self._markers_reset = False
+        assert self._markers is not None
+        self._markers.publish(self.model, self.stream, self._last)
 
     # -- status ------------------------------------------------------------------------------
 
@@ -554,7 +385,7 @@ class MatcherNode(Node):
         resolve = self.resolve_topic_name
         statuses = self._diagnostics.statuses(
             model=self.model,
-            waiting_for=[self._description_topic(s) for s in SIDES if self.graphs[s] is None],
+            waiting_for=self.robots.missing(),
             alignment=cfg.stream.alignment,
             errors=self.errors,
             stream=self.stream,
@@ -571,27 +402,9 @@ class MatcherNode(Node):
         self._diag_pub.publish(array)
 
     def _log_line(self) -> None:
-        if self.stream is None:
-            return
-        c = self.stream.counts
-        published = c["reward"]["published"]
-        # Quiet while nothing moves; one line per period while samples flow.
-        totals = tuple(sum(counter.values()) for counter in c.values())
-        if totals == self._last_log_totals:
-            return
-        self._last_log_totals = totals
-        last = (
-            f", last r={self._last.reward:.4f} d={self._last.distance:.4f}" if self._last is not None else ""
-        )
-        republished = c["reward"]["republished"]
-        again = f", {republished} again for re-sent steps" if republished else ""
-        self.get_logger().info(
-            f"rewards {published} (dropped {c['reward']['dropped']}, pending {self.stream.n_pending}"
-            f"{again}); "
-            f"learner {c['learner']['received']} received / {c['learner']['skipped']} skipped; "
-            f"expert {c['expert']['received']} / {c['expert']['skipped']}; "
-            f"steps {c['learner_step']['received']}{last}"
-        )
+        line = None if self.stream is None else self._diagnostics.progress_line(self.stream, self._last)
+        if line is not None:
+            self.get_logger().info(line)
 
     def close(self) -> None:
         """Log the final counters and destroy the node."""
