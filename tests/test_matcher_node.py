@@ -10,7 +10,9 @@
 - the latched correspondence reaches a subscriber that starts after the matcher; a change of a
   matching parameter re-solves and republishes it;
 - bad input: an unparsable URDF, a robot_description that never arrives, out-of-range or invalid
-  parameters (at start and at run time).
+  parameters (at start and at run time);
+- ROS QoS overrides: ``qos_overrides./expert/joint_states.subscription.reliability`` turns the
+  expert subscription best effort on top of ``joint_state_qos``'s default.
 """
 
 from __future__ import annotations
@@ -30,7 +32,7 @@ from c4il_msgs.srv import Reset
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.srv import SetParametersAtomically
 from rclpy.parameter import Parameter
-from rclpy.qos import qos_profile_sensor_data
+from rclpy.qos import ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
@@ -348,6 +350,38 @@ def test_nearest_alignment_and_a_best_effort_publisher_on_a_reliable_subscriptio
 
 
 # -- the latched correspondence, parameters ---------------------------------------------------
+
+
+def test_joint_state_qos_takes_ros_qos_overrides() -> None:
+    """The expert subscription is reliable (joint_state_qos's default) and, with the ROS override
+    ``qos_overrides./expert/joint_states.subscription.reliability:=best_effort``, best effort; the
+    learner's, not named by the override, stays reliable."""
+    override = {"qos_overrides./expert/joint_states.subscription.reliability": "best_effort"}
+    with (
+        start_node("matcher_node", ns="/qos_plain", params=FAST) as plain,
+        start_node("matcher_node", ns="/qos_override", params={**FAST, **override}) as overridden,
+        ros_client("qos_probe") as client,
+    ):
+
+        def reliability(topic: str) -> dict[str, ReliabilityPolicy]:
+            infos = client.node.get_subscriptions_info_by_topic(topic)
+            return {
+                i.node_namespace: i.qos_profile.reliability for i in infos if i.node_name == "matcher_node"
+            }
+
+        def both_subscribed() -> bool:
+            return all(len(reliability(t)) == 2 for t in ("/expert/joint_states", "/learner/joint_states"))
+
+        client.spin_until(both_subscribed, 30.0, "both matchers' joint-state subscriptions", proc=overridden)
+        assert plain.alive(), plain.output()
+        assert reliability("/expert/joint_states") == {
+            "/qos_plain": ReliabilityPolicy.RELIABLE,
+            "/qos_override": ReliabilityPolicy.BEST_EFFORT,
+        }
+        assert reliability("/learner/joint_states") == {
+            "/qos_plain": ReliabilityPolicy.RELIABLE,
+            "/qos_override": ReliabilityPolicy.RELIABLE,
+        }
 
 
 def receive_matching(client: RosClient, proc: NodeProcess, after: float = 0.0) -> Correspondence:

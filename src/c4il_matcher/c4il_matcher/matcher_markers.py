@@ -9,12 +9,14 @@ counted (the node's ``errors["markers"]``), never raised.
 
 from __future__ import annotations
 
+import copy
 from collections import Counter
 
 import numpy as np
 from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos_overriding_options import QoSOverridingOptions
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import MarkerArray
 
@@ -59,11 +61,14 @@ class MatcherMarkers:
         self._drawn: dict[str, JointState | RewardOut | None] = dict.fromkeys(SIDES)
         self._drawn_q: dict[str, FloatArray | None] = dict.fromkeys(SIDES)
         self._reset = True  # a DELETEALL first: the first array and the first after a re-solve
+        # Overridable the ROS way (qos_overrides.<topic>.publisher.*); rclpy writes the overrides
+        # into the profile it is given, hence a copy.
         self._pub = node.create_publisher(
             MarkerArray,
             config.markers_topic,
-            MARKERS_QOS,
+            copy.copy(MARKERS_QOS),
             event_callbacks=PublisherEventCallbacks(use_default_callbacks=False),
+            qos_overriding_options=QoSOverridingOptions.with_default_policies(),
         )
 
     def reset(self) -> None:

@@ -45,7 +45,14 @@ QoS of the joint states (``joint_state_qos``):
   incompatible-QoS warning naming this parameter). A best-effort subscription also receives from
   reliable publishers, but may drop under load.
 
-The StepResult subscription is always reliable (it only ever comes from a simulator).
+``joint_state_qos`` picks the default profile; the ROS QoS overrides (rclpy's
+``qos_overrides.<topic>.subscription.{history,depth,reliability}``, read-only: given at start)
+apply on top of it, e.g. ``-p qos_overrides./expert/joint_states.subscription.reliability:=best_effort``
+(the topic as resolved; the learner's likewise). The reward and markers publishers take
+``qos_overrides.<topic>.publisher.*`` the same way. The rest is fixed: the StepResult subscription
+is always reliable (lock-step protocol: it only ever comes from a simulator, and a lost step result
+stalls the learner), and the latched topics (matching, robot_description) stay reliable + transient
+local, which late joiners rely on.
 
 Alignment (``alignment``; METHOD.md section 5): ``time`` pairs the learner state with the expert
 sample of the identical stamp (bag_player in lock-step stamps expert sample t with learner step
@@ -63,6 +70,7 @@ and republishes it.
 
 from __future__ import annotations
 
+import copy
 import sys
 from collections import Counter
 from collections.abc import Callable, Sequence
@@ -77,6 +85,7 @@ from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallba
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
+from rclpy.qos_overriding_options import QoSOverridingOptions
 from rclpy.task import Future
 from sensor_msgs.msg import JointState
 
@@ -146,7 +155,15 @@ class MatcherNode(Node):
         # (measurably fewer rewards/s): the reward publisher keeps rclpy's incompatible-QoS
         # warning, the others and the step subscription do without.
         quiet = PublisherEventCallbacks(use_default_callbacks=False)
-        self._reward_pub = self.create_publisher(CorrespondenceReward, cfg.reward_topic, RELIABLE_QOS)
+        # The reward and the joint states may be retuned the ROS way (qos_overrides.<topic>.*, see the
+        # module docstring); rclpy writes overrides into the profile it is given, hence the copies.
+        self._reward_pub = self.create_publisher(
+            CorrespondenceReward,
+            cfg.reward_topic,
+            copy.copy(RELIABLE_QOS),
+            qos_overriding_options=QoSOverridingOptions.with_default_policies(),
+        )
+        # Latched, read once by late joiners: fixed.
         self._matching_pub = self.create_publisher(
             Correspondence, cfg.matching_topic, LATCHED_QOS, event_callbacks=quiet
         )
@@ -273,7 +290,15 @@ class MatcherNode(Node):
             events = SubscriptionEventCallbacks(
                 incompatible_qos=lambda _ev, topic=topic: self._incompatible(topic)
             )
-            self.create_subscription(JointState, topic, callback, js_qos, event_callbacks=events)
+            self.create_subscription(
+                JointState,
+                topic,
+                callback,
+                copy.copy(js_qos),  # the default profile; ROS overrides apply on top
+                event_callbacks=events,
+                qos_overriding_options=QoSOverridingOptions.with_default_policies(),
+            )
+        # Lock-step protocol: a step result lost or dropped stalls the learner, so no override.
         if cfg.learner_step_topic:
             self.create_subscription(
                 StepResult,
