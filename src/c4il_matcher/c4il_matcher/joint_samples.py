@@ -18,9 +18,6 @@ from numpy.typing import NDArray
 
 from c4il_matcher.errors import MatcherError
 
-FloatArray = NDArray[np.float64]
-IntArray = NDArray[np.intp]
-
 # Reasons a sample is skipped (the keys of ``skipped.<reason>``).
 MISSING_JOINT = "missing_joint"
 MISSING_POSITION = "missing_position"
@@ -32,6 +29,9 @@ NON_FINITE_REWARD = "non_finite_reward"
 # Name lists seen per topic are few (usually one); the cache only guards against a publisher that
 # changes its list with every message.
 _SELECTOR_CACHE = 64
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.intp]
 
 
 class SampleError(MatcherError, ValueError):
