@@ -205,6 +205,8 @@ class MatcherNode(Node):
         # Ranges, types and read-only flags are enforced by rclpy before this runs. Here: the
         # method's own validation, and a trial solve, so that an accepted change always works.
         changed = {p.name: p.value for p in params if p.name in MATCH_PARAMETERS}
+        # Parameters this node does not own pass: rclpy's qos_overrides.* are declared with their
+        # subscription, after this callback is added when a robot comes from a description topic.
         if not changed:
             return SetParametersResult(successful=True)
         try:
