@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from c4il_matcher.errors import RobotDescriptionError
-from c4il_matcher.graph import FEATURE_NAMES, EmbodimentGraph, GraphArrays
+from c4il_matcher.graph import FEATURE_NAMES, EmbodimentGraph
+from c4il_matcher.graph_arrays import GraphArrays
 from c4il_matcher.robots import load_robot, robot_description
 
 ASSETS = Path(gymnasium.__file__).parent / "envs" / "mujoco" / "assets"

@@ -8,7 +8,7 @@ import pytest
 from c4il_matcher.affinity import FactorisedAffinity
 from c4il_matcher.correspond import correspond
 from c4il_matcher.errors import ParameterError
-from c4il_matcher.graph import GraphArrays
+from c4il_matcher.graph_arrays import GraphArrays
 from c4il_matcher.match_params import MatchParams
 from c4il_matcher.matching import (
     SOLVERS,

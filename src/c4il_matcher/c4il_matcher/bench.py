@@ -134,7 +134,7 @@ def run(args: argparse.Namespace) -> int:
     # matcher does: the same structure seen through another description), factorised against
     # dense K, same start, same number of iterations.
     from c4il_matcher.affinity import edge_affinity, node_affinity
-    from c4il_matcher.graph import GraphArrays
+    from c4il_matcher.graph_arrays import GraphArrays
 
     al = big_l.arrays()
     perm = rng.permutation(al.n_nodes)

@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from c4il_matcher.affinity import DirectedAffinity, FactorisedAffinity, edge_affinity, node_affinity
-from c4il_matcher.graph import GraphArrays
+from c4il_matcher.graph_arrays import GraphArrays
 from c4il_matcher.match_params import SIGMA_LENGTH_FRACTION, MatchParams
 from c4il_matcher.matching import Correspondence, MatchingProblem, SolverOptions, solve
 
