@@ -31,8 +31,7 @@ from c4il_matcher.markers import (
     correspondence_markers,
     score_rgba,
 )
-from c4il_matcher.matcher_markers import MARKERS_QOS
-from c4il_matcher.matcher_node import RELIABLE_QOS
+from c4il_matcher.matcher_qos import MARKERS_QOS, RELIABLE_QOS
 from c4il_matcher.presets import PRESETS
 from c4il_matcher.reward import CorrespondenceModel
 from c4il_matcher.robots import load_robot

@@ -36,7 +36,8 @@ from rclpy.qos import ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from c4il_matcher.matcher_node import LATCHED_QOS, RELIABLE_QOS
+from c4il_matcher.matcher_node import LATCHED_QOS
+from c4il_matcher.matcher_qos import RELIABLE_QOS
 from c4il_matcher.presets import PRESETS
 from c4il_matcher.reward import CorrespondenceModel
 from c4il_matcher.robots import load_robot, robot_description

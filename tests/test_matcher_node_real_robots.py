@@ -16,7 +16,7 @@ import pytest
 from c4il_msgs.msg import CorrespondenceReward
 from sensor_msgs.msg import JointState
 
-from c4il_matcher.matcher_node import RELIABLE_QOS
+from c4il_matcher.matcher_qos import RELIABLE_QOS
 from c4il_matcher.reward import CorrespondenceModel
 from c4il_matcher.robots import load_robot
 from ros_procs import RosClient, ros_client, start_node

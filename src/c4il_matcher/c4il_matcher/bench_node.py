@@ -102,7 +102,7 @@ def run(args: argparse.Namespace) -> int:
     from c4il_msgs.msg import CorrespondenceReward, StepResult
     from sensor_msgs.msg import JointState
 
-    from c4il_matcher.matcher_node import RELIABLE_QOS
+    from c4il_matcher.matcher_qos import RELIABLE_QOS
 
     rng = np.random.default_rng(0)
     in_process_us = _in_process(args.mode, 20_000, rng)

@@ -9,26 +9,22 @@ counted (the node's ``errors["markers"]``), never raised.
 
 from __future__ import annotations
 
-import copy
 from collections import Counter
 
 import numpy as np
 from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.qos_overriding_options import QoSOverridingOptions
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import MarkerArray
 
 from c4il_matcher.joint_samples import FloatArray, SampleError
 from c4il_matcher.markers import correspondence_markers
 from c4il_matcher.matcher_config import SIDES, MatcherNodeConfig
+from c4il_matcher.matcher_qos import MARKERS_QOS, overridable_publisher
 from c4il_matcher.reward import CorrespondenceModel
 from c4il_matcher.reward_stream import RewardOut, RewardStream
 from c4il_matcher.stream_alignment import DemonstrationAlignment
 
-# A visualisation stream: only the newest array matters.
-MARKERS_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE)
 #: A failing marker publish is logged the first time and then every this many times.
 MARKERS_LOG_EVERY = 100
 
@@ -61,14 +57,12 @@ class MatcherMarkers:
         self._drawn: dict[str, JointState | RewardOut | None] = dict.fromkeys(SIDES)
         self._drawn_q: dict[str, FloatArray | None] = dict.fromkeys(SIDES)
         self._reset = True  # a DELETEALL first: the first array and the first after a re-solve
-        # Overridable the ROS way (qos_overrides.<topic>.publisher.*); rclpy writes the overrides
-        # into the profile it is given, hence a copy.
-        self._pub = node.create_publisher(
+        self._pub = overridable_publisher(
+            node,
             MarkerArray,
             config.markers_topic,
-            copy.copy(MARKERS_QOS),
+            MARKERS_QOS,
             event_callbacks=PublisherEventCallbacks(use_default_callbacks=False),
-            qos_overriding_options=QoSOverridingOptions.with_default_policies(),
         )
 
     def reset(self) -> None:

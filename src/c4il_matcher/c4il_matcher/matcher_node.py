@@ -49,7 +49,8 @@ QoS of the joint states (``joint_state_qos``):
 ``qos_overrides.<topic>.subscription.{history,depth,reliability}``, read-only: given at start)
 apply on top of it, e.g. ``-p qos_overrides./expert/joint_states.subscription.reliability:=best_effort``
 (the topic as resolved; the learner's likewise). The reward and markers publishers take
-``qos_overrides.<topic>.publisher.*`` the same way. The rest is fixed: the StepResult subscription
+``qos_overrides.<topic>.publisher.*`` the same way (`c4il_matcher.matcher_qos`); a value rclpy
+refuses fails the start (status 2). The rest is fixed: the StepResult subscription
 is always reliable (lock-step protocol: it only ever comes from a simulator, and a lost step result
 stalls the learner), and the latched topics (matching, robot_description) stay reliable + transient
 local, which late joiners rely on.
@@ -70,7 +71,6 @@ and republishes it.
 
 from __future__ import annotations
 
-import copy
 import sys
 from collections import Counter
 from collections.abc import Callable, Sequence
@@ -85,7 +85,6 @@ from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallba
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
-from rclpy.qos_overriding_options import QoSOverridingOptions
 from rclpy.task import Future
 from sensor_msgs.msg import JointState
 
@@ -104,17 +103,16 @@ from c4il_matcher.matcher_config import (
 )
 from c4il_matcher.matcher_diagnostics import MatcherDiagnostics
 from c4il_matcher.matcher_markers import MatcherMarkers
+from c4il_matcher.matcher_qos import RELIABLE_QOS, overridable_publisher, overridable_subscription
 from c4il_matcher.matcher_robots import MatcherRobots
 from c4il_matcher.reward import CorrespondenceModel
 from c4il_matcher.reward_stream import ModelScorer, RewardOut, RewardStream
 from c4il_sim.bags import Demonstration, read_demonstration
 from c4il_sim.conventions import stamp_ns, stamp_of
 from c4il_sim.errors import SimError
-from c4il_sim.node_runtime import LATCHED_QOS, STEP_QOS, run_node
+from c4il_sim.node_runtime import LATCHED_QOS, run_node
 
 __all__ = ["JOINT_STATE_QOS", "MatcherNode", "MatcherNodeConfig", "MatcherStartError", "main"]
-
-RELIABLE_QOS = STEP_QOS
 
 
 class MatcherNode(Node):
@@ -155,33 +153,27 @@ class MatcherNode(Node):
         # (measurably fewer rewards/s): the reward publisher keeps rclpy's incompatible-QoS
         # warning, the others and the step subscription do without.
         quiet = PublisherEventCallbacks(use_default_callbacks=False)
-        # The reward and the joint states may be retuned the ROS way (qos_overrides.<topic>.*, see the
-        # module docstring); rclpy writes overrides into the profile it is given, hence the copies.
-        self._reward_pub = self.create_publisher(
-            CorrespondenceReward,
-            cfg.reward_topic,
-            copy.copy(RELIABLE_QOS),
-            qos_overriding_options=QoSOverridingOptions.with_default_policies(),
-        )
-        # Latched, read once by late joiners: fixed.
-        self._matching_pub = self.create_publisher(
-            Correspondence, cfg.matching_topic, LATCHED_QOS, event_callbacks=quiet
-        )
-        self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10, event_callbacks=quiet)
         # The sample callbacks only keep the newest message of each side, for the markers' timer.
         self._newest: dict[str, JointState | None] = dict.fromkeys(SIDES)
         self._markers: MatcherMarkers | None = None
-        if cfg.markers_period > 0:
-            if not cfg.markers_frame:
-                self.destroy_node()
-                raise MatcherStartError(
-                    "markers_frame must name a frame (markers_period 0 turns markers off)"
-                )
-            self._markers = MatcherMarkers(
-                self, cfg, self._newest, self.errors, self.demonstration is not None
-            )
-
+        if cfg.markers_period > 0 and not cfg.markers_frame:
+            self.destroy_node()
+            raise MatcherStartError("markers_frame must name a frame (markers_period 0 turns markers off)")
         try:
+            # The reward, the markers and the joint states may be retuned the ROS way (see the
+            # module docstring): a bad override fails the start.
+            self._reward_pub = overridable_publisher(
+                self, CorrespondenceReward, cfg.reward_topic, RELIABLE_QOS
+            )
+            # Latched, read once by late joiners: fixed.
+            self._matching_pub = self.create_publisher(
+                Correspondence, cfg.matching_topic, LATCHED_QOS, event_callbacks=quiet
+            )
+            self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10, event_callbacks=quiet)
+            if cfg.markers_period > 0:
+                self._markers = MatcherMarkers(
+                    self, cfg, self._newest, self.errors, self.demonstration is not None
+                )
             self.robots = MatcherRobots(self, cfg, self.errors, lambda: self.params.graph, self._install)
             self.graphs = self.robots.graphs
             if all(self.graphs.values()):
@@ -292,14 +284,8 @@ class MatcherNode(Node):
             events = SubscriptionEventCallbacks(
                 incompatible_qos=lambda _ev, topic=topic: self._incompatible(topic)
             )
-            self.create_subscription(
-                JointState,
-                topic,
-                callback,
-                copy.copy(js_qos),  # the default profile; ROS overrides apply on top
-                event_callbacks=events,
-                qos_overriding_options=QoSOverridingOptions.with_default_policies(),
-            )
+            # js_qos is the default profile; ROS overrides apply on top.
+            overridable_subscription(self, JointState, topic, callback, js_qos, event_callbacks=events)
         # Lock-step protocol: a step result lost or dropped stalls the learner, so no override.
         if cfg.learner_step_topic:
             self.create_subscription(
