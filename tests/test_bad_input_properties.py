@@ -27,19 +27,18 @@ from hypothesis.extra import numpy as hnp
 
 from c4il_matcher.errors import ConfigurationError, RobotDescriptionError
 from c4il_matcher.graph import EmbodimentGraph
-from c4il_matcher.reward import CorrespondenceModel, MatchParams
-from c4il_matcher.reward_stream import (
+from c4il_matcher.joint_samples import (
     DUPLICATE_JOINT,
     MISSING_JOINT,
     MISSING_POSITION,
     NON_FINITE_POSITION,
     NON_FINITE_REWARD,
     JointSelector,
-    ModelScorer,
-    RewardStream,
     SampleError,
-    StreamConfig,
 )
+from c4il_matcher.match_params import MatchParams
+from c4il_matcher.reward import CorrespondenceModel
+from c4il_matcher.reward_stream import ModelScorer, RewardStream, StreamConfig
 from c4il_matcher.robots import load_robot
 from c4il_sim.env_core import SUPPORTED_ENVS, SimCore
 from c4il_sim.errors import ActionError, SimError

@@ -33,14 +33,14 @@ from c4il_learner.learner_node import LearnerNode, train_on_graph
 from c4il_matcher.errors import MatcherError
 from c4il_matcher.matcher_node import MatcherNode
 from c4il_sim.errors import SimError
-from c4il_sim.node_runtime import release, run_node
+from c4il_sim.node_runtime import StartError, release, run_node
 from c4il_sim.sim_node import SimNode
 
 
 def peers(learner: LearnerNode) -> list[Node]:
     """A lock-step sim_node and its matcher_node for each of the learner's simulator links.
 
-    :raises SimError, MatcherError, LearnerError: a node cannot start.
+    :raises SimError, MatcherError, LearnerError, StartError: a node cannot start.
     """
     nodes: list[Node] = []
     try:
@@ -72,7 +72,7 @@ def _train_composed(learner: Node, executor: Executor) -> int:
     assert isinstance(learner, LearnerNode)
     try:
         others = peers(learner)
-    except (SimError, MatcherError, LearnerError) as exc:
+    except (SimError, MatcherError, LearnerError, StartError) as exc:
         learner.get_logger().fatal(f"cannot start: {exc}")
         return 2
     try:

@@ -20,10 +20,11 @@ from visualization_msgs.msg import MarkerArray
 from c4il_matcher.joint_samples import FloatArray, SampleError
 from c4il_matcher.markers import correspondence_markers
 from c4il_matcher.matcher_config import SIDES, MatcherNodeConfig
-from c4il_matcher.matcher_qos import MARKERS_QOS, overridable_publisher
+from c4il_matcher.matcher_qos import MARKERS_QOS
 from c4il_matcher.reward import CorrespondenceModel
 from c4il_matcher.reward_stream import RewardOut, RewardStream
 from c4il_matcher.stream_alignment import DemonstrationAlignment
+from c4il_sim.node_runtime import retunable_publisher
 
 #: A failing marker publish is logged the first time and then every this many times.
 MARKERS_LOG_EVERY = 100
@@ -57,7 +58,7 @@ class MatcherMarkers:
         self._drawn: dict[str, JointState | RewardOut | None] = dict.fromkeys(SIDES)
         self._drawn_q: dict[str, FloatArray | None] = dict.fromkeys(SIDES)
         self._reset = True  # a DELETEALL first: the first array and the first after a re-solve
-        self._pub = overridable_publisher(
+        self._pub = retunable_publisher(
             node,
             MarkerArray,
             config.markers_topic,

@@ -103,14 +103,14 @@ from c4il_matcher.matcher_config import (
 )
 from c4il_matcher.matcher_diagnostics import MatcherDiagnostics
 from c4il_matcher.matcher_markers import MatcherMarkers
-from c4il_matcher.matcher_qos import RELIABLE_QOS, overridable_publisher, overridable_subscription
+from c4il_matcher.matcher_qos import RELIABLE_QOS
 from c4il_matcher.matcher_robots import MatcherRobots
 from c4il_matcher.reward import CorrespondenceModel
 from c4il_matcher.reward_stream import ModelScorer, RewardOut, RewardStream
 from c4il_sim.bags import Demonstration, read_demonstration
 from c4il_sim.conventions import stamp_ns, stamp_of
 from c4il_sim.errors import SimError
-from c4il_sim.node_runtime import LATCHED_QOS, run_node
+from c4il_sim.node_runtime import LATCHED_QOS, retunable_publisher, retunable_subscription, run_node
 
 __all__ = ["JOINT_STATE_QOS", "MatcherNode", "MatcherNodeConfig", "MatcherStartError", "main"]
 
@@ -162,9 +162,7 @@ class MatcherNode(Node):
         try:
             # The reward, the markers and the joint states may be retuned the ROS way (see the
             # module docstring): a bad override fails the start.
-            self._reward_pub = overridable_publisher(
-                self, CorrespondenceReward, cfg.reward_topic, RELIABLE_QOS
-            )
+            self._reward_pub = retunable_publisher(self, CorrespondenceReward, cfg.reward_topic, RELIABLE_QOS)
             # Latched, read once by late joiners: fixed.
             self._matching_pub = self.create_publisher(
                 Correspondence, cfg.matching_topic, LATCHED_QOS, event_callbacks=quiet
@@ -285,7 +283,7 @@ class MatcherNode(Node):
                 incompatible_qos=lambda _ev, topic=topic: self._incompatible(topic)
             )
             # js_qos is the default profile; ROS overrides apply on top.
-            overridable_subscription(self, JointState, topic, callback, js_qos, event_callbacks=events)
+            retunable_subscription(self, JointState, topic, callback, js_qos, event_callbacks=events)
         # Lock-step protocol: a step result lost or dropped stalls the learner, so no override.
         if cfg.learner_step_topic:
             self.create_subscription(

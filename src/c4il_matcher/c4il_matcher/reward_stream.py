@@ -39,11 +39,7 @@ from numpy.typing import NDArray
 from c4il_matcher.errors import ParameterError
 from c4il_matcher.expert_alignment import ExpertTrajectories
 from c4il_matcher.joint_samples import (
-    DUPLICATE_JOINT,
     DUPLICATE_STAMP,
-    MISSING_JOINT,
-    MISSING_POSITION,
-    NON_FINITE_POSITION,
     NON_FINITE_REWARD,
     JointSelector,
     SampleError,
@@ -60,25 +56,6 @@ from c4il_matcher.stream_alignment import (
     TimeAlignment,
 )
 from c4il_sim.conventions import parse_episode_tag
-
-# The skip reasons live in joint_samples; they stay importable from here, where
-# tests/test_bad_input_properties.py imports them.
-__all__ = [
-    "ALIGNMENTS",
-    "DUPLICATE_JOINT",
-    "DUPLICATE_STAMP",
-    "MISSING_JOINT",
-    "MISSING_POSITION",
-    "NON_FINITE_POSITION",
-    "NON_FINITE_REWARD",
-    "ROLES",
-    "JointSelector",
-    "ModelScorer",
-    "RewardOut",
-    "RewardStream",
-    "SampleError",
-    "StreamConfig",
-]
 
 FloatArray = NDArray[np.float64]
 

@@ -118,27 +118,30 @@ def _overrides_checked(node: Node, kind: str, topic: str) -> Iterator[None]:
         ) from None
 
 
-def retunable_publisher(node: Node, msg_type: Any, topic: str, qos: QoSProfile) -> Publisher:
+def retunable_publisher(node: Node, msg_type: Any, topic: str, qos: QoSProfile, **kwargs: Any) -> Publisher:
     """``node.create_publisher`` whose history, depth and reliability a user may override the ROS
     way (``-p qos_overrides./<topic>.publisher.reliability:=best_effort``; rclpy declares these
     read-only parameters, their defaults from ``qos``). For streams a user may want to match to a
-    reader of their own (joint states); protocol topics keep their fixed profile.
+    reader of their own (joint states); protocol topics keep their fixed profile. ``kwargs`` go to
+    ``create_publisher`` (e.g. ``event_callbacks``).
 
     :raises StartError: an override rclpy refuses (a wrong type, an unknown policy value).
     """
     # rclpy writes the overrides into the profile it is given: a copy, so that the shared one stays.
     with _overrides_checked(node, "publisher", topic):
-        return node.create_publisher(msg_type, topic, copy.copy(qos), qos_overriding_options=_RETUNABLE)
+        return node.create_publisher(
+            msg_type, topic, copy.copy(qos), qos_overriding_options=_RETUNABLE, **kwargs
+        )
 
 
 def retunable_subscription(
-    node: Node, msg_type: Any, topic: str, callback: Callable[[Any], None], qos: QoSProfile
+    node: Node, msg_type: Any, topic: str, callback: Callable[[Any], None], qos: QoSProfile, **kwargs: Any
 ) -> Subscription:
     """``node.create_subscription`` with overridable history, depth and reliability, as
     `retunable_publisher` (``qos_overrides./<topic>.subscription.<policy>``)."""
     with _overrides_checked(node, "subscription", topic):
         return node.create_subscription(
-            msg_type, topic, callback, copy.copy(qos), qos_overriding_options=_RETUNABLE
+            msg_type, topic, callback, copy.copy(qos), qos_overriding_options=_RETUNABLE, **kwargs
         )
 
 
