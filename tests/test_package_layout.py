@@ -5,6 +5,7 @@ imports alike: a cycle hidden in a function still ties the two modules together)
 from __future__ import annotations
 
 import ast
+import re
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -82,3 +83,15 @@ def test_no_module_imports_itself_round_a_loop() -> None:
 def test_the_loop_finder_finds_a_loop() -> None:
     assert find_cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]
     assert find_cycle({"a": {"b"}, "b": set()}) is None
+
+
+def test_the_readme_module_map_names_every_module_and_only_those() -> None:
+    readme = (ROOT / "README.md").read_text()
+    for package in ALLOWED:
+        row = next(line for line in readme.splitlines() if line.startswith(f"| `src/{package}` |"))
+        named = set(re.findall(r"`([a-z_0-9]+)\.py`", row))
+        modules = {p.stem for p in (ROOT / "src" / package / package).glob("*.py")} - {"__init__"}
+        assert named == modules, (
+            f"README's {package} row: missing {sorted(modules - named)}, "
+            f"not in the tree {sorted(named - modules)}"
+        )

@@ -1,4 +1,5 @@
-"""Which expert sample a learner state is compared with, in the reward stream (METHOD.md section 5).
+"""The reward stream's alignments: which of the expert samples received so far each learner state is
+compared with (METHOD.md section 5).
 
 One class per alignment; each holds the expert samples it may still use:
 
