@@ -10,7 +10,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import rclpy.exceptions
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
@@ -19,6 +18,7 @@ from c4il_matcher.match_params import GRAPH_RULES, ROTATION_MODES, MatchParams
 from c4il_matcher.matching import SOLVERS
 from c4il_matcher.presets import DEFAULT_PRESET, PRESETS
 from c4il_matcher.reward_stream import ALIGNMENTS, StreamConfig
+from c4il_sim.node_runtime import descriptor
 
 #: Values of the ``joint_state_qos`` parameter.
 JOINT_STATE_QOS = ("reliable", "sensor_data")
@@ -102,11 +102,11 @@ class MatcherNodeConfig:
 
 
 def _floats(lo: float, hi: float) -> dict[str, Any]:
-    return {"floating_point_range": [FloatingPointRange(from_value=lo, to_value=hi)]}
+    return {"floats": (lo, hi)}
 
 
 def _ints(lo: int, hi: int) -> dict[str, Any]:
-    return {"integer_range": [IntegerRange(from_value=lo, to_value=hi)]}
+    return {"ints": (lo, hi)}
 
 
 def _array(value: Any) -> list[float] | None:
@@ -194,10 +194,9 @@ def declare_matcher_parameters(node: Node) -> tuple[MatcherNodeConfig, MatchPara
         preset_name = node.declare_parameter(
             "preset",
             DEFAULT_PRESET,
-            ParameterDescriptor(
-                description="correspondence preset: the defaults of every matching parameter below",
-                read_only=True,
-                additional_constraints=one_of + ", ".join(sorted(PRESETS)),
+            descriptor(
+                "correspondence preset: the defaults of every matching parameter below",
+                constraints=one_of + ", ".join(sorted(PRESETS)),
             ),
         ).value
     except rclpy.exceptions.ParameterException as exc:
@@ -236,10 +235,10 @@ def declare_matcher_parameters(node: Node) -> tuple[MatcherNodeConfig, MatchPara
         ("matching_topic", "/correspondence/matching", "c4il_msgs/Correspondence (latched)", ro, {}),
         ("joint_state_qos", "reliable",
          "reliable: lossless, matches reliable publishers; sensor_data: best effort, matches all", ro,
-         {"additional_constraints": one_of + ", ".join(JOINT_STATE_QOS)}),
+         {"constraints": one_of + ", ".join(JOINT_STATE_QOS)}),
         ("alignment", "time",
          "time: expert sample stamped like the learner state; nearest: closest; latest: most recent", ro,
-         {"additional_constraints": one_of + ", ".join(ALIGNMENTS)}),
+         {"constraints": one_of + ", ".join(ALIGNMENTS)}),
         ("max_pending", 1000, "learner stamps (and time-aligned expert samples) kept waiting", ro,
          _ints(1, 1_000_000)),
         ("stale_after", 10.0, "drop a waiting piece this many stamp seconds behind the newest learner",
@@ -250,11 +249,11 @@ def declare_matcher_parameters(node: Node) -> tuple[MatcherNodeConfig, MatchPara
         ("log_period", 5.0, "seconds between one-line progress logs", ro, _floats(0.1, 86400.0)),
         # Matching and reward: may change at run time (re-solves).
         ("graph", pre.graph, "node rule: body (bends and end points) or joint (the thesis')", rw,
-         {"additional_constraints": one_of + ", ".join(GRAPH_RULES)}),
+         {"constraints": one_of + ", ".join(GRAPH_RULES)}),
         ("w_rot", float(pre.w_rot), "rotation weight of d_R, length per radian (0 = positions only)", rw,
          _floats(0.0, 1000.0)),
         ("rotation", pre.rotation, "relative: rotations away from the reference posture; absolute", rw,
-         {"additional_constraints": one_of + ", ".join(ROTATION_MODES)}),
+         {"constraints": one_of + ", ".join(ROTATION_MODES)}),
         ("type_mask", pre.type_mask, "pair roots, joints and end points each with their kind", rw, {}),
         ("directed_edges", pre.directed_edges, "K: edges parent -> child only (False: Eq. 3.4)", rw,
          {}),
@@ -278,7 +277,7 @@ def declare_matcher_parameters(node: Node) -> tuple[MatcherNodeConfig, MatchPara
         ("expert_held", list(pre.expert_held) or [""],
          "expert joints held at their reference value, e.g. [rootx] ('' = none)", rw, {}),
         ("solver", pre.solver, "graph matching solver", rw,
-         {"additional_constraints": one_of + ", ".join(sorted(SOLVERS))}),
+         {"constraints": one_of + ", ".join(sorted(SOLVERS))}),
         ("fgw_alpha", float(pre.fgw_alpha), "weight of structure against node costs in fgw/srfgw", rw,
          _floats(0.0, 1.0)),
         ("shape_weight", float(pre.shape_weight), "weight of tree shape in the fgw/srfgw node cost", rw,
@@ -293,8 +292,7 @@ def declare_matcher_parameters(node: Node) -> tuple[MatcherNodeConfig, MatchPara
     ]  # fmt: skip
     try:
         for name, default, description, read_only, extra in declared:
-            descriptor = ParameterDescriptor(description=description, read_only=read_only, **extra)
-            node.declare_parameter(name, default, descriptor)
+            node.declare_parameter(name, default, descriptor(description, read_only=read_only, **extra))
     except rclpy.exceptions.ParameterException as exc:
         raise MatcherStartError(f"bad parameter: {exc}") from None
     except rclpy.exceptions.InvalidParameterTypeException as exc:
