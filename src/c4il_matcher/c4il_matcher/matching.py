@@ -24,6 +24,11 @@ smaller graph into the larger one: min(n1, n2) pairs. Every node of the larger g
 unmatched is then paired with its best-scoring node of the smaller graph (argmax of its row or
 column of the scores). So every node of both graphs is in at least one pair, a node of the smaller
 graph can be in several, and with n1 == n2 M* is a permutation matrix.
+
+Ties. Symmetric bodies give equal scores, and every decision here (the Hungarian step, a node's
+best partner, IPFP's inner assignments) follows the tie rule of :mod:`c4il_matcher.ties`, so the
+correspondence is the same on every machine: scores compared at a tolerance, node order between
+equal ones, and the same preference as a tiny bias inside the solvers that amplify asymmetry.
 """
 
 from __future__ import annotations
@@ -41,6 +46,7 @@ from scipy.optimize import linear_sum_assignment
 
 from c4il_matcher.affinity import DirectedAffinity, FactorisedAffinity
 from c4il_matcher.errors import MatchingError, ParameterError
+from c4il_matcher.ties import SOLVER_BIAS, assignment_key, best_indices, order_preference, strictly_better
 
 FloatArray = NDArray[np.float64]
 
@@ -154,7 +160,7 @@ def ipfp(problem: MatchingProblem, options: SolverOptions = SolverOptions()) -> 
         t = 1.0 if curvature >= 0 else min(1.0, -slope / curvature)
         x_new = x + t * d
         score = float(np.sum(b * affinity.matmat(b)))
-        if score > best_score:
+        if best_score == -np.inf or strictly_better(score, best_score):  # a tie keeps the first
             best, best_score = b, score
         converged = np.linalg.norm(x_new - x) < options.tol
         x = x_new
@@ -182,12 +188,15 @@ def rrwm(
         raise MatchingError(f"rrwm: the affinity has no positive entry (max row sum {d_max})")
     mask = None if problem.allowed is None else problem.allowed.astype(np.float64)
     x = np.full((n1, n2), 1.0 / (n1 * n2)) if mask is None else mask / mask.sum()
+    # A symmetric start is a fixed point the jumps leave along whatever asymmetry there is: give
+    # them node order's (ties.py), so rounding noise never picks the direction.
+    order_bias = 1.0 - SOLVER_BIAS * order_preference(n1, n2)
     for _ in range(min(options.max_iter, 200)):
         px = affinity.matmat(x) / d_max
         top = float(px.max())
         if top <= 0.0:
             break
-        y = np.exp(beta * (px / top - 1.0))
+        y = np.exp(beta * (px / top - 1.0)) * order_bias
         if mask is not None:
             y *= mask
         y = _sinkhorn(y)
@@ -307,8 +316,12 @@ def _pot() -> Any:
 
 
 def _fgw_cost(problem: MatchingProblem) -> FloatArray:
-    """Node costs with disallowed assignments raised above every allowed one."""
+    """Node costs with disallowed assignments raised above every allowed one, plus node order's
+    preference as a bias (ties.py): the conditional gradient's first step from the product coupling
+    is a linear programme, and on a symmetric body its optimum is a tie that noise would break."""
     cost = np.array(problem.node_cost, dtype=np.float64)
+    span = float(cost.max(initial=0.0) - cost.min(initial=0.0)) or 1.0
+    cost = cost + SOLVER_BIAS * span * order_preference(*cost.shape)
     if problem.allowed is not None:
         cost = np.where(problem.allowed, cost, cost + cost.max(initial=0.0) + 10.0)
     return cost
@@ -328,7 +341,7 @@ def get_solver(name: str) -> Solver:
 
 
 def _assignment_matrix(scores: FloatArray, allowed: NDArray[np.bool_] | None = None) -> FloatArray:
-    rows, cols = linear_sum_assignment(_masked(scores, allowed), maximize=True)
+    rows, cols = _assignment(_masked(scores, allowed))
     out = np.zeros_like(scores)
     out[rows, cols] = 1.0
     return out
@@ -341,13 +354,21 @@ def _masked(scores: FloatArray, allowed: NDArray[np.bool_] | None) -> FloatArray
     return np.where(allowed, scores, -1.0 - float(np.abs(scores).max(initial=0.0)) * 2.0)
 
 
+def _assignment(scores: FloatArray) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """Maximum-score assignment (rows, cols) under the tie rule (:func:`c4il_matcher.ties.assignment_key`)."""
+    rows, cols = linear_sum_assignment(assignment_key(scores), maximize=True)
+    return np.asarray(rows, dtype=np.intp), np.asarray(cols, dtype=np.intp)
+
+
 def hungarian(scores: FloatArray, allowed: NDArray[np.bool_] | None = None) -> list[tuple[int, int]]:
     """Maximum-score injective assignment between rows and columns: min(n1, n2) pairs (i, a).
 
     With ``allowed``, a disallowed pair is made only where the sizes force it, and then dropped:
-    the bidirectional rule gives those nodes a partner of their own kind.
+    the bidirectional rule gives those nodes a partner of their own kind. Ties follow the rule of
+    :mod:`c4il_matcher.ties`: totals are compared on a grid of 2^-24 of the largest score, and of
+    equal ones the assignment whose pairs agree best with the two graphs' node orders wins.
     """
-    rows, cols = linear_sum_assignment(_masked(scores, allowed), maximize=True)
+    rows, cols = _assignment(_masked(scores, allowed))
     pairs = [(int(i), int(a)) for i, a in zip(rows, cols, strict=True)]
     return pairs if allowed is None else [(i, a) for i, a in pairs if allowed[i, a]]
 
@@ -356,16 +377,21 @@ def bidirectional(
     scores: FloatArray, assignment: list[tuple[int, int]], allowed: NDArray[np.bool_] | None = None
 ) -> FloatArray:
     """M* (n1, n2) in {0, 1}: the assignment plus every node left without a partner paired with its
-    best-scoring allowed node of the other graph (any node where none is allowed)."""
+    best-scoring allowed node of the other graph (any node where none is allowed).
+
+    Scores are compared at 24 significant bits; of equal ones, the partner nearest in node order
+    wins (:func:`c4il_matcher.ties.best_indices`).
+    """
     n1, n2 = scores.shape
     m = np.zeros((n1, n2))
     for i, a in assignment:
         m[i, a] = 1.0
     masked = _masked(scores, allowed)
-    for row in np.flatnonzero(m.sum(axis=1) == 0):
-        m[row, int(np.argmax(masked[row]))] = 1.0
-    for col in np.flatnonzero(m.sum(axis=0) == 0):
-        m[int(np.argmax(masked[:, col])), col] = 1.0
+    preference = order_preference(n1, n2)
+    rows = np.flatnonzero(m.sum(axis=1) == 0)
+    m[rows, best_indices(masked[rows], preference[rows])] = 1.0
+    cols = np.flatnonzero(m.sum(axis=0) == 0)
+    m[best_indices(masked[:, cols].T, preference[:, cols].T), cols] = 1.0
     return m
 
 
