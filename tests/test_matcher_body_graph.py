@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import itertools
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -181,26 +182,50 @@ def test_thesis_preset_compares_the_descriptions_poses_as_they_are() -> None:
     assert model.learner.node_names == load_robot("human").node_names  # a node per frame
 
 
-@pytest.mark.parametrize(
-    ("learner", "expert", "pairs", "first_distances"),
-    [
-        # d_C of the first two of 20 seeded configurations, computed by the code before the presets
-        # existed (commit 4ee19ca, MatchParams()): the thesis preset must reproduce it exactly.
-        ("inverted_double_pendulum", "inverted_pendulum", 4, [3.285476173571634, 3.1907719346807553]),
-        ("human", "dolphin", 20, [30.58172637168909, 35.80656183697157]),
-        ("a1", "go1", 45, [67.9448944888805, 66.78108203044012]),
-    ],
-)
-def test_thesis_preset_reproduces_the_setting_before_presets(
-    learner: str, expert: str, pairs: int, first_distances: list[float]
-) -> None:
+def _thesis_model_and_configurations(learner: str, expert: str) -> tuple[CorrespondenceModel, Any, Any]:
     def robot(name: str) -> EmbodimentGraph:
         return _robot(name) if (ROBOTS / f"{name}.urdf").exists() else load_robot(name)
 
     a, g = robot(learner), robot(expert)
     model = CorrespondenceModel.build(a, g, PRESETS["thesis"])
     rng = np.random.default_rng(0)
-    ql = rng.uniform(-1, 1, (20, a.chain.n_joints))
-    qe = rng.uniform(-1, 1, (20, g.chain.n_joints))
-    assert len(model.correspondence.pairs) == pairs
-    np.testing.assert_allclose(model.distance_batch(ql, qe)[:2], first_distances, rtol=1e-12)
+    return model, rng.uniform(-1, 1, (20, a.chain.n_joints)), rng.uniform(-1, 1, (20, g.chain.n_joints))
+
+
+def test_thesis_preset_reproduces_the_setting_before_presets() -> None:
+    """d_C of the first two of 20 seeded configurations, computed by the code before the presets
+    existed (commit 4ee19ca, MatchParams()): the thesis preset reproduces it exactly. The pendulums
+    have no tie, so the tie rule leaves their pairs as they were."""
+    model, ql, qe = _thesis_model_and_configurations("inverted_double_pendulum", "inverted_pendulum")
+    assert len(model.correspondence.pairs) == 4
+    np.testing.assert_allclose(
+        model.distance_batch(ql, qe)[:2], [3.285476173571634, 3.1907719346807553], rtol=1e-12
+    )
+
+
+@pytest.mark.parametrize(
+    ("learner", "expert", "n_pairs", "tie_pairs"),
+    [
+        # The human's left and right rows of the scores are equal: the pairs were chosen by rounding
+        # noise (d_C 30.58 on one CPU, 30.08 on another). The rule pairs them uncrossed.
+        ("human", "dolphin", 20, [("left_elbow", "left_fluke_tip"), ("right_elbow", "right_fluke_tip")]),
+        # The base's scores against go1's four hips tie; so do fixed frames whose affinities
+        # underflow (ultraSound_joint_left and _right score the same to the last bit).
+        ("a1", "go1", 45, [("floating_base", "FR_hip_joint")]),
+    ],
+)
+def test_thesis_preset_on_symmetric_bodies_is_pinned_by_its_tie_rule(
+    learner: str, expert: str, n_pairs: int, tie_pairs: list[tuple[str, str]]
+) -> None:
+    """Where the bodies tie, pin what is stable by construction: the pairs the tie rule chooses, and
+    d_C as the thesis' sum of d_R over those pairs, computed from the poses by hand."""
+    from c4il_matcher.se3 import d_r
+
+    model, ql, qe = _thesis_model_and_configurations(learner, expert)
+    pairs = model.correspondence.pairs
+    assert len(pairs) == n_pairs
+    assert set(tie_pairs) <= set(model.correspondence.named_pairs())
+    for k in range(2):
+        pl, pe = model.common_poses("learner", ql[k]), model.common_poses("expert", qe[k])
+        by_hand = sum(d_r(pl[i], pe[a], 1.0) for i, a in pairs)
+        assert float(model.distance_batch(ql, qe)[k]) == pytest.approx(by_hand, rel=1e-12)
