@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import json
 import os
 from pathlib import Path
 
@@ -193,3 +194,62 @@ def test_the_ants_legs_against_the_cheetahs_go_by_node_order() -> None:
     pairs = set(model.correspondence.named_pairs())
     assert {("hip_4", "fthigh"), ("hip_2", "bthigh")} <= pairs
     assert not {("hip_1", "fthigh"), ("hip_3", "bthigh")} & pairs
+
+
+# ------------------------------------------------------------------ another CPU's arithmetic
+#: The pairs whose answer moved between SIMD and BLAS kernels before the rule.
+KERNEL_PAIRS = [
+    ("human", "dolphin"),
+    ("ant", "half_cheetah"),
+    ("talos", "g1"),
+    ("g1", "talos"),
+    ("go2", "a1"),
+    ("anymal_c", "go1"),
+]
+_PAIRS_SCRIPT = """
+import json, sys
+sys.path.insert(0, sys.argv[1])
+from test_matcher_ties import all_named_pairs
+print(json.dumps(all_named_pairs()))
+"""
+
+
+def all_named_pairs() -> dict[str, list[list[str]]]:
+    """Named pairs of every preset x solver on :data:`KERNEL_PAIRS`, keyed preset/solver/pair."""
+    out = {}
+    for preset in sorted(PRESETS):
+        for solver in sorted(SOLVERS):
+            for learner, expert in KERNEL_PAIRS:
+                params = _params(preset, solver, learner, expert)
+                corr = CorrespondenceModel.build(_robot(learner), _robot(expert), params).correspondence
+                out[f"{preset}/{solver}/{learner}/{expert}"] = [list(p) for p in corr.named_pairs()]
+    return out
+
+
+def test_the_pairs_are_the_same_with_other_simd_and_blas_kernels() -> None:
+    """Another CPU, emulated on this one: numpy without its SIMD kernels above the baseline
+    (exp, log, sin in other roundings) and OpenBLAS on its SSE3 kernels. Before the rule, 70 of the
+    410 preset x solver x pair combinations of the benchmark paired differently this way."""
+    import platform
+    import subprocess
+    import sys
+
+    from numpy._core._multiarray_umath import __cpu_dispatch__, __cpu_features__
+
+    simd = [f for f in __cpu_dispatch__ if __cpu_features__.get(f)]
+    env = {**os.environ, "OPENBLAS_NUM_THREADS": "1"}
+    if simd:
+        env["NPY_DISABLE_CPU_FEATURES"] = " ".join(simd)
+    if platform.machine() in ("x86_64", "AMD64"):
+        env["OPENBLAS_CORETYPE"] = "Prescott"
+    if not simd and "OPENBLAS_CORETYPE" not in env:
+        pytest.skip("this CPU has no numpy SIMD kernels above the baseline and no OpenBLAS core to switch")
+    here = str(Path(__file__).resolve().parent)
+    done = subprocess.run(
+        [sys.executable, "-c", _PAIRS_SCRIPT, here], env=env, capture_output=True, text=True, timeout=600
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    other = json.loads(done.stdout.strip().splitlines()[-1])
+    ours = all_named_pairs()
+    moved = [key for key in ours if ours[key] != other[key]]
+    assert not moved, f"pairs differ between kernels: {moved}"
