@@ -11,10 +11,11 @@ the human's arms with the dolphin differently). So ties are decided by a stated 
    significant bits for a node's best partner (:func:`best_index`, which must still tell 1e-20
    from 1e-22). Rounding works on the binary exponent and mantissa (``frexp``/``ldexp``), so it is
    exact and the same on every machine. The noise it absorbs: about 1e-16 between CPUs, and at most
-   6e-10 of the largest score (1e-11 but for one slowly converging pair) when both reference poses
-   move by 1e-12 rad, measured over every preset, solver and vendored pair: a hundredth of a grid
-   step, so it almost never straddles a grid line. Differences below the step do not matter to the
-   reward: they are differences of 1e-7 in an affinity.
+   6e-10 of the largest score when both reference poses move by 1e-12 rad (talos against
+   talos_reduced under thesis/spectral, which converges slowly; below 1e-10 for every other preset,
+   solver and vendored pair): a hundredth of a grid step, so it almost never straddles a grid
+   line. Differences below the step do not matter to the reward: they are differences of 1e-7 in
+   an affinity.
 2. **Among equal scores, node order decides.** The preferred pairs are those whose places in the
    two graphs' node orders agree: :func:`order_preference` is 0 where learner node i and expert
    node a sit at the same fraction of their graphs' orders and grows with the square of the
