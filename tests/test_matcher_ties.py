@@ -230,13 +230,13 @@ def test_the_pairs_are_the_same_with_other_simd_and_blas_kernels() -> None:
     """Another CPU, emulated on this one: numpy without its SIMD kernels above the baseline
     (exp, log, sin in other roundings) and OpenBLAS on its SSE3 kernels. Before the rule, 70 of the
     410 preset x solver x pair combinations of the benchmark paired differently this way."""
+    import importlib
     import platform
     import subprocess
     import sys
 
-    from numpy._core._multiarray_umath import __cpu_dispatch__, __cpu_features__
-
-    simd = [f for f in __cpu_dispatch__ if __cpu_features__.get(f)]
+    umath = importlib.import_module("numpy._core._multiarray_umath")  # numpy's CPU dispatch tables
+    simd = [f for f in umath.__cpu_dispatch__ if umath.__cpu_features__.get(f)]
     env = {**os.environ, "OPENBLAS_NUM_THREADS": "1"}
     if simd:
         env["NPY_DISABLE_CPU_FEATURES"] = " ".join(simd)
