@@ -124,9 +124,9 @@ def test_the_preference_prefers_uncrossed_pairs() -> None:
 def test_pairs_do_not_move_with_the_reference_poses(preset: str, solver: str) -> None:
     """Every pair of robots the project ships or vendors, under every preset and solver."""
     moved: list[str] = []
-    for learner, expert in PAIRS:
+    for k, (learner, expert) in enumerate(PAIRS):
         before, after = _pairs_under_noise(
-            _robot(learner), _robot(expert), _params(preset, solver, learner, expert), seed=len(moved)
+            _robot(learner), _robot(expert), _params(preset, solver, learner, expert), seed=k
         )
         if before != after:
             moved.append(f"{learner} -> {expert}: {sorted(set(before) ^ set(after))}")
