@@ -44,6 +44,19 @@ Descriptions (URDF, MJCF) are read into frames by :mod:`c4il_matcher.description
 
 Floating joints (URDF ``floating``, MJCF ``free``) are nodes with no configuration variable: poses
 are in the robot's base frame, so a floating base's 6 DoF do not enter the correspondence.
+
+The base. :attr:`EmbodimentGraph.base` says what carries the body (:func:`base_of`):
+
+* ``free``: a floating joint above every movable joint (Ant, a humanoid, a quadruped's URDF);
+* ``planar``: the robot's first three movable joints, on the unbranched chain from the root, are
+  two slides spanning a plane and a hinge normal to it (Gymnasium's half_cheetah, walker2d and
+  hopper, dm_control's cheetah and walker): a planar joint from the world to the torso;
+* ``fixed``: anything else. A single slide under the body (the pendulums' cart, the cart-pole's)
+  is a rail bolted to the world, driven by the policy: a limb joint of a fixed-base robot, not a
+  base, which keeps the thesis' pendulum pairs under every preset.
+
+:meth:`EmbodimentGraph.without_base` holds a planar base's joints fixed, so that its nodes are the
+body seen from its own torso and base motion is never paired with a limb (the ``motion`` preset).
 """
 
 from __future__ import annotations
@@ -80,6 +93,22 @@ MERGE_FRACTION = 0.025
 
 #: Node kinds, in :attr:`EmbodimentGraph.node_kinds`.
 NODE_KINDS = ("root", "joint", "end", "frame")
+
+#: What carries a robot's body (:func:`base_of`).
+BASE_KINDS = ("free", "planar", "fixed")
+
+
+@dataclass(frozen=True)
+class BaseInfo:
+    """The base of a robot (:func:`base_of`).
+
+    :param kind: one of :data:`BASE_KINDS`.
+    :param joints: the description's joints that move the base: the floating joint (``free``), the
+        two slides and the hinge (``planar``), none (``fixed``).
+    """
+
+    kind: str
+    joints: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -184,7 +213,10 @@ class EmbodimentGraph:
         self.features: FloatArray = self._structural_features()
         self.reference_poses: FloatArray = frame_poses[self.pose_index]
         self.nx: nx.Graph = self._build_nx()
+        #: what carries the body: a free, planar or fixed base (:func:`base_of`)
+        self.base: BaseInfo = base_of(self.joints)
         self._rules: dict[str, EmbodimentGraph] = {rule: self}
+        self._without_base: EmbodimentGraph | None = None
 
     def with_rule(self, rule: str) -> EmbodimentGraph:
         """The same robot (same kinematic tree, same joints) under node rule ``rule`` (cached)."""
@@ -194,6 +226,23 @@ class EmbodimentGraph:
             graph._rules = self._rules
             self._rules[rule] = graph
         return graph
+
+    def without_base(self) -> EmbodimentGraph:
+        """The same robot with a planar base's joints held at 0 (made fixed), under the same node
+        rule: its poses are the body's, seen from its torso, and its joints are the limbs' only.
+        A free or fixed base is returned as it is (a floating joint has no variable already)."""
+        if self.base.kind != "planar":
+            return self
+        if self._without_base is None:
+            held = set(self.base.joints)
+            joints = [
+                JointSpec(j.name, "fixed", j.parent, j.origin, j.axis, j.body) if j.name in held else j
+                for j in self.joints
+            ]
+            graph = EmbodimentGraph(self.name, joints, rule=self.rule, root_name=self.root_name)
+            graph.base = self.base  # the base is still what it was; only its joints are held
+            self._without_base = graph
+        return self._without_base
 
     # ---------------------------------------------------------------- properties
     @property
@@ -342,6 +391,53 @@ class EmbodimentGraph:
     def from_mujoco_model(cls, model: Any, name: str = "robot") -> EmbodimentGraph:
         """Build the graph of a compiled ``mujoco.MjModel``."""
         return cls(name, mujoco_joint_specs(model), root_name="world")
+
+
+# -------------------------------------------------------------------- the base
+def base_of(joints: Sequence[JointSpec]) -> BaseInfo:
+    """What carries the body of the tree ``joints`` (topological order): see the module docstring.
+
+    A floating joint with no movable joint above it is a free base. Otherwise the movable joints
+    are taken down from the root while the tree does not branch; if the first three of them are two
+    slides with non-parallel axes and a hinge whose axis is normal to both (axes compared in the
+    base frame at q = 0), they are a planar base.
+    """
+    parents = [j.parent for j in joints]
+    movable_above = [False] * len(joints)
+    for k, j in enumerate(joints):
+        p = parents[k]
+        movable_above[k] = p >= 0 and (movable_above[p] or joints[p].type in MOVABLE_TYPES)
+        if j.type == "floating" and not movable_above[k]:
+            return BaseInfo("free", (j.name,))
+    children: list[list[int]] = [[] for _ in joints]
+    for k, p in enumerate(parents):
+        if p >= 0:
+            children[p].append(k)
+    # world orientation of each frame at q = 0 (a movable joint at 0 is its origin)
+    rot = [np.eye(3)] * len(joints)
+    for k, j in enumerate(joints):
+        r = np.asarray(j.origin, dtype=np.float64)[:3, :3]
+        rot[k] = r if parents[k] < 0 else rot[parents[k]] @ r
+    leading: list[int] = []
+    k = next(i for i, p in enumerate(parents) if p < 0)
+    while True:
+        if joints[k].type in MOVABLE_TYPES:
+            leading.append(k)
+            if len(leading) == 3:
+                break
+        if len(children[k]) != 1:
+            break
+        k = children[k][0]
+    if len(leading) == 3:
+        slides = [i for i in leading if joints[i].type == "prismatic"]
+        hinges = [i for i in leading if joints[i].type != "prismatic"]
+        if len(slides) == 2 and len(hinges) == 1:
+            a, b, h = (rot[i] @ np.asarray(joints[i].axis, dtype=np.float64) for i in (*slides, hinges[0]))
+            normal = np.cross(a, b)
+            size = float(np.linalg.norm(normal))
+            if size > 1e-6 and abs(abs(float(normal @ h)) / size - 1.0) < 1e-6:
+                return BaseInfo("planar", tuple(joints[i].name for i in leading))
+    return BaseInfo("fixed")
 
 
 # -------------------------------------------------------------------- node rules

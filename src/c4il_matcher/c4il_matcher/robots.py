@@ -7,6 +7,8 @@ Built-in robots (URDF files in ``robots/``):
 * ``cartpole``: a cart-pole like Gymnasium's CartPole-v1 (1 m pole on top of the cart);
 * ``half_cheetah``, ``ant``: Gymnasium's HalfCheetah-v5 and Ant-v5 (joint names identical), with
   fixed frames at the head and feet;
+* ``walker2d``: Gymnasium's Walker2d-v5 (joint names identical), with fixed frames at the top of
+  the torso and at both toes;
 * ``human``, ``dolphin``: simple skeletons for the thesis' figure 4.4.
 """
 
@@ -26,6 +28,7 @@ BUILTIN_ROBOTS: tuple[str, ...] = (
     "cartpole",
     "half_cheetah",
     "ant",
+    "walker2d",
     "human",
     "dolphin",
 )

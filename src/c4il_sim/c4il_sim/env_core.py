@@ -49,6 +49,7 @@ SUPPORTED_ENVS: Final[tuple[str, ...]] = (
     "InvertedDoublePendulum-v5",
     "HalfCheetah-v5",
     "Ant-v5",
+    "Walker2d-v5",
 )
 
 _LOG = logging.getLogger(__name__)
