@@ -80,6 +80,24 @@ class MatchParams:
         branch) then does not take the place of a shoulder (the root of an arm) beside it.
     :param max_iter: most solver iterations.
     :param tol: solver convergence tolerance.
+    :param separate_base: compare the base base to base: a planar base's slides and hinge are held
+        out of both graphs (:meth:`~c4il_matcher.graph.EmbodimentGraph.without_base`), so they are
+        never paired with a limb, and poses are seen from each robot's torso. False: the base's
+        joints are graph nodes like any other (``body`` and ``thesis``).
+    :param w_pose: weight of the pose term (today's d over the matched pairs, scale ``tau``) in the
+        reward r = sum_k w_k exp(-e_k / tau_k) / sum_k w_k (:mod:`c4il_matcher.motion`). Every
+        weight lies in [0, 1]; with the motion weights at 0, r is the pose reward exactly.
+    :param w_base_velocity: weight of the base's velocity in its heading frame (forward, sideways,
+        up, yaw rate), in Froude units (velocities over sqrt(g * reach)).
+    :param w_base_pose: weight of the base's height above its rest height (in units of reach) and
+        of its tilt (its up axis in the heading frame).
+    :param w_end: weight of the matched end points relative to the base, in the heading frame.
+    :param w_node_velocity: weight of the matched nodes' velocities relative to the base (Froude).
+    :param tau_base_velocity: scale of the base velocity term (Froude units).
+    :param tau_base_pose: scale of the height and tilt term.
+    :param tau_end: scale of the end point term (units of reach).
+    :param tau_node_velocity: scale of the node velocity term (Froude units).
+    :param gravity: g of the Froude units, m/s^2.
     """
 
     graph: str = "body"
@@ -105,6 +123,34 @@ class MatchParams:
     shape_weight: float = 0.3
     max_iter: int = 1000
     tol: float = 1e-8
+    separate_base: bool = False
+    w_pose: float = 1.0
+    w_base_velocity: float = 0.0
+    w_base_pose: float = 0.0
+    w_end: float = 0.0
+    w_node_velocity: float = 0.0
+    tau_base_velocity: float = 0.25
+    tau_base_pose: float = 0.25
+    tau_end: float = 0.25
+    tau_node_velocity: float = 0.5
+    gravity: float = 9.81
+
+    @property
+    def term_weights(self) -> dict[str, float]:
+        """The reward's terms (:data:`~c4il_matcher.motion.MOTION_TERMS` order) and their weights."""
+        return {
+            "pose": self.w_pose,
+            "base_velocity": self.w_base_velocity,
+            "base_pose": self.w_base_pose,
+            "end": self.w_end,
+            "node_velocity": self.w_node_velocity,
+        }
+
+    @property
+    def uses_motion(self) -> bool:
+        """True when a term beyond the pose is weighted: the reward then needs velocities or the
+        base (:mod:`c4il_matcher.motion`), not joint positions alone."""
+        return any(w > 0 for name, w in self.term_weights.items() if name != "pose")
 
     def validate(self) -> MatchParams:
         """Check every field; returns self. Raises :class:`ParameterError` naming the bad one."""
@@ -155,6 +201,17 @@ class MatchParams:
             raise ParameterError(f"expert_held must be a list of joint names; got {self.expert_held!r}")
         if not isinstance(self.max_iter, int) or self.max_iter < 1:
             raise ParameterError(f"max_iter must be an integer >= 1; got {self.max_iter!r}")
+        if not isinstance(self.separate_base, bool):
+            raise ParameterError(f"separate_base must be true or false; got {self.separate_base!r}")
+        for term, w in self.term_weights.items():
+            if isinstance(w, bool) or not isinstance(w, int | float) or not 0.0 <= w <= 1.0:
+                raise ParameterError(f"w_{term} (the {term} term's weight) must be in [0, 1]; got {w!r}")
+        if sum(self.term_weights.values()) <= 0:
+            raise ParameterError(
+                "the reward's term weights (w_pose, w_base_velocity, ...) are all 0; weight one of them"
+            )
+        for name in ("tau_base_velocity", "tau_base_pose", "tau_end", "tau_node_velocity", "gravity"):
+            positive(name, getattr(self, name), False)
         return self
 
 

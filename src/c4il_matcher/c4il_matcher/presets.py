@@ -9,6 +9,12 @@
   x-forward and z-up, rotations relative to each robot's reference posture, d the mean over pairs,
   tau = 0.5, semi-relaxed fused Gromov-Wasserstein matching. It is what
   ``c4il bench-correspondence`` measures best (docs/correspondence.md).
+* ``motion``: ``body``'s graphs and matching with each base compared base to base
+  (``separate_base``: a planar base is never paired with a limb), and a reward that carries motion
+  (:mod:`c4il_matcher.motion`): DeepMimic's terms, pose relative to the base, the base's velocity
+  in its heading frame, its height and tilt, end points and node velocities, in Froude units so
+  that bodies of different size compare by dynamic similarity. It needs joint velocities and the
+  base's state (a free base's six components, a planar base's three joints) in every sample.
 
 The matcher node (``preset`` parameter), ``c4il match``, ``c4il train`` and ``c4il experiment``
 (``--preset``) take these names; single fields can still be overridden on top of a preset.
@@ -38,6 +44,14 @@ PRESETS: dict[str, MatchParams] = {
         shape_weight=0.0,
     ),
     "body": MatchParams(),
+    "motion": MatchParams(
+        separate_base=True,
+        w_pose=0.3,
+        w_base_velocity=0.3,
+        w_base_pose=0.1,
+        w_end=0.15,
+        w_node_velocity=0.15,
+    ),
 }
 
 #: The preset every entry point uses unless told otherwise.

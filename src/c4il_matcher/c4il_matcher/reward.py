@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -74,15 +75,12 @@ class CorrespondenceModel:
         """
         p = (params or MatchParams()).validate()
         started = time.perf_counter()
-        learner, expert = learner.with_rule(p.graph), expert.with_rule(p.graph)
-        ql = learner.chain.as_array(
-            np.zeros(learner.chain.n_joints) if p.learner_reference is None else p.learner_reference,
-            where="learner reference configuration",
+        full_l, full_e = learner.with_rule(p.graph), expert.with_rule(p.graph)
+        learner, expert = (
+            (full_l.without_base(), full_e.without_base()) if p.separate_base else (full_l, full_e)
         )
-        qe = expert.chain.as_array(
-            np.zeros(expert.chain.n_joints) if p.expert_reference is None else p.expert_reference,
-            where="expert reference configuration",
-        )
+        ql = _reference(full_l, learner, p.learner_reference, "learner reference configuration")
+        qe = _reference(full_e, expert, p.expert_reference, "expert reference configuration")
         if ql.ndim != 1 or qe.ndim != 1:
             raise ConfigurationError("reference configurations must be single configurations, not batches")
         frame_l = frame_of(learner, ql, p, p.learner_axes, np.zeros(3))
@@ -197,6 +195,24 @@ class CorrespondenceModel:
         out = np.array(qe, dtype=np.float64)
         out[..., self._held] = self._held_values
         return out
+
+
+def _reference(
+    full: EmbodimentGraph, graph: EmbodimentGraph, ref: Configuration | None, where: str
+) -> FloatArray:
+    """A reference configuration of ``graph``: zeros for None; where ``graph`` holds a base out of
+    ``full`` (``separate_base``), one given for every joint of ``full`` keeps the limbs' values."""
+    if ref is None:
+        return np.zeros(graph.chain.n_joints)
+    if graph is full:
+        return full.chain.as_array(ref, where=where)
+    if isinstance(ref, Mapping):
+        if set(ref) <= set(graph.joint_names) | set(full.base.joints) and set(graph.joint_names) <= set(ref):
+            return graph.chain.as_array({n: ref[n] for n in graph.joint_names}, where=where)
+    elif np.shape(ref)[-1:] == (graph.chain.n_joints,):
+        return graph.chain.as_array(ref, where=where)
+    arr = full.chain.as_array(ref, where=where)
+    return arr[..., [full.joint_names.index(n) for n in graph.joint_names]]
 
 
 def _single(chain: KinematicChain, q: Configuration, where: str) -> FloatArray:
