@@ -19,6 +19,9 @@ from c4il_learner.settings import check_ranges, int_list, json_object, names, se
 # (a full 1000-step episode earns about 9,350); the experiment reports the steps to reach it.
 SOLVED_RETURN = 9000.0
 
+#: Hidden-layer activations a policy may use (torch.nn names in `c4il_learner.training`).
+ACTIVATIONS = ("tanh", "relu")
+
 # Settings that define what is learned: a resumed run must match them. Budget, evaluation and
 # logging settings may change between a run and its resumption (e.g. to extend the budget).
 IDENTITY_FIELDS = (
@@ -43,6 +46,9 @@ IDENTITY_FIELDS = (
     "vf_coef",
     "max_grad_norm",
     "net_arch",
+    "activation",
+    "log_std_init",
+    "ortho_init",
     "normalize",
     "gw_solver",
     "gw_max_states",
@@ -131,6 +137,14 @@ class TrainConfig:
         "Gradient clipping norm (SB3's default and rl-zoo's: 0.5).")
     net_arch: tuple[int, ...] = setting((128,), "--net-arch", parse=int_list, doc=
         "Hidden layers of the policy and the value networks (thesis: one layer of 128).")
+    activation: str = setting("tanh", "--activation", doc=
+        "Activation of the hidden layers: ``tanh`` (SB3's default, the thesis') or ``relu`` (the RL Zoo's "
+        "tuned locomotion sets).")
+    log_std_init: float = setting(0.0, "--log-std-init", parse=float, doc=
+        "Initial log standard deviation of the Gaussian policy (SB3: 0; the RL Zoo's locomotion sets: -2).")
+    ortho_init: bool = setting(True, "--no-ortho-init", doc=
+        "Orthogonal initialisation of the networks (SB3's default; the RL Zoo's locomotion sets turn it "
+        "off).")
     normalize: bool = setting(True, "--no-normalize", doc=
         "Normalise observations and training rewards with running statistics (VecNormalize), as rl-zoo does "
         "for this task; it also puts the three reward modes on a comparable scale for PPO (only the ratio of "
@@ -193,6 +207,10 @@ class TrainConfig:
             raise ConfigError(f"gw_solver {self.gw_solver!r} is not one of {list(GW_SOLVERS)}")
         if self.gw_max_states == 1:
             raise ConfigError(f"gw_max_states must be 0 (every state) or >= 2; got {self.gw_max_states}")
+        if self.activation not in ACTIVATIONS:
+            raise ConfigError(f"activation {self.activation!r} is not one of {list(ACTIVATIONS)}")
+        if not math.isfinite(self.log_std_init):
+            raise ConfigError(f"log_std_init must be finite; got {self.log_std_init}")
         if not self.net_arch or any(n <= 0 for n in self.net_arch):
             raise ConfigError(f"net_arch must list positive layer sizes; got {self.net_arch}")
 

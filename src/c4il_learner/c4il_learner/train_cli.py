@@ -19,12 +19,20 @@ from typing import Any
 
 from c4il_learner.config import TrainConfig, read_config_file
 from c4il_learner.errors import LearnerError
+from c4il_learner.ppo_sets import PPO_SETS, ppo_set_values
 from c4il_learner.settings import add_flags, flag_values
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
     """Add the options of `c4il train` to ``parser``."""
     parser.add_argument("--config", type=Path, default=None, help="JSON file of TrainConfig fields")
+    parser.add_argument(
+        "--ppo-set",
+        choices=PPO_SETS,
+        default=None,
+        help="PPO settings: thesis (the defaults below) or zoo (the RL Zoo's tuned set for --env; "
+        "see c4il_learner.ppo_sets); flags given beside it win",
+    )
     add_flags(parser, TrainConfig)
     parser.add_argument(
         "--graph",
@@ -42,7 +50,11 @@ def config_from_args(args: argparse.Namespace) -> TrainConfig:
     :raises LearnerError: unreadable ``--config`` or invalid values.
     """
     values: dict[str, Any] = read_config_file(args.config) if args.config is not None else {}
-    values.update(flag_values(args, TrainConfig))
+    flags = flag_values(args, TrainConfig)
+    if getattr(args, "ppo_set", None):
+        env_id = flags.get("env_id", values.get("env_id", TrainConfig().env_id))
+        values.update(ppo_set_values(args.ppo_set, env_id))
+    values.update(flags)
     config = TrainConfig.from_dict(values)
     config.validate()
     return config

@@ -83,6 +83,19 @@ class _Session:
     resumed_from: int | None
 
 
+def policy_kwargs_of(config: TrainConfig) -> dict[str, Any]:
+    """SB3's ``policy_kwargs`` of ``config``: the networks, and only what differs from SB3's
+    defaults, so that a thesis-set policy is built exactly as before."""
+    kwargs: dict[str, Any] = {"net_arch": {"pi": list(config.net_arch), "vf": list(config.net_arch)}}
+    if config.activation != "tanh":
+        kwargs["activation_fn"] = {"relu": torch.nn.ReLU}[config.activation]
+    if config.log_std_init != 0.0:
+        kwargs["log_std_init"] = config.log_std_init
+    if not config.ortho_init:
+        kwargs["ortho_init"] = False
+    return kwargs
+
+
 def _setup(
     config: TrainConfig,
     out: Path,
@@ -95,7 +108,7 @@ def _setup(
     env, the CSV logs (cut back to the checkpoint) and the checkpoint state."""
     venv = built if isinstance(built, VecEnv) else DummyVecEnv([lambda: built])
     venv = VecMonitor(venv)
-    policy_kwargs = {"net_arch": {"pi": list(config.net_arch), "vf": list(config.net_arch)}}
+    policy_kwargs = policy_kwargs_of(config)
     ppo_kwargs: dict[str, Any] = {
         "learning_rate": config.learning_rate,
         "n_steps": config.n_steps,
