@@ -1,0 +1,207 @@
+"""The base kinds of the graph and the motion reward (c4il_matcher.graph.base_of, c4il_matcher.motion).
+
+Known answers: a demonstration replayed into its own body scores r = 1 at every step; a copy scaled
+2x, moving at sqrt(2) times the speed, scores r = 1 (Froude); standing still against a running
+expert scores lower than running, and r rises monotonically with the speed.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from c4il_matcher.errors import ParameterError
+from c4il_matcher.graph import EmbodimentGraph
+from c4il_matcher.motion import MOTION_TERMS, MotionDataError, MotionModel
+from c4il_matcher.presets import PRESETS, preset_params
+from c4il_matcher.robots import load_robot, robot_description
+from c4il_sim.bags import read_demonstration
+
+BAG = Path(__file__).resolve().parents[1] / "bags" / "half_cheetah_expert"
+
+
+def _scaled(name: str, factor: float) -> EmbodimentGraph:
+    """A built-in robot with every joint origin scaled by ``factor`` (a bigger copy of the body)."""
+
+    def scale(m: re.Match[str]) -> str:
+        return 'xyz="' + " ".join(repr(float(x) * factor) for x in m.group(1).split()) + '"'
+
+    return EmbodimentGraph.from_urdf_string(
+        re.sub(r'(?<=<origin )xyz="([^"]*)"', scale, robot_description(name))
+    )
+
+
+@pytest.fixture(scope="module")
+def cheetah_demo() -> tuple[list[str], np.ndarray, np.ndarray]:
+    demo = read_demonstration(BAG)
+    ep = demo.episodes[0]
+    assert ep.velocities is not None
+    return list(demo.joint_names), ep.positions, ep.velocities
+
+
+def _columns(names: list[str], wanted: tuple[str, ...]) -> list[int]:
+    return [names.index(n) for n in wanted]
+
+
+# ---------------------------------------------------------------- the base
+@pytest.mark.parametrize(
+    ("robot", "kind", "joints"),
+    [
+        ("half_cheetah", "planar", ("rootx", "rootz", "rooty")),
+        ("walker2d", "planar", ("rootx", "rootz", "rooty")),
+        ("ant", "free", ("root",)),
+        ("human", "free", ("pelvis",)),
+        # a single slide is a rail bolted to the world, driven by the policy: a limb
+        ("inverted_pendulum", "fixed", ()),
+        ("inverted_double_pendulum", "fixed", ()),
+        ("cartpole", "fixed", ()),
+    ],
+)
+def test_base_kind(robot: str, kind: str, joints: tuple[str, ...]) -> None:
+    base = load_robot(robot).base
+    assert (base.kind, base.joints) == (kind, joints)
+
+
+def test_base_kind_of_gymnasium_mjcf() -> None:
+    """Descriptions nobody here wrote: Gymnasium's own MJCF files (hopper's, swimmer's planar base)."""
+    import gymnasium
+
+    assets = Path(gymnasium.__file__).parent / "envs" / "mujoco" / "assets"
+    kinds = {
+        f: EmbodimentGraph.from_mjcf(assets / f).base.kind
+        for f in ("hopper.xml", "swimmer.xml", "humanoid.xml", "reacher.xml")
+    }
+    assert kinds == {
+        "hopper.xml": "planar",
+        "swimmer.xml": "planar",
+        "humanoid.xml": "free",
+        "reacher.xml": "fixed",
+    }
+
+
+def test_walker2d_urdf_moves_like_gymnasiums_mjcf() -> None:
+    """The shipped walker2d URDF's joint frames are MuJoCo's, at any configuration."""
+    import gymnasium
+
+    mjcf = EmbodimentGraph.from_mjcf(Path(gymnasium.__file__).parent / "envs/mujoco/assets/walker2d_v5.xml")
+    urdf = load_robot("walker2d")
+    assert urdf.joint_names == mjcf.joint_names
+    rng = np.random.default_rng(3)
+    for q in rng.uniform(-1.0, 1.0, (4, len(urdf.joint_names))):
+        pm, pu = mjcf.chain.poses(q), urdf.chain.poses(q)
+        for name in urdf.joint_names[2:]:  # the slides' own origins are a convention of each file
+            a = pm[mjcf.chain.node_names.index(name)]
+            b = pu[urdf.chain.node_names.index(name)]
+            np.testing.assert_allclose(b, a, atol=1e-9, err_msg=name)
+
+
+def test_separate_base_never_pairs_the_base_with_a_limb() -> None:
+    """Under ``body`` the cheetah's planar base is a node that an ant's hip takes; with the base
+    separate it is no node, and the graphs are each body seen from its torso."""
+    body = preset_params("body")
+    model = MotionModel.build(load_robot("ant"), load_robot("half_cheetah"), preset_params("motion"))
+    expert_nodes = model.correspondence.expert.node_names
+    assert not any("root" in n for n in expert_nodes)
+    assert model.correspondence.expert.joint_names == ["bthigh", "bshin", "bfoot", "fthigh", "fshin", "ffoot"]
+    from c4il_matcher.reward import CorrespondenceModel
+
+    today = CorrespondenceModel.build(load_robot("ant"), load_robot("half_cheetah"), body)
+    assert "rootx+rootz+rooty" in [b for _, b in today.correspondence.named_pairs()]
+
+
+def test_presets_body_and_thesis_keep_every_motion_term_off() -> None:
+    for name in ("body", "thesis"):
+        p = PRESETS[name]
+        assert not p.separate_base and not p.uses_motion and p.w_pose == 1.0
+
+
+# ---------------------------------------------------------------- known answers
+def test_replay_into_the_same_body_scores_one(cheetah_demo: tuple[list[str], np.ndarray, np.ndarray]) -> None:
+    names, q, v = cheetah_demo
+    model = MotionModel.build(load_robot("half_cheetah"), load_robot("half_cheetah"), preset_params("motion"))
+    cols = _columns(names, model.expert.state_names)
+    fl = model.learner_features(q[:, cols], v[:, cols])
+    fe = model.expert_features(q[:, cols], v[:, cols])
+    r = np.array([model.rewards(fl[t], fe[t : t + 1])[0] for t in range(len(fl))])
+    assert np.all(r == 1.0)
+    # and any other step of the same run scores less
+    assert model.rewards(fl[300], fe[310:311])[0] < 0.99
+
+
+def test_a_2x_copy_at_sqrt2_speed_scores_one(cheetah_demo: tuple[list[str], np.ndarray, np.ndarray]) -> None:
+    """Froude: lengths x2, speeds x sqrt(2), times x sqrt(2): angles the same, angular rates / sqrt(2)."""
+    names, q, v = cheetah_demo
+    model = MotionModel.build(
+        _scaled("half_cheetah", 2.0), load_robot("half_cheetah"), preset_params("motion")
+    )
+    assert model.learner.reach == pytest.approx(2 * model.expert.reach)
+    assert model.time_scale() == pytest.approx(1 / math.sqrt(2))
+    cols = _columns(names, model.expert.state_names)
+    qe, ve = q[:, cols], v[:, cols]
+    slides = [i for i, n in enumerate(model.learner.state_names) if n in ("rootx", "rootz")]
+    ql, vl = qe.copy(), ve / math.sqrt(2)
+    ql[:, slides] *= 2.0
+    vl[:, slides] = ve[:, slides] * math.sqrt(2)
+    fl, fe = model.learner_features(ql, vl), model.expert_features(qe, ve)
+    r = np.array([model.rewards(fl[t], fe[t : t + 1])[0] for t in range(0, len(fl), 10)])
+    np.testing.assert_allclose(r, 1.0, atol=1e-7)
+    # the same copy at the expert's own speed (not scaled) does not
+    fl_slow = model.learner_features(ql, ve)
+    assert model.rewards(fl_slow[500], fe[500:501])[0] < 0.95
+
+
+def test_standing_scores_lower_than_running_and_r_rises_with_speed(
+    cheetah_demo: tuple[list[str], np.ndarray, np.ndarray],
+) -> None:
+    """The 2x copy moves its legs as the expert does, scaled in time, while its base travels at a
+    fraction f of the scaled speed: f = 0 is running on the spot, f = 1 the expert's gait."""
+    names, q, v = cheetah_demo
+    model = MotionModel.build(
+        _scaled("half_cheetah", 2.0), load_robot("half_cheetah"), preset_params("motion")
+    )
+    cols = _columns(names, model.expert.state_names)
+    qe, ve = q[:, cols], v[:, cols]
+    fe = model.expert_features(qe, ve)
+    assert fe[400:800, model._slices()["base_velocity"]][:, 0].mean() > 0.3  # it runs forward
+    base = [i for i, n in enumerate(model.learner.state_names) if n in ("rootx", "rootz", "rooty")]
+    ql = qe.copy()
+    ql[:, base[:2]] *= 2.0
+    steps = np.arange(400, 800, 20)
+    rewards = []
+    for fraction in np.linspace(0.0, 1.0, 6):
+        vl = ve / math.sqrt(2)
+        vl[:, base[:2]] = ve[:, base[:2]] * math.sqrt(2)
+        vl[:, base] *= fraction  # the base slows down, the legs keep their rhythm
+        fl = model.learner_features(ql, vl)
+        rewards.append([model.rewards(fl[t], fe[t : t + 1])[0] for t in steps])
+    r = np.array(rewards)  # (fractions, steps)
+    assert np.all(np.diff(r, axis=0) > 0), r.min(axis=1)
+    np.testing.assert_allclose(r[-1], 1.0, atol=1e-7)
+    assert r[0].mean() < 0.8
+
+
+# ---------------------------------------------------------------- bad input
+def test_a_state_without_velocities_names_the_terms_that_need_them() -> None:
+    model = MotionModel.build(load_robot("walker2d"), load_robot("half_cheetah"), preset_params("motion"))
+    q = np.zeros((1, len(model.expert.state_names)))
+    with pytest.raises(MotionDataError, match=r"base_velocity.*node_velocity"):
+        model.expert_features(q, None)
+    with pytest.raises(MotionDataError, match="non-finite"):
+        model.expert_features(np.full_like(q, np.nan), q)
+
+
+@pytest.mark.parametrize("field", [f"w_{t}" for t in MOTION_TERMS])
+@pytest.mark.parametrize("value", [-0.1, 1.5, math.nan])
+def test_a_weight_out_of_range_is_refused(field: str, value: float) -> None:
+    with pytest.raises(ParameterError, match=rf"{field} .*must be in \[0, 1\]"):
+        preset_params("motion", **{field: value})
+
+
+def test_all_weights_zero_is_refused() -> None:
+    zero = {f"w_{t}": 0.0 for t in MOTION_TERMS}
+    with pytest.raises(ParameterError, match="all 0"):
+        preset_params("motion", **zero)
