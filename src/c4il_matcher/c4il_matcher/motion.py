@@ -37,6 +37,7 @@ from typing import Final
 import numpy as np
 from numpy.typing import NDArray
 
+from c4il_matcher.common_frame import Side
 from c4il_matcher.errors import MatcherError
 from c4il_matcher.graph import EmbodimentGraph
 from c4il_matcher.match_params import MatchParams
@@ -110,10 +111,12 @@ class BodyMotion:
 
     @classmethod
     def build(
-        cls, graph: EmbodimentGraph, full: EmbodimentGraph, side: object, p: MatchParams, which: str
+        cls, graph: EmbodimentGraph, full: EmbodimentGraph, side: Side, p: MatchParams, which: str
     ) -> BodyMotion:
-        frame = side.frame  # type: ignore[attr-defined]
-        nodes = np.asarray(side.nodes, dtype=np.intp)  # type: ignore[attr-defined]
+        """The features of ``graph``'s side ``side`` of a correspondence model (``which``: learner
+        or expert, for messages)."""
+        frame = side.frame
+        nodes = np.asarray(side.nodes, dtype=np.intp)
         kinds = {int(graph.pose_index[k]): graph.node_kinds[k] for k in range(graph.n_nodes)}
         ends = np.asarray([i for i, f in enumerate(nodes) if kinds.get(int(f)) == "end"], dtype=np.intp)
         root = int(graph.pose_index[int(np.flatnonzero(graph.node_parents < 0)[0])])
