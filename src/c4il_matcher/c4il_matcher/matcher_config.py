@@ -58,6 +58,17 @@ MATCH_PARAMETERS = (
     "solver",
     "fgw_alpha",
     "shape_weight",
+    "separate_base",
+    "w_pose",
+    "w_base_velocity",
+    "w_base_pose",
+    "w_end",
+    "w_node_velocity",
+    "tau_base_velocity",
+    "tau_base_pose",
+    "tau_end",
+    "tau_node_velocity",
+    "gravity",
 )
 
 
@@ -178,6 +189,17 @@ _MATCH_FIELDS: dict[str, Callable[[Any], Any]] = {
     "solver": str,
     "fgw_alpha": float,
     "shape_weight": float,
+    "separate_base": bool,
+    "w_pose": float,
+    "w_base_velocity": float,
+    "w_base_pose": float,
+    "w_end": float,
+    "w_node_velocity": float,
+    "tau_base_velocity": float,
+    "tau_base_pose": float,
+    "tau_end": float,
+    "tau_node_velocity": float,
+    "gravity": float,
 }
 
 
@@ -282,6 +304,23 @@ def declare_matcher_parameters(node: Node) -> tuple[MatcherNodeConfig, MatchPara
          _floats(0.0, 1.0)),
         ("shape_weight", float(pre.shape_weight), "weight of tree shape in the fgw/srfgw node cost", rw,
          _floats(0.0, 1e6)),
+        ("separate_base", pre.separate_base, "hold a planar base out of both graphs (base to base)", rw, {}),
+        ("w_pose", float(pre.w_pose), "weight of the pose term of the reward", rw, _floats(0.0, 1.0)),
+        ("w_base_velocity", float(pre.w_base_velocity), "weight of the base velocity term (motion)", rw,
+         _floats(0.0, 1.0)),
+        ("w_base_pose", float(pre.w_base_pose), "weight of the base height and tilt term (motion)", rw,
+         _floats(0.0, 1.0)),
+        ("w_end", float(pre.w_end), "weight of the end point term (motion)", rw, _floats(0.0, 1.0)),
+        ("w_node_velocity", float(pre.w_node_velocity), "weight of the node velocity term (motion)", rw,
+         _floats(0.0, 1.0)),
+        ("tau_base_velocity", float(pre.tau_base_velocity), "scale of the base velocity term", rw,
+         _floats(1e-9, 1e9)),
+        ("tau_base_pose", float(pre.tau_base_pose), "scale of the height and tilt term", rw,
+         _floats(1e-9, 1e9)),
+        ("tau_end", float(pre.tau_end), "scale of the end point term", rw, _floats(1e-9, 1e9)),
+        ("tau_node_velocity", float(pre.tau_node_velocity), "scale of the node velocity term", rw,
+         _floats(1e-9, 1e9)),
+        ("gravity", float(pre.gravity), "g of the Froude units, m/s^2", rw, _floats(1e-9, 1e9)),
         ("markers_topic", "/correspondence/markers",
          "visualization_msgs/MarkerArray of both skeletons and the pairs (RViz2, Foxglove)", ro, {}),
         ("markers_period", 0.2, "seconds between marker arrays (only after new samples); 0 = none", ro,
@@ -342,4 +381,12 @@ def match_params(node: Node, preset: MatchParams, changed: dict[str, Any]) -> Ma
         **{name: convert(get(name)) for name, convert in _MATCH_FIELDS.items()},
         base_offset=(offset[0], offset[1], offset[2]),
     )
-    return params.validate()
+    params = params.validate()
+    if params.uses_motion:
+        # The stream computes the pose reward from joint positions; the motion terms (velocities,
+        # the base) are computed in c4il train's in-process path so far. Refused, not ignored.
+        raise ParameterError(
+            "the motion reward's terms (w_base_velocity, w_base_pose, w_end, w_node_velocity) are not "
+            "computed by matcher_node yet; set them to 0 here (c4il train computes them in process)"
+        )
+    return params
