@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Iterator
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -157,10 +158,27 @@ def test_unknown_env_id_names_the_supported_ones() -> None:
         assert env_id in str(err.value)
 
 
-@pytest.mark.parametrize("kwargs", [{"seed": -1}, {"max_episode_steps": 0}, {"seed": True}])
-def test_bad_constructor_arguments(kwargs: dict[str, int]) -> None:
+@pytest.mark.parametrize(
+    "kwargs", [{"seed": -1}, {"max_episode_steps": 0}, {"seed": True}, {"early_termination": False}]
+)
+def test_bad_constructor_arguments(kwargs: dict[str, Any]) -> None:
+    # A pendulum's task ends its episode when it falls: there is no fixed-length variant to ask for.
     with pytest.raises(SimError):
         SimCore("InvertedPendulum-v5", **kwargs)
+
+
+def test_no_early_termination_runs_a_fallen_walker_to_the_time_limit() -> None:
+    lengths = {}
+    for early in (True, False):
+        with SimCore("Walker2d-v5", seed=0, max_episode_steps=300, early_termination=early) as core:
+            core.reset(seed=0)
+            steps = 0
+            while not core.done:
+                core.step(np.zeros(core.action_dim))  # no torque: the walker falls over
+                steps += 1
+            lengths[early] = steps
+    assert lengths[True] < 300
+    assert lengths[False] == 300
 
 
 @pytest.mark.parametrize("absurd", [1e30, np.inf, np.nan])

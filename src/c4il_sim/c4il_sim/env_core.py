@@ -52,6 +52,12 @@ SUPPORTED_ENVS: Final[tuple[str, ...]] = (
     "Walker2d-v5",
 )
 
+#: Environments that end an episode when the body falls, and take Gymnasium's
+#: ``terminate_when_unhealthy`` to turn that off (fixed-length episodes, GWIL's setting).
+FALL_TERMINATED_ENVS: Final[tuple[str, ...]] = ("Ant-v5", "Walker2d-v5")
+#: Environments that never end an episode before the time limit.
+NEVER_TERMINATED_ENVS: Final[tuple[str, ...]] = ("HalfCheetah-v5",)
+
 _LOG = logging.getLogger(__name__)
 
 # MuJoCo warnings that mean the integration blew up (MuJoCo resets mjData when they fire).
@@ -121,8 +127,11 @@ class SimCore:
     :param env_id: one of :data:`SUPPORTED_ENVS`.
     :param seed: seed of the first :meth:`reset` that is given no seed itself (None: random).
     :param max_episode_steps: time limit in steps (None: the environment's default, 1000).
+    :param early_termination: False: episodes of a body that falls run on to the time limit
+        (:data:`FALL_TERMINATED_ENVS`); a no-op where nothing ends them early.
     :raises UnknownEnvError: (a :class:`SimError`) for an unsupported ``env_id``.
-    :raises SimError: for a negative seed or a non-positive ``max_episode_steps``.
+    :raises SimError: for a negative seed or a non-positive ``max_episode_steps``, or
+        ``early_termination=False`` for an environment whose task ends its episodes.
 
     Ids: ``episode_id`` is 0 before the first reset and increases by one at every reset;
     ``step_id`` is 0 after a reset and t after the t-th step of the episode; ``episode_index`` is
@@ -130,7 +139,13 @@ class SimCore:
     learner's episode count that the expert alignment cycles by, `c4il_sim.conventions.next_episode_index`).
     """
 
-    def __init__(self, env_id: str, seed: int | None = None, max_episode_steps: int | None = None) -> None:
+    def __init__(
+        self,
+        env_id: str,
+        seed: int | None = None,
+        max_episode_steps: int | None = None,
+        early_termination: bool = True,
+    ) -> None:
         if env_id not in SUPPORTED_ENVS:
             raise UnknownEnvError(f"unknown env_id {env_id!r}; supported: {', '.join(SUPPORTED_ENVS)}")
         _check_seed(seed)
@@ -145,6 +160,14 @@ class SimCore:
         kwargs: dict[str, Any] = {}
         if max_episode_steps is not None:
             kwargs["max_episode_steps"] = max_episode_steps
+        if not early_termination and env_id in FALL_TERMINATED_ENVS:
+            kwargs["terminate_when_unhealthy"] = False
+        elif not early_termination and env_id not in NEVER_TERMINATED_ENVS:
+            raise SimError(
+                f"{env_id} ends its episodes by its own task (a pendulum that falls), which cannot be turned "
+                f"off; fixed-length episodes exist for {list(FALL_TERMINATED_ENVS + NEVER_TERMINATED_ENVS)}"
+            )
+        self.early_termination: bool = bool(early_termination)
         self.env: gym.Env[Any, Any] = gym.make(env_id, **kwargs)
         unwrapped: Any = self.env.unwrapped
         self._model: mujoco.MjModel = unwrapped.model
