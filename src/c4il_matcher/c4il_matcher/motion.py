@@ -169,8 +169,8 @@ class BodyMotion:
         if kind == "free":
             rot = _rotvec_matrix(qb[:, 3:6])
             return qb[:, 0:3], rot, vb[:, 0:3], np.einsum("bij,bj->bi", rot, vb[:, 3:6])
-        t0 = self._planar_pose(qb)
-        tp, tm = self._planar_pose(qb + _H * vb), self._planar_pose(qb - _H * vb)
+        # one forward-kinematics call for the pose and both sides of the difference
+        t0, tp, tm = np.split(self._planar_pose(np.concatenate([qb, qb + _H * vb, qb - _H * vb])), 3)
         lin = (tp[:, :3, 3] - tm[:, :3, 3]) / (2 * _H)
         ang = _vee_log(tp[:, :3, :3] @ np.swapaxes(tm[:, :3, :3], 1, 2)) / (2 * _H)
         return t0[:, :3, 3], t0[:, :3, :3], lin, ang
@@ -207,7 +207,12 @@ class BodyMotion:
         b = len(q)
         vel = np.zeros_like(q) if v is None else v
         ql, vl = q[:, : self.n_limbs], vel[:, : self.n_limbs]
-        packed, root = self._common(ql)
+        if v is not None:  # one forward-kinematics call for the pose and both sides of the difference
+            packed3, root3 = self._common(np.concatenate([ql, ql + _H * vl, ql - _H * vl]))
+            packed, plus, minus = np.split(packed3, 3)
+            root = root3[:b]
+        else:
+            packed, root = self._common(ql)
         pos, rot = packed[..., 0], packed[..., 1:]  # (B, P, 3), (B, P, 3, 3)
         out: dict[str, FloatArray] = {"position": pos, "rotation": rot.reshape(b, -1, 9)}
         p_base, r_torso, v_lin, v_ang = self.base_state(q, vel)
@@ -235,8 +240,6 @@ class BodyMotion:
         body = rel @ a  # A^T applied to row vectors
         out["end"] = np.einsum("bij,bej->bei", heading_t @ r_base, body)
         if v is not None:
-            plus, _ = self._common(ql + _H * vl)
-            minus, _ = self._common(ql - _H * vl)
             out["node_velocity"] = (plus[..., 0] - minus[..., 0]) / (2 * _H) * froude_t
         else:
             out["node_velocity"] = np.zeros_like(pos)
