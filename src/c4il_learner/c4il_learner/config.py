@@ -30,6 +30,8 @@ IDENTITY_FIELDS = (
     "w_env",
     "w_corr",
     "alignment",
+    "alignment_window",
+    "early_termination",
     "preset",
     "tau",
     "match_overrides",
@@ -99,7 +101,16 @@ class TrainConfig:
         "Learner embodiment for c4il_matcher's ``load_robot``.")
     alignment: str = setting("time", "--alignment", doc=
         "Which expert sample a learner step is compared with: ``time`` (sample t of the current expert "
-        "episode) or ``nearest`` (the expert sample with the highest reward).")
+        "episode) or ``nearest`` (the expert sample with the highest reward); with the motion reward "
+        "(preset ``motion``) also ``window`` (the best sample within ``alignment_window`` of the learner's "
+        "time, on its clock: ``c4il_matcher.motion_expert``).")
+    alignment_window: float = setting(0.2, "--alignment-window", low=0, doc=
+        "Half-width of the ``window`` alignment in expert seconds (0.2: about half a stride of the "
+        "HalfCheetah expert).")
+    early_termination: bool = setting(True, "--no-early-termination", doc=
+        "End a training episode when the body falls, as Gymnasium does (Walker2d, Ant). Off: every "
+        "episode runs to the time limit, GWIL's setting. Evaluations keep the environment's own "
+        "termination, so their episode length says how long the body stays up.")
     preset: str = setting("body", "--preset", doc=
         "Correspondence preset of c4il_matcher (graph rule, matching, reward): ``body`` (the default: graphs "
         "of the body, fused Gromov-Wasserstein, a reward normalised by reach and pairs) or ``thesis`` (the "

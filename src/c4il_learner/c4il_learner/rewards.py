@@ -39,7 +39,7 @@ from c4il_matcher.expert_alignment import NEAREST_RESOLUTION, next_episode_index
 REWARD_MODES: Final[tuple[str, ...]] = ("env", "correspondence", "combined", "gw", "gw_combined")
 #: The modes of GWIL's reward (Fickinger et al. 2022), the baseline: `c4il_learner.gw_reward`.
 GW_MODES: Final[tuple[str, ...]] = ("gw", "gw_combined")
-ALIGNMENTS: Final[tuple[str, ...]] = ("time", "nearest")
+ALIGNMENTS: Final[tuple[str, ...]] = ("time", "nearest", "window")
 
 #: info key: the environment's own reward of the step.
 INFO_R_ENV: Final = "r_env"
@@ -190,8 +190,11 @@ class CorrespondenceRewardWrapper(gym.Wrapper[Any, Any, Any, Any]):
         joint_reader: JointReader | None = None,
     ) -> None:
         super().__init__(env)
-        if alignment not in ALIGNMENTS:
-            raise ConfigError(f"alignment {alignment!r} is not one of {list(ALIGNMENTS)}")
+        if alignment not in ("time", "nearest"):
+            raise ConfigError(
+                f"alignment {alignment!r} of the pose reward is not one of ['time', 'nearest'] (``window`` "
+                "needs the motion reward: preset ``motion``)"
+            )
         self.model = model
         self.expert = expert
         self.mix = mix
@@ -248,3 +251,56 @@ def _default_reader(env: gym.Env[Any, Any], joints: Sequence[str]) -> JointReade
         idx = np.asarray([have.index(n) for n in joints], dtype=np.intp)
         return lambda: np.asarray(positions(), dtype=np.float64)[idx]
     return mujoco_joint_reader(env, joints)
+
+
+class MotionRewardWrapper(gym.Wrapper[Any, Any, Any, Any]):
+    """Adds the motion reward (`c4il_matcher.motion`) to each step of a learner environment.
+
+    The same contract as `CorrespondenceRewardWrapper` (episode index, step id, ``info`` keys), with
+    the learner's joint positions and velocities scored by a `c4il_matcher.motion_expert.MotionScorer`
+    (its alignment: ``time``, ``window`` or ``nearest``; the expert sample reported is on the
+    learner's clock).
+
+    :param env: the learner environment; it must have ``joint_names``, ``joint_positions()`` and
+        ``joint_velocities()`` (`c4il_learner.sim_env.SimCoreEnv`).
+    """
+
+    def __init__(self, env: gym.Env[Any, Any], scorer: Any, mix: RewardMix) -> None:
+        super().__init__(env)
+        from c4il_matcher.motion_expert import learner_state_columns
+
+        unwrapped: Any = env.unwrapped
+        for attr in ("joint_names", "joint_positions", "joint_velocities"):
+            if not hasattr(unwrapped, attr):
+                raise ConfigError(
+                    f"{env} has no {attr}: the motion reward reads joint positions and velocities"
+                )
+        self.scorer = scorer
+        self.mix = mix
+        self._columns = learner_state_columns(unwrapped.joint_names, scorer, "the learner environment")
+        self._positions = unwrapped.joint_positions
+        self._velocities = unwrapped.joint_velocities
+        self.episode = -1
+        self.step_in_episode = 0
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[Any, dict[str, Any]]:
+        obs, info = self.env.reset(seed=seed, options=options)
+        self.episode = next_episode_index(self.episode, seeded=seed is not None)
+        self.step_in_episode = 0
+        return obs, info
+
+    def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
+        obs, r_env, terminated, truncated, info = self.env.step(action)
+        self.step_in_episode += 1
+        q = np.asarray(self._positions(), dtype=np.float64)[self._columns]
+        v = np.asarray(self._velocities(), dtype=np.float64)[self._columns]
+        r_corr, e, t = self.scorer.score(max(self.episode, 0), self.step_in_episode, q, v)
+        info = dict(info)
+        info[INFO_R_ENV] = float(r_env)
+        info[INFO_R_CORR] = r_corr
+        info[INFO_EXPERT_EPISODE] = e
+        info[INFO_EXPERT_SAMPLE] = t
+        info[INFO_GW_STATE] = np.array(obs, dtype=np.float64)
+        return obs, self.mix.combine(float(r_env), r_corr), terminated, truncated, info

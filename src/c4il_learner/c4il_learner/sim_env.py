@@ -17,7 +17,12 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 
 from c4il_learner.config import TrainConfig
 from c4il_learner.errors import ConfigError, ExpertDataError
-from c4il_learner.rewards import CorrespondenceRewardWrapper, ExpertTrajectories, RewardMix
+from c4il_learner.rewards import (
+    CorrespondenceRewardWrapper,
+    ExpertTrajectories,
+    MotionRewardWrapper,
+    RewardMix,
+)
 from c4il_learner.training import EnvFactory, EvalEnvFactory
 
 
@@ -30,16 +35,21 @@ class SimCoreEnv(gym.Env[NDArray[np.float64], NDArray[np.float64]]):
 
     :param env_id: one of c4il_sim's supported environments.
     :param max_episode_steps: time limit (None: the environment's own).
+    :param early_termination: False: a body that falls runs on to the time limit.
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": []}
 
-    def __init__(self, env_id: str, max_episode_steps: int | None = None) -> None:
+    def __init__(
+        self, env_id: str, max_episode_steps: int | None = None, early_termination: bool = True
+    ) -> None:
         from c4il_sim.env_core import SimCore
         from c4il_sim.errors import SimError
 
         try:
-            self.core = SimCore(env_id, max_episode_steps=max_episode_steps)
+            self.core = SimCore(
+                env_id, max_episode_steps=max_episode_steps, early_termination=early_termination
+            )
         except SimError as exc:
             raise ConfigError(str(exc)) from exc
         space = self.core.env.observation_space
@@ -53,6 +63,10 @@ class SimCoreEnv(gym.Env[NDArray[np.float64], NDArray[np.float64]]):
     def joint_positions(self) -> NDArray[np.float64]:
         """Joint positions aligned with `joint_names`, shape (n_joints,)."""
         return self.core.joint_positions()
+
+    def joint_velocities(self) -> NDArray[np.float64]:
+        """Joint velocities aligned with `joint_names`, shape (n_joints,)."""
+        return self.core.joint_velocities()
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -114,19 +128,91 @@ def build_correspondence(config: TrainConfig) -> tuple[Any, ExpertTrajectories, 
     return model, expert, list(learner_graph.joint_names)
 
 
+def build_motion_scorer(config: TrainConfig, learner_dt: float) -> Any:
+    """The motion reward's scorer (`c4il_matcher.motion_expert.MotionScorer`) of ``config``, for a
+    preset whose weights go beyond the pose (``MatchParams.uses_motion``).
+
+    :raises ExpertDataError: no or unreadable demonstration, or one without what the terms need.
+    :raises ConfigError: a robot cannot be loaded or matched.
+    """
+    from c4il_matcher.errors import MatcherError
+    from c4il_matcher.motion import MotionDataError, MotionModel
+    from c4il_matcher.motion_expert import ExpertMotion, MotionScorer
+    from c4il_matcher.robots import load_robot
+    from c4il_sim.bags import read_demonstration
+    from c4il_sim.errors import SimError
+
+    if not config.expert_bag:
+        raise ExpertDataError("no expert demonstration given (expert_bag)")
+    try:
+        model = MotionModel.build(
+            load_robot(config.learner_robot), load_robot(config.expert_robot), match_params(config)
+        )
+    except MotionDataError as exc:
+        raise ExpertDataError(str(exc)) from exc
+    except MatcherError as exc:
+        raise ConfigError(
+            f"no motion reward between learner {config.learner_robot!r} and expert "
+            f"{config.expert_robot!r}: {exc}"
+        ) from exc
+    try:
+        demo = read_demonstration(
+            config.expert_bag, topic=config.expert_topic, joint_names=config.expert_joint_names
+        )
+        expert = ExpertMotion.from_demonstration(demo, model, learner_dt)
+        return MotionScorer(model, expert, config.alignment, config.alignment_window)
+    except SimError as exc:
+        raise ExpertDataError(f"cannot read the expert demonstration {config.expert_bag}: {exc}") from exc
+    except MotionDataError as exc:
+        raise ExpertDataError(str(exc)) from exc
+
+
+def match_params(config: TrainConfig) -> Any:
+    """The `c4il_matcher.match_params.MatchParams` of ``config`` (preset, overrides, tau)."""
+    from c4il_matcher.presets import preset_params
+
+    overrides = {**config.match_overrides, **({} if config.tau is None else {"tau": config.tau})}
+    return preset_params(config.preset, **overrides)
+
+
+def uses_motion(config: TrainConfig) -> bool:
+    """True when ``config``'s correspondence is the motion reward (weights beyond the pose)."""
+    from c4il_matcher.errors import MatcherError
+
+    try:
+        return bool(match_params(config).uses_motion)
+    except MatcherError as exc:
+        raise ConfigError(f"invalid correspondence settings (preset {config.preset!r}): {exc}") from exc
+
+
 def make_env_factory(config: TrainConfig) -> EnvFactory:
     """The in-process training environments of ``config``: ``n_envs`` `SimCoreEnv`s in a
-    DummyVecEnv, each wrapped in `CorrespondenceRewardWrapper` when an expert is given (in ``env``
-    mode too: r_corr is then logged but not trained on).
+    DummyVecEnv, each wrapped in `CorrespondenceRewardWrapper` (the pose reward) or
+    `MotionRewardWrapper` (the motion reward) when an expert is given (in ``env`` mode too: r_corr
+    is then logged but not trained on).
     """
     config.validate()
     mix = RewardMix(config.reward_mode, config.w_env, config.w_corr)
+    motion = bool(config.expert_bag) and uses_motion(config)
+    if not motion and config.alignment == "window":
+        raise ConfigError(
+            "alignment 'window' needs the motion reward (preset 'motion'); the pose reward has 'time' "
+            "and 'nearest'"
+        )
 
     def build() -> DummyVecEnv:
+        def plain() -> SimCoreEnv:
+            return SimCoreEnv(config.env_id, early_termination=config.early_termination)
+
+        if motion:
+            scorer = build_motion_scorer(config, plain().dt)
+            return DummyVecEnv(
+                [lambda: MotionRewardWrapper(plain(), scorer, mix) for _ in range(config.n_envs)]
+            )
         corr = build_correspondence(config) if config.expert_bag else None
 
         def one() -> gym.Env[Any, Any]:
-            env: gym.Env[Any, Any] = SimCoreEnv(config.env_id)
+            env: gym.Env[Any, Any] = plain()
             if corr is not None:
                 model, expert, joints = corr
                 env = CorrespondenceRewardWrapper(

@@ -1,0 +1,224 @@
+"""The expert's motion on the learner's clock and the alignments of the motion reward
+(c4il_matcher.motion_expert), and the in-process motion reward (c4il_learner.rewards.MotionRewardWrapper).
+
+The measurement that picks the alignment is here as known answers, on the shipped cheetah
+demonstration scored against the cheetah itself:
+- the demonstration replayed step for step scores r = 1 under every alignment;
+- replayed a stride-phase out of step, ``time`` scores it lower, ``window`` still r = 1;
+- standing still scores low under ``time`` and ``window``, but ``nearest`` matches it with the
+  expert's own start from rest.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from c4il_learner.config import TrainConfig
+from c4il_learner.errors import ConfigError, ExpertDataError
+from c4il_learner.sim_env import make_env_factory
+from c4il_matcher.motion import MotionDataError, MotionModel
+from c4il_matcher.motion_expert import (
+    ExpertMotion,
+    MotionScorer,
+    demonstration_dt,
+    interpolate_rows,
+    resample_times,
+)
+from c4il_matcher.presets import preset_params
+from c4il_matcher.robots import load_robot
+from c4il_sim.bags import Demonstration, read_demonstration
+
+BAG = Path(__file__).resolve().parents[1] / "bags" / "half_cheetah_expert"
+CHEETAH_DT = 0.05
+
+
+@pytest.fixture(scope="module")
+def demo() -> Demonstration:
+    return read_demonstration(BAG)
+
+
+@pytest.fixture(scope="module")
+def cheetah_model() -> MotionModel:
+    cheetah = load_robot("half_cheetah")
+    return MotionModel.build(cheetah, cheetah, preset_params("motion"))
+
+
+def _states(demo: Demonstration, model: MotionModel, episode: int) -> tuple[np.ndarray, np.ndarray]:
+    cols = [demo.joint_names.index(n) for n in model.learner.state_names]
+    ep = demo.episodes[episode]
+    assert ep.velocities is not None
+    return ep.positions[:, cols], ep.velocities[:, cols]
+
+
+def _mean_reward(scorer: MotionScorer, q: np.ndarray, v: np.ndarray, steps: range, episode: int = 0) -> float:
+    return float(np.mean([scorer.score(episode, t, q[i], v[i])[0] for i, t in enumerate(steps)]))
+
+
+def test_resampling_at_ratio_one_keeps_the_recorded_rows(
+    demo: Demonstration, cheetah_model: MotionModel
+) -> None:
+    expert = ExpertMotion.from_demonstration(demo, cheetah_model, CHEETAH_DT)
+    assert expert.ratio == pytest.approx(1.0)
+    q, v = _states(demo, cheetah_model, 1)
+    np.testing.assert_array_equal(expert.features[1], cheetah_model.expert_features(q, v))
+    assert demonstration_dt(demo) == pytest.approx(CHEETAH_DT)
+
+
+def test_resampling_interpolates_between_samples() -> None:
+    rows = np.array([[0.0, 10.0], [1.0, 20.0], [3.0, 40.0]])
+    at = resample_times(3, 0.75)
+    np.testing.assert_allclose(at, [0.0, 0.75, 1.5])
+    np.testing.assert_allclose(interpolate_rows(rows, at), [[0.0, 10.0], [0.75, 17.5], [2.0, 30.0]])
+
+
+def test_a_bigger_learner_is_on_a_slower_clock(demo: Demonstration) -> None:
+    """Walker2d (reach 1.17 m, 125 Hz) from the cheetah (0.81 m, 20 Hz): an expert second is
+    sqrt(1.17 / 0.81) learner seconds, so a learner step covers 0.008 * sqrt(0.81 / 1.17) / 0.05 of an
+    expert sample."""
+    model = MotionModel.build(load_robot("walker2d"), load_robot("half_cheetah"), preset_params("motion"))
+    expert = ExpertMotion.from_demonstration(demo, model, 0.008)
+    ratio = 0.008 * np.sqrt(model.expert.reach / model.learner.reach) / CHEETAH_DT
+    assert expert.ratio == pytest.approx(ratio)
+    assert 0.12 < expert.ratio < 0.15
+    assert expert.lengths[0] == int((len(demo.episodes[0]) - 1) / ratio) + 1
+
+
+@pytest.mark.parametrize("alignment", ["time", "window", "nearest"])
+def test_the_demonstration_replayed_scores_one_under_every_alignment(
+    demo: Demonstration, cheetah_model: MotionModel, alignment: str
+) -> None:
+    scorer = MotionScorer(
+        cheetah_model, ExpertMotion.from_demonstration(demo, cheetah_model, CHEETAH_DT), alignment
+    )
+    q, v = _states(demo, cheetah_model, 2)
+    for t in range(0, len(q), 97):
+        r, e, k = scorer.score(2, t, q[t], v[t])
+        assert r == pytest.approx(1.0, abs=1e-12)
+        if alignment != "nearest":
+            assert (e, k) == (2, t)
+
+
+def test_out_of_stride_phase_window_keeps_r_time_does_not(
+    demo: Demonstration, cheetah_model: MotionModel
+) -> None:
+    """The learner runs the expert's gait 0.15 s (3 samples, about half a stride) behind."""
+    expert = ExpertMotion.from_demonstration(demo, cheetah_model, CHEETAH_DT)
+    q, v = _states(demo, cheetah_model, 0)
+    lag = 3
+    steps = range(100 + lag, 600 + lag)
+    shifted = (q[100:600], v[100:600])
+    r_time = _mean_reward(MotionScorer(cheetah_model, expert, "time"), *shifted, steps)
+    r_window = _mean_reward(MotionScorer(cheetah_model, expert, "window", 0.2), *shifted, steps)
+    assert r_window == pytest.approx(1.0, abs=1e-12)
+    assert r_time < 0.8
+
+
+def test_standing_still_scores_low_in_a_window_but_nearest_finds_the_start(
+    demo: Demonstration, cheetah_model: MotionModel
+) -> None:
+    expert = ExpertMotion.from_demonstration(demo, cheetah_model, CHEETAH_DT)
+    q0, v0 = _states(demo, cheetah_model, 0)
+    still_q = np.repeat(q0[:1], 400, axis=0)  # the expert's own first sample, held
+    still_v = np.zeros_like(still_q)
+    steps = range(100, 500)
+    r = {
+        a: _mean_reward(MotionScorer(cheetah_model, expert, a), still_q, still_v, steps)
+        for a in ("time", "window")
+    }
+    r["nearest"] = _mean_reward(
+        MotionScorer(cheetah_model, expert, "nearest"), still_q[:20], still_v[:20], range(100, 120)
+    )
+    running = _mean_reward(MotionScorer(cheetah_model, expert, "window"), q0[100:500], v0[100:500], steps)
+    assert r["time"] < 0.6 and r["window"] < 0.6
+    assert r["nearest"] > 0.9  # why nearest is not the default
+    assert running > r["window"] + 0.3
+
+
+def test_window_width_is_in_expert_seconds(demo: Demonstration) -> None:
+    model = MotionModel.build(load_robot("walker2d"), load_robot("half_cheetah"), preset_params("motion"))
+    expert = ExpertMotion.from_demonstration(demo, model, 0.008)
+    scorer = MotionScorer(model, expert, "window", 0.2)
+    assert scorer.window == round(0.2 / (expert.ratio * CHEETAH_DT))
+    rows, index = expert.candidates("window", 4, 10, scorer.window)
+    assert len(rows) == 10 + scorer.window + 1  # clipped at the episode's start
+    assert set(index[:, 0]) == {4 % len(expert.features)}
+
+
+def test_a_demonstration_without_velocities_names_them(
+    demo: Demonstration, cheetah_model: MotionModel
+) -> None:
+    bare = dataclasses.replace(
+        demo, episodes=tuple(dataclasses.replace(e, velocities=None) for e in demo.episodes)
+    )
+    with pytest.raises(MotionDataError, match=r"no joint velocities.*base_velocity"):
+        ExpertMotion.from_demonstration(bare, cheetah_model, CHEETAH_DT)
+
+
+def test_a_demonstration_without_the_base_names_its_joints(
+    demo: Demonstration, cheetah_model: MotionModel
+) -> None:
+    keep = [i for i, n in enumerate(demo.joint_names) if n != "rootx"]
+    no_base = dataclasses.replace(
+        demo,
+        joint_names=tuple(demo.joint_names[i] for i in keep),
+        episodes=tuple(
+            dataclasses.replace(
+                e,
+                positions=e.positions[:, keep],
+                velocities=None if e.velocities is None else e.velocities[:, keep],
+            )
+            for e in demo.episodes
+        ),
+    )
+    with pytest.raises(MotionDataError, match=r"lacks \['rootx'\]"):
+        ExpertMotion.from_demonstration(no_base, cheetah_model, CHEETAH_DT)
+
+
+def _walker_config(**kw: object) -> TrainConfig:
+    base = {
+        "env_id": "Walker2d-v5",
+        "reward_mode": "correspondence",
+        "expert_bag": str(BAG),
+        "expert_robot": "half_cheetah",
+        "learner_robot": "walker2d",
+        "preset": "motion",
+        "alignment": "window",
+    }
+    return TrainConfig(**{**base, **kw})  # type: ignore[arg-type]
+
+
+def test_in_process_motion_reward_runs_a_fixed_length_episode() -> None:
+    """A walker that falls (no torque) keeps its 1000 steps without early termination, and every
+    step's reward is in (0, 1], scored against the sample of its own time."""
+    venv = make_env_factory(_walker_config(early_termination=False))()
+    venv.seed(0)
+    venv.reset()
+    rewards, samples, done_at = [], [], None
+    for step in range(1, 1001):
+        _, reward, done, info = venv.step(np.zeros((1, 6)))
+        rewards.append(float(reward[0]))
+        samples.append(info[0]["expert_sample"])
+        assert reward[0] == info[0]["r_corr"]
+        if done[0]:
+            done_at = step
+            break
+    assert done_at == 1000
+    assert all(0.0 < r <= 1.0 for r in rewards)
+    window = venv.envs[0].scorer.window
+    assert all(abs(k - t) <= window for t, k in enumerate(samples, start=1))
+    venv.close()
+
+
+def test_window_alignment_needs_the_motion_reward() -> None:
+    with pytest.raises(ConfigError, match=r"window.*motion"):
+        make_env_factory(_walker_config(preset="body"))
+
+
+def test_a_bag_without_the_learners_expert_joints_is_a_clear_error() -> None:
+    pendulum_bag = BAG.parent / "inverted_pendulum_expert"
+    with pytest.raises(ExpertDataError, match="lacks"):
+        make_env_factory(_walker_config(expert_bag=str(pendulum_bag)))()
