@@ -108,3 +108,72 @@ def test_the_same_actions_get_the_same_correspondence_reward_on_both_paths(
     )
     assert ends >= 6, "the run should span more episodes than the demonstration has (5)"
     assert np.ptp(in_process) > 1e-3  # the rewards do move
+
+
+WALKER = "Walker2d-v5"
+CHEETAH_BAG = BAG.parent / "half_cheetah_expert"
+
+
+@pytest.mark.timeout(240)
+def test_the_motion_reward_is_the_same_on_both_paths() -> None:
+    """The motion reward (HalfCheetah expert, Walker2d learner, window alignment): the matcher
+    node reads velocities from the simulator's joint states and resamples the demonstration onto
+    the learner's clock (learner_dt), as `c4il train` does in process."""
+    ns = "/t_align_motion"
+    reward_topic = f"{ns}/correspondence/reward"
+    matcher = {
+        "preset": "motion",
+        "alignment": "window",
+        "learner_dt": 0.008,
+        "learner_robot": "walker2d",
+        "expert_robot": "half_cheetah",
+        "expert_bag": str(CHEETAH_BAG),
+        "learner_topic": f"{ns}/joint_states",
+        "learner_step_topic": f"{ns}/step_result",
+        "reward_topic": reward_topic,
+        "matching_topic": f"{ns}/correspondence/matching",
+    }
+    config = TrainConfig(
+        env_id=WALKER,
+        reward_mode="correspondence",
+        expert_bag=str(CHEETAH_BAG),
+        expert_robot="half_cheetah",
+        learner_robot="walker2d",
+        preset="motion",
+        alignment="window",
+        seed=SEED,
+    )
+    local = make_env_factory(config)()
+    local.seed(SEED)
+    local.reset()
+    actions = np.random.default_rng(4).uniform(-1.0, 1.0, size=(STEPS, 1, 6))
+    with ExitStack() as stack:
+        sim = stack.enter_context(
+            start_node("sim_node", ns=ns, params={"env_id": WALKER, "mode": "lockstep", "seed": 99})
+        )
+        match = stack.enter_context(start_node("matcher_node", params=matcher))
+        client = stack.enter_context(ros_client("t_align_motion"))
+        link = LinkConfig(namespace=ns, reward_topic=reward_topic, service_timeout=30.0)
+        graph = RosVecEnv(
+            client.node, WALKER, RewardMix("correspondence"), [link], seed=SEED, executor=client.executor
+        )
+        graph.reset()
+        in_process, through_graph, ends = [], [], 0
+        for action in actions:
+            _, _, done_local, info_local = local.step(action)
+            _, _, done_graph, info_graph = graph.step(action)
+            in_process.append(info_local[0][INFO_R_CORR])
+            through_graph.append(info_graph[0][INFO_R_CORR])
+            assert bool(done_local[0]) == bool(done_graph[0]), (
+                f"episode ends differ at step {len(in_process)}"
+            )
+            ends += int(done_local[0])
+        assert sim.alive() and match.alive()
+    local.close()
+    differing = [i for i, (a, b) in enumerate(zip(in_process, through_graph, strict=True)) if a != b]
+    assert not differing, (
+        f"{len(differing)} of {STEPS} steps differ, first at step {differing[0]}: "
+        f"{in_process[differing[0]]} in process vs {through_graph[differing[0]]} through the graph"
+    )
+    assert ends >= 2, "random actions should topple the walker more than once"
+    assert np.ptp(in_process) > 1e-3

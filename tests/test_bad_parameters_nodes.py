@@ -14,6 +14,10 @@ from ros_procs import start_node
 pytestmark = pytest.mark.ros
 
 BAG = Path(__file__).resolve().parents[1] / "bags" / "inverted_pendulum_expert"
+CHEETAH_BAG = BAG.parent / "half_cheetah_expert"
+# The motion reward of a walker learning from the cheetah.
+MOTION = ["-p", "preset:=motion", "-p", "alignment:=window", "-p", "learner_robot:=walker2d"]
+MOTION += ["-p", "expert_robot:=half_cheetah"]
 # A revolute joint with a NaN in its origin, then a fixed tip: parses, but has no finite geometry.
 NAN_URDF = (
     '<robot name="nan_bot"><link name="a"/><link name="b"/><link name="c"/>'
@@ -48,7 +52,25 @@ CASES = [
         id="matcher-nan-origin-urdf",
     ),
     pytest.param("matcher_node", ["-p", "tau:="], ["tau:="], id="matcher-empty-value"),
+    pytest.param(
+        "matcher_node",
+        [*MOTION, "-p", f"expert_bag:={CHEETAH_BAG}"],
+        ["learner_dt", "control period"],
+        id="matcher-motion-without-learner-dt",
+    ),
+    pytest.param(
+        "matcher_node",
+        [*MOTION, "-p", "learner_dt:=0.008"],
+        ["expert_bag", "motion"],
+        id="matcher-motion-live",
+    ),
     pytest.param("sim_node", ["-p", "seed:=abc"], ["seed", "INTEGER"], id="sim-int-as-string"),
+    pytest.param(
+        "sim_node",
+        ["-p", "early_termination:=false"],
+        ["InvertedPendulum-v5", "cannot be turned off"],
+        id="sim-pendulum-fixed-length",
+    ),
     pytest.param("sim_node", ["-p", "mode:=turbo"], ["mode", "turbo"], id="sim-unknown-mode"),
     pytest.param("sim_node", ["-p", "max_episode_steps:=1.5"], ["max_episode_steps"], id="sim-double-as-int"),
     pytest.param("sim_node", ["--bogus"], ["--bogus"], id="sim-unknown-option"),

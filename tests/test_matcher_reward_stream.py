@@ -32,6 +32,7 @@ from c4il_matcher.reward_stream import (
     parse_episode_tag,
 )
 from c4il_matcher.robots import load_robot
+from c4il_matcher.stream_alignment import LatestAlignment
 
 LEARNER = ["slider", "hinge", "hinge2"]
 EXPERT = ["slider", "hinge"]
@@ -252,6 +253,7 @@ def test_expert_episode_and_index_follow_the_frame_id(model: CorrespondenceModel
     seen = []
     for frame in ["episode_1", "episode_1", "episode_2", "episode_2", "episode_2", "", "episode_5/sample_9"]:
         rs.on_expert(0, EXPERT, [0.0, 0.0], frame)
+        assert isinstance(rs.alignment, LatestAlignment)
         sample = rs.alignment.match(0, np.zeros(3), (0, 0, 0), rs.scorer)
         assert sample is not None
         seen.append((sample.episode, sample.index))

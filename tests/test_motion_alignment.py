@@ -20,6 +20,8 @@ import pytest
 from c4il_learner.config import TrainConfig
 from c4il_learner.errors import ConfigError, ExpertDataError
 from c4il_learner.sim_env import make_env_factory
+from c4il_matcher.errors import ParameterError
+from c4il_matcher.joint_samples import SampleError
 from c4il_matcher.motion import MotionDataError, MotionModel
 from c4il_matcher.motion_expert import (
     ExpertMotion,
@@ -29,6 +31,8 @@ from c4il_matcher.motion_expert import (
     resample_times,
 )
 from c4il_matcher.presets import preset_params
+from c4il_matcher.reward import CorrespondenceModel
+from c4il_matcher.reward_stream import ModelScorer, RewardStream, StreamConfig
 from c4il_matcher.robots import load_robot
 from c4il_sim.bags import Demonstration, read_demonstration
 
@@ -222,3 +226,70 @@ def test_a_bag_without_the_learners_expert_joints_is_a_clear_error() -> None:
     pendulum_bag = BAG.parent / "inverted_pendulum_expert"
     with pytest.raises(ExpertDataError, match="lacks"):
         make_env_factory(_walker_config(expert_bag=str(pendulum_bag)))()
+
+
+# -- the node graph's path: RewardStream with the motion scorer ------------------------------
+
+
+def _motion_stream(scorer: MotionScorer, **kw: object) -> RewardStream:
+    cheetah = load_robot("half_cheetah")
+    model = CorrespondenceModel.build(cheetah, cheetah, preset_params("motion"))
+    config = StreamConfig(alignment=scorer.alignment, **kw)  # type: ignore[arg-type]
+    return RewardStream(cheetah.joint_names, cheetah.joint_names, ModelScorer(model), config, motion=scorer)
+
+
+def test_the_stream_scores_the_motion_reward_as_the_scorer_does(
+    demo: Demonstration, cheetah_model: MotionModel
+) -> None:
+    """Joint states and step results in, through `RewardStream`: the demonstration replayed scores
+    r = 1 at every step, and each reward is exactly the in-process scorer's."""
+    expert = ExpertMotion.from_demonstration(demo, cheetah_model, CHEETAH_DT)
+    scorer = MotionScorer(cheetah_model, expert, "window")
+    rs = _motion_stream(scorer)
+    names = list(scorer.state_names)
+    q, v = _states(demo, cheetah_model, 1)
+    bent = np.zeros(q.shape[1])
+    bent[0] = 0.3  # one joint bent off the demonstration: r < 1, and still the scorer's
+    for t in range(1, 80):
+        for stamp, q_t, replayed in ((2 * t, q[t], True), (2 * t + 1, q[t] + bent, False)):
+            assert rs.on_learner_state(stamp, names, q_t, v[t]) == []
+            (out,) = rs.on_learner_step(stamp, 2, t, 1)
+            r, e, k = scorer.score(1, t, q_t, v[t])
+            assert (out.reward, out.expert_episode, out.expert_sample) == (r, e, k)
+            assert out.distance == pytest.approx(-np.log(r))
+            if replayed:
+                assert out.reward == pytest.approx(1.0, abs=1e-9)
+            else:
+                assert out.reward < 0.999
+    assert rs.counts["reward"]["published"] == 2 * 79
+
+
+def test_the_stream_skips_a_learner_state_without_velocities(
+    demo: Demonstration, cheetah_model: MotionModel
+) -> None:
+    scorer = MotionScorer(cheetah_model, ExpertMotion.from_demonstration(demo, cheetah_model, CHEETAH_DT))
+    rs = _motion_stream(scorer)
+    names = list(scorer.state_names)
+    with pytest.raises(SampleError, match="velocity") as err:
+        rs.on_learner_state(5, names, [0.0] * len(names), [])
+    assert err.value.reason == "missing_velocity"
+    bad_v = [0.0] * len(names)
+    bad_v[2] = float("nan")
+    with pytest.raises(SampleError) as err:
+        rs.on_learner_state(6, names, [0.0] * len(names), bad_v)
+    assert err.value.reason == "non_finite_velocity" and names[2] in str(err.value)
+    assert rs.counts["learner"]["skipped"] == 2
+
+
+def test_the_stream_refuses_motion_without_steps_and_window_without_motion(
+    demo: Demonstration, cheetah_model: MotionModel
+) -> None:
+    scorer = MotionScorer(cheetah_model, ExpertMotion.from_demonstration(demo, cheetah_model, CHEETAH_DT))
+    with pytest.raises(ParameterError, match="step results"):
+        _motion_stream(scorer, use_steps=False)
+    cheetah = load_robot("half_cheetah")
+    model = CorrespondenceModel.build(cheetah, cheetah, preset_params("body"))
+    with pytest.raises(ParameterError, match="window alignment is the motion reward's"):
+        RewardStream(
+            cheetah.joint_names, cheetah.joint_names, ModelScorer(model), StreamConfig(alignment="window")
+        )

@@ -46,6 +46,7 @@ def graph_commands(
     mode: str = "separate",
     params_dir: Path | None = None,
     auto_reset: bool = True,
+    sim_params: dict[str, Any] | None = None,
 ) -> dict[str, list[str]]:
     """The command lines of the graph: per learner simulator the simulator and its matcher (and,
     with ``expert_source="bag_player"``, a bag player in lock-step); one learner for all of them.
@@ -58,7 +59,7 @@ def graph_commands(
     samples (`c4il_matcher.expert_alignment`).
 
     ``auto_reset``: the simulators start their next episode by themselves (one reset service round
-    trip less per episode).
+    trip less per episode). ``sim_params``: more parameters of every simulator (``early_termination``).
 
     ``mode``: ``separate`` (default) runs every node as its own process; ``composed`` runs them all
     in one ``composed_graph`` process (`c4il_learner.composed`), configured by a params file
@@ -116,6 +117,7 @@ def graph_commands(
             matcher["expert_bag"] = str(bag)
         env_id = learner_params.get("env_id", LEARNER_ENV)
         sim = {"env_id": env_id, "mode": "lockstep", "seed": seed + i, "auto_reset": auto_reset}
+        sim |= sim_params or {}
         if expert_source == "bag_player" and bag is not None:
             commands[f"bag_player{suffix}"] = [
                 executable("bag_player"),

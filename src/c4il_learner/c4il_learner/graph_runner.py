@@ -21,6 +21,8 @@ from c4il_learner.config import TrainConfig
 from c4il_learner.graph_commands import GRAPH_MODES, graph_commands, main_process, start_graph
 from c4il_learner.graph_launch import Graph, GraphError, isolated_ros_env
 from c4il_learner.learner_node import MATCHER_SIDE
+from c4il_learner.sim_env import uses_motion
+from c4il_sim.env_core import SimCore
 
 if TYPE_CHECKING:
     from c4il_learner.experiment import RunSpec
@@ -63,6 +65,10 @@ class GraphRunner:
         matcher |= _matcher_overrides(config)
         if config.tau is not None:
             matcher["tau"] = float(config.tau)
+        if uses_motion(config):
+            # The matcher resamples the demonstration onto the learner's clock.
+            with SimCore(config.env_id) as core:
+                matcher |= {"alignment_window": float(config.alignment_window), "learner_dt": core.dt}
         if config.expert_topic:
             matcher["expert_bag_topic"] = config.expert_topic
         if config.expert_joint_names:
@@ -75,6 +81,7 @@ class GraphRunner:
             n_envs=config.n_envs,
             mode=self.mode,
             params_dir=spec.out_dir,
+            sim_params={"early_termination": bool(config.early_termination)},
         )
         main = main_process(commands)
         env = isolated_ros_env({**os.environ, "ROS_DOMAIN_ID": str(self._domain())})

@@ -47,6 +47,7 @@ MATCHER_SIDE = (
     "expert_robot",
     "learner_robot",
     "alignment",
+    "alignment_window",
     "preset",
     "tau",
     "match_overrides",

@@ -49,9 +49,11 @@ class JointSelector:
     :param topic: the topic the samples come from (named in error messages).
     """
 
-    def __init__(self, joint_names: Sequence[str], topic: str) -> None:
+    def __init__(self, joint_names: Sequence[str], topic: str, field: str = "position") -> None:
         self.joint_names = list(joint_names)
         self.topic = topic
+        #: The JointState field read (``position`` or ``velocity``): named in reasons and messages.
+        self.field = field
         # names -> (index of each joint in the sample, positions needed) or the error they give
         self._cache: dict[tuple[str, ...], tuple[IntArray, int] | SampleError] = {}
 
@@ -97,9 +99,9 @@ class JointSelector:
             pos = np.asarray(positions, dtype=np.float64).reshape(-1)
         if pos.shape[0] < needed:
             raise SampleError(
-                MISSING_POSITION,
-                f"JointState on {self.topic} has {pos.shape[0]} position(s) for {len(key)} name(s); "
-                f"need the positions of {self.joint_names}",
+                f"missing_{self.field}",
+                f"JointState on {self.topic} has {pos.shape[0]} {self.field}(s) for {len(key)} "
+                f"name(s); need the {self.field}s of {self.joint_names}",
             )
         q = pos.take(index)
         # One reduction: a NaN or an infinity makes the sum non-finite (the exact check below
@@ -107,6 +109,7 @@ class JointSelector:
         if not math.isfinite(q.sum()) and not np.isfinite(q).all():
             bad = [n for n, v in zip(self.joint_names, q.tolist(), strict=True) if not math.isfinite(v)]
             raise SampleError(
-                NON_FINITE_POSITION, f"non-finite position of joint(s) {bad} in JointState on {self.topic}"
+                f"non_finite_{self.field}",
+                f"non-finite {self.field} of joint(s) {bad} in JointState on {self.topic}",
             )
         return q

@@ -16,6 +16,7 @@ from rclpy.parameter import Parameter
 from c4il_matcher.errors import MatcherError, ParameterError
 from c4il_matcher.match_params import GRAPH_RULES, ROTATION_MODES, MatchParams
 from c4il_matcher.matching import SOLVERS
+from c4il_matcher.motion_expert import DEFAULT_WINDOW_SECONDS
 from c4il_matcher.presets import DEFAULT_PRESET, PRESETS
 from c4il_matcher.reward_stream import ALIGNMENTS, StreamConfig
 from c4il_sim.node_runtime import descriptor
@@ -110,6 +111,10 @@ class MatcherNodeConfig:
     markers_frame: str
     markers_offset: float
     """The expert skeleton is drawn this far along y from the learner's."""
+    alignment_window: float
+    """Half-width in expert seconds of the motion reward's ``window`` alignment."""
+    learner_dt: float
+    """The learner's control period in seconds (the motion reward resamples the expert onto it)."""
 
 
 def _floats(lo: float, hi: float) -> dict[str, Any]:
@@ -165,6 +170,8 @@ _CONFIG_FIELDS: dict[str, Callable[[Any], Any]] = {
     "markers_period": float,
     "markers_frame": str,
     "markers_offset": float,
+    "alignment_window": float,
+    "learner_dt": float,
 }
 
 #: How each matching parameter but base_offset becomes its MatchParams field (the same name).
@@ -259,8 +266,14 @@ def declare_matcher_parameters(node: Node) -> tuple[MatcherNodeConfig, MatchPara
          "reliable: lossless, matches reliable publishers; sensor_data: best effort, matches all", ro,
          {"constraints": one_of + ", ".join(JOINT_STATE_QOS)}),
         ("alignment", "time",
-         "time: expert sample stamped like the learner state; nearest: closest; latest: most recent", ro,
+         "time: expert sample stamped like the learner state; nearest: closest; latest: most recent; "
+         "window: best within alignment_window of the step (motion reward)", ro,
          {"constraints": one_of + ", ".join(ALIGNMENTS)}),
+        ("alignment_window", DEFAULT_WINDOW_SECONDS,
+         "half-width in expert seconds of the window alignment (motion reward)", ro, _floats(0.0, 3600.0)),
+        ("learner_dt", 0.0,
+         "the learner's control period in seconds, needed by the motion reward (Walker2d-v5: 0.008)", ro,
+         _floats(0.0, 3600.0)),
         ("max_pending", 1000, "learner stamps (and time-aligned expert samples) kept waiting", ro,
          _ints(1, 1_000_000)),
         ("stale_after", 10.0, "drop a waiting piece this many stamp seconds behind the newest learner",
@@ -381,12 +394,4 @@ def match_params(node: Node, preset: MatchParams, changed: dict[str, Any]) -> Ma
         **{name: convert(get(name)) for name, convert in _MATCH_FIELDS.items()},
         base_offset=(offset[0], offset[1], offset[2]),
     )
-    params = params.validate()
-    if params.uses_motion:
-        # The stream computes the pose reward from joint positions; the motion terms (velocities,
-        # the base) are computed in c4il train's in-process path so far. Refused, not ignored.
-        raise ParameterError(
-            "the motion reward's terms (w_base_velocity, w_base_pose, w_end, w_node_velocity) are not "
-            "computed by matcher_node yet; set them to 0 here (c4il train computes them in process)"
-        )
-    return params
+    return params.validate()

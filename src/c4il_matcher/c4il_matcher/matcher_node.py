@@ -60,6 +60,13 @@ sample of the identical stamp (bag_player in lock-step stamps expert sample t wi
 t's stamp); ``nearest`` takes the closest of the last ``nearest_buffer`` expert samples;
 ``latest`` the most recent expert sample (a live expert or a real robot).
 
+The motion reward (``preset:=motion``, or any motion weight ``w_base_velocity``, ``w_base_pose``,
+``w_end``, ``w_node_velocity`` > 0): the node needs ``expert_bag`` and ``learner_dt`` (the
+learner's control period), reads the learner's velocities from its JointStates, and scores each
+step with `c4il_matcher.motion_expert.MotionScorer` (``time``, ``window`` within
+``alignment_window`` expert seconds, or ``nearest``), the scorer ``c4il train`` uses in process.
+Switching between the pose and the motion reward at run time is refused (restart the node).
+
 Matching parameters start from the read-only ``preset`` (``body``, the default, or ``thesis``; see
 ``c4il_matcher.presets``); each of them (``graph``, ``w_rot``, ``rotation``, ``type_mask``,
 ``directed_edges``, ``sigma_e``, ``sigma_v``, ``sigma_s``, ``tau``, ``normalise``,
@@ -105,6 +112,8 @@ from c4il_matcher.matcher_diagnostics import MatcherDiagnostics
 from c4il_matcher.matcher_markers import MatcherMarkers
 from c4il_matcher.matcher_qos import RELIABLE_QOS
 from c4il_matcher.matcher_robots import MatcherRobots
+from c4il_matcher.motion import MotionModel
+from c4il_matcher.motion_expert import ExpertMotion, MotionScorer
 from c4il_matcher.reward import CorrespondenceModel
 from c4il_matcher.reward_stream import ModelScorer, RewardOut, RewardStream
 from c4il_sim.bags import Demonstration, read_demonstration
@@ -142,7 +151,7 @@ class MatcherNode(Node):
         self.model: CorrespondenceModel | None = None
         self.stream: RewardStream | None = None
         # Checked parameters and the model solved with them, installed once rclpy has set them.
-        self._candidate: tuple[MatchParams, CorrespondenceModel | None] | None = None
+        self._candidate: tuple[MatchParams, CorrespondenceModel | None, MotionScorer | None] | None = None
         self.errors: Counter[str] = Counter()
         self._last: RewardOut | None = None
         self._subscriptions_made = False
@@ -201,20 +210,30 @@ class MatcherNode(Node):
             return SetParametersResult(successful=True)
         try:
             checked = match_params(self, self._preset, changed)
-            model = self._build(checked) if all(self.graphs.values()) else None
+            if checked.uses_motion != self.params.uses_motion:
+                # The stream reads velocities and follows steps for the one, not the other.
+                raise MatcherStartError(
+                    "switching between the pose reward and the motion reward (motion weights > 0) "
+                    "needs a restart of the node"
+                )
+            ready = all(self.graphs.values())
+            model = self._build(checked) if ready else None
+            motion = self._motion_scorer(checked) if ready else None
         except MatcherError as exc:
             self.get_logger().warning(f"parameter change rejected: {exc}")
             return SetParametersResult(successful=False, reason=str(exc))
-        self._candidate = (checked, model)
+        self._candidate = (checked, model, motion)
         return SetParametersResult(successful=True)
 
     def _apply_parameters(self, params: list[Parameter]) -> None:
         if self._candidate is None:
             return
-        (self.params, model), self._candidate = self._candidate, None
+        (self.params, model, motion), self._candidate = self._candidate, None
         if model is not None:
             changed = ", ".join(f"{p.name}={p.value}" for p in params)
             self.get_logger().info(f"matching parameters changed ({changed}): re-solved")
+            if motion is not None and self.stream is not None:
+                self.stream.set_motion(motion)
             self._set_model(model)
 
     # -- robots and the correspondence ---------------------------------------------------------
@@ -227,16 +246,47 @@ class MatcherNode(Node):
         except MatcherError as exc:
             raise MatcherStartError(f"cannot match {learner.name!r} with {expert.name!r}: {exc}") from None
 
+    def _motion_scorer(self, params: MatchParams) -> MotionScorer | None:
+        """The motion reward's scorer for ``params`` (None for the pose reward): the same
+        `MotionScorer` ``c4il train`` builds in process."""
+        if not params.uses_motion:
+            return None
+        cfg = self.config
+        if self.demonstration is None:
+            raise MatcherStartError(
+                "the motion reward (motion weights > 0) scores against a whole demonstration: set "
+                "expert_bag (expert topics carry no episode to follow)"
+            )
+        if cfg.learner_dt <= 0:
+            raise MatcherStartError(
+                "the motion reward needs learner_dt, the learner's control period in seconds "
+                "(Walker2d-v5: 0.008, Ant-v5 and HalfCheetah-v5: 0.05)"
+            )
+        learner, expert = self.graphs["learner"], self.graphs["expert"]
+        assert learner is not None and expert is not None
+        try:
+            model = MotionModel.build(learner, expert, params)
+            motion = ExpertMotion.from_demonstration(self.demonstration, model, cfg.learner_dt)
+            return MotionScorer(model, motion, cfg.stream.alignment, cfg.alignment_window)
+        except MatcherError as exc:
+            raise MatcherStartError(f"no motion reward from expert_bag {cfg.expert_bag!r}: {exc}") from None
+
     def _install(self) -> None:
         """Solve with both graphs and (re)create the reward stream and the subscriptions."""
         model = self._build(self.params)
+        motion = self._motion_scorer(self.params)
         learner, expert = model.learner, model.expert
         demonstration = None
         try:
-            if self.demonstration is not None:
+            if self.demonstration is not None and motion is None:
                 demonstration = ExpertTrajectories.from_demonstration(self.demonstration, expert.joint_names)
             stream = RewardStream(
-                learner.joint_names, expert.joint_names, ModelScorer(model), self.config.stream, demonstration
+                learner.joint_names,
+                expert.joint_names,
+                ModelScorer(model),
+                self.config.stream,
+                demonstration,
+                motion,
             )
         except MatcherError as exc:
             raise MatcherStartError(str(exc)) from None
@@ -366,7 +416,8 @@ class MatcherNode(Node):
         assert stream is not None
         self._newest["learner"] = msg
         self._feed(
-            "learner", lambda: stream.on_learner_state(stamp_ns(msg.header.stamp), msg.name, msg.position)
+            "learner",
+            lambda: stream.on_learner_state(stamp_ns(msg.header.stamp), msg.name, msg.position, msg.velocity),
         )
 
     def _on_step(self, msg: StepResult) -> None:

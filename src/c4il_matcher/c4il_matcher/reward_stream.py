@@ -9,6 +9,11 @@ here and counted, so it is unit-tested without rclpy.
   (a bad sample is skipped, with a reason).
 - :mod:`c4il_matcher.stream_alignment` holds the expert samples and picks the one each learner
   state is compared with (``time``, ``nearest``, ``latest``, or a demonstration).
+- The motion reward (a preset whose weights go beyond the pose, `MatchParams.uses_motion`) reads
+  the learner's positions and velocities and is scored by a
+  `c4il_matcher.motion_expert.MotionScorer`, the one ``c4il train`` uses in process: the scorer
+  holds the demonstration and follows the learner's steps (``time``, ``window`` or ``nearest``).
+  Its ``distance`` is ``-ln r``.
 - Pairing: with ``use_steps`` the learner's JointState and its StepResult (identical stamps) are
   joined so that the reward carries the step's ``episode_id`` / ``step_id``; a reward is emitted as
   soon as every piece for its stamp is there. Pieces that wait are bounded: at most
@@ -44,6 +49,7 @@ from c4il_matcher.joint_samples import (
     JointSelector,
     SampleError,
 )
+from c4il_matcher.motion_expert import MOTION_ALIGNMENTS, MotionScorer
 from c4il_matcher.reward import CorrespondenceModel
 from c4il_matcher.stream_alignment import (
     Alignment,
@@ -59,7 +65,7 @@ from c4il_sim.conventions import parse_episode_tag
 
 FloatArray = NDArray[np.float64]
 
-ALIGNMENTS = ("time", "nearest", "latest")
+ALIGNMENTS = ("time", "nearest", "latest", "window")
 ROLES = ("expert", "learner", "learner_step", "reward")
 
 
@@ -101,7 +107,7 @@ class RewardOut:
 class StreamConfig:
     """How a :class:`RewardStream` pairs its inputs.
 
-    :param alignment: one of :data:`ALIGNMENTS`.
+    :param alignment: one of :data:`ALIGNMENTS` (``window``: the motion reward's only).
     :param use_steps: pair each learner JointState with the learner StepResult of the same stamp
         (False for a robot that publishes joint states only: ids 0).
     :param max_pending: learner stamps waiting for a missing piece, at most (also the size of the
@@ -131,11 +137,30 @@ class StreamConfig:
 
 
 class _Pending:
-    __slots__ = ("ids", "q")
+    __slots__ = ("ids", "q", "v")
 
     def __init__(self) -> None:
         self.q: FloatArray | None = None
+        self.v: FloatArray | None = None
         self.ids: Ids | None = None
+
+
+class MotionAlignment:
+    """The motion reward's expert samples: the :class:`MotionScorer`'s demonstration (no topic)."""
+
+    def __init__(self, motion: MotionScorer) -> None:
+        self.name = motion.alignment
+        self.motion = motion
+        self.dropped = 0
+
+    def add(self, sample: ExpertSample) -> int:
+        raise ParameterError("the motion reward's expert samples come from its demonstration, not a topic")
+
+    def prune(self, before_ns: int) -> int:
+        return 0
+
+    def __len__(self) -> int:
+        return sum(len(f) for f in self.motion.expert.features)
 
 
 class RewardStream:
@@ -147,6 +172,9 @@ class RewardStream:
     :param config: pairing and alignment settings.
     :param demonstration: take the expert samples from this demonstration (in ``expert_joints``
         order) instead of from expert messages (`DemonstrationAlignment`).
+    :param motion: score with the motion reward instead (its scorer holds the demonstration): the
+        learner's joints are then the scorer's state names (limbs and base), and its JointStates
+        must carry velocities.
     """
 
     def __init__(
@@ -156,14 +184,36 @@ class RewardStream:
         scorer: Scorer,
         config: StreamConfig | None = None,
         demonstration: ExpertTrajectories | None = None,
+        motion: MotionScorer | None = None,
     ) -> None:
         self.config = config = config or StreamConfig()
         config.validate()
         self.scorer = scorer
+        self.motion = motion
+        if motion is not None:
+            learner_joints = motion.state_names
         self.learner = JointSelector(learner_joints, config.learner_topic)
+        self.learner_velocity = JointSelector(learner_joints, config.learner_topic, "velocity")
         self.expert = JointSelector(expert_joints, config.expert_topic)
-        self.alignment: Alignment
-        if demonstration is not None:
+        self.alignment: Alignment | MotionAlignment
+        if motion is not None:
+            if not config.use_steps:
+                raise ParameterError(
+                    "the motion reward follows the learner's episodes and steps: it needs the learner's "
+                    "step results (learner_step_topic)"
+                )
+            if config.alignment != motion.alignment or config.alignment not in MOTION_ALIGNMENTS:
+                raise ParameterError(
+                    f"alignment {config.alignment!r} for the motion reward: use one of "
+                    f"{', '.join(MOTION_ALIGNMENTS)} (the scorer's is {motion.alignment!r})"
+                )
+            self.alignment = MotionAlignment(motion)
+        elif config.alignment == "window":
+            raise ParameterError(
+                "window alignment is the motion reward's (a preset with motion weights, e.g. motion); "
+                "the pose reward takes time, nearest or latest"
+            )
+        elif demonstration is not None:
             if tuple(demonstration.joint_names) != tuple(expert_joints):
                 raise ParameterError(
                     f"the demonstration's joints {list(demonstration.joint_names)} are not the expert "
@@ -198,6 +248,17 @@ class RewardStream:
     def set_scorer(self, scorer: Scorer) -> None:
         """Use a new correspondence model from the next reward on (after a re-solve)."""
         self.scorer = scorer
+
+    def set_motion(self, motion: MotionScorer) -> None:
+        """Use a new motion scorer from the next reward on (a re-solve of a motion-reward stream)."""
+        if self.motion is None:
+            raise ParameterError("this stream scores the pose reward; a motion scorer needs a new stream")
+        self.motion = motion
+        self.alignment = MotionAlignment(motion)
+        if list(motion.state_names) != self.learner.joint_names:
+            topic = self.config.learner_topic
+            self.learner = JointSelector(motion.state_names, topic)
+            self.learner_velocity = JointSelector(motion.state_names, topic, "velocity")
 
     def _skip(self, role: str, err: SampleError) -> SampleError:
         self.counts[role]["skipped"] += 1
@@ -254,16 +315,24 @@ class RewardStream:
         return out
 
     def on_learner_state(
-        self, stamp_ns: int, names: Sequence[str], positions: Sequence[float]
+        self,
+        stamp_ns: int,
+        names: Sequence[str],
+        positions: Sequence[float],
+        velocities: Sequence[float] = (),
     ) -> list[RewardOut]:
-        """A learner JointState; returns the rewards it completes.
+        """A learner JointState; returns the rewards it completes. ``velocities`` are read by the
+        motion reward only.
 
         :raises SampleError: the sample is skipped (already counted).
         """
         counts = self.counts["learner"]
         counts["received"] += 1
+        v = None
         try:
             q = self.learner.select(names, positions)
+            if self.motion is not None:
+                v = self.learner_velocity.select(names, velocities).copy()
         except SampleError as err:
             raise self._skip("learner", err) from None
         stamp_ns = int(stamp_ns)
@@ -280,6 +349,7 @@ class RewardStream:
             return again
         entry = self._entry(stamp_ns, "learner", "q")
         entry.q = q.copy()
+        entry.v = v
         if not self.config.use_steps:
             entry.ids = (0, 0, 0)  # time alignment without steps: the stamp alone pairs it
         return self._settle(stamp_ns, entry)
@@ -368,16 +438,24 @@ class RewardStream:
     def _try_complete(self, stamp_ns: int, entry: _Pending) -> list[RewardOut]:
         if entry.q is None or entry.ids is None:
             return []
-        sample = self.alignment.match(stamp_ns, entry.q, entry.ids, self.scorer)
-        if sample is None:
-            return []
+        sample: ExpertSample | None
+        if isinstance(self.alignment, MotionAlignment):
+            assert self.motion is not None
+            reward, e, t = self.motion.score(entry.ids[2], entry.ids[1], entry.q, entry.v)
+            # r may underflow to 0 for a state far from every candidate: the distance stays finite.
+            distance = -math.log(max(reward, 1e-300)) if math.isfinite(reward) else math.nan
+            sample = ExpertSample(stamp_ns, entry.q, e, t, 0)
+        else:
+            sample = self.alignment.match(stamp_ns, entry.q, entry.ids, self.scorer)
+            if sample is None:
+                return []
+            distance = float(self.scorer.distance(entry.q, sample.q))
+            reward = float(self.scorer.reward_of(distance)) if math.isfinite(distance) else math.nan
         if self._by_stamp:
             self._pending.pop(stamp_ns, None)
             self._done[stamp_ns] = None  # the reward, below, once it is known to be finite
             if len(self._done) > self.config.max_pending:
                 self._done.popitem(last=False)
-        distance = float(self.scorer.distance(entry.q, sample.q))
-        reward = float(self.scorer.reward_of(distance)) if math.isfinite(distance) else math.nan
         if not (math.isfinite(distance) and math.isfinite(reward)):
             self._skip(
                 "learner",

@@ -37,6 +37,8 @@ class SimNodeConfig:
     """Seconds between ~/status messages."""
     auto_reset: bool = False
     """Lock-step: start the next episode at once when one ends (no reset call needed)."""
+    early_termination: bool = True
+    """False: a body that falls runs on to the time limit (GWIL's fixed-length episodes)."""
 
 
 def declare_sim_parameters(node: Node) -> SimNodeConfig:
@@ -86,6 +88,14 @@ def declare_sim_parameters(node: Node) -> SimNodeConfig:
                 "step 0, as a vectorised env does; the reset service still works"
             ),
         ),
+        (
+            "early_termination",
+            True,
+            descriptor(
+                "end an episode when the body falls (Gymnasium's default); false: run on to the time "
+                "limit (Ant-v5, Walker2d-v5 only)"
+            ),
+        ),
     ]
     try:
         for name, default, desc in declared:
@@ -116,4 +126,5 @@ def declare_sim_parameters(node: Node) -> SimNodeConfig:
         max_episode_steps=max_steps or None,
         status_period=float(get("status_period")),
         auto_reset=bool(get("auto_reset")),
+        early_termination=bool(get("early_termination")),
     )

@@ -85,7 +85,12 @@ class SimNode(Node):
         super().__init__(node_name, **kwargs)
         try:
             self.config: SimNodeConfig = declare_sim_parameters(self)
-            self.core = SimCore(self.config.env_id, self.config.seed, self.config.max_episode_steps)
+            self.core = SimCore(
+                self.config.env_id,
+                self.config.seed,
+                self.config.max_episode_steps,
+                early_termination=self.config.early_termination,
+            )
             self.policy: Policy | None = None
             if self.config.policy:
                 self.policy = self._load_policy(self.config.policy)
