@@ -4,6 +4,7 @@ interrupted experiment finishing only the runs that were missing."""
 from __future__ import annotations
 
 import json
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -95,6 +96,23 @@ def test_experiment_files_table_plots_and_resume(tmp_path: Path) -> None:
     idle = RecordingRunner()
     run_experiment(_settings(out, ("env", "correspondence", "combined")), runner=idle, log=lambda _l: None)
     assert idle.ran == []
+
+    # A fresh clone holds the kept records (finished/, committed) and no run folders (runs/, not):
+    # the next part starts nothing either, and the report reads every run from its record.
+    kept = sorted(p.name for p in (out / "finished").iterdir())
+    assert kept == sorted(r["mode"] + f"_s{r['seed']}" for r in stored["runs"])
+    assert all((out / "finished" / k / "evaluations.csv").is_file() for k in kept)
+    shutil.rmtree(out / "runs")
+    fresh = RecordingRunner()
+    again = run_experiment(
+        _settings(out, ("env", "correspondence", "combined")), runner=fresh, log=lambda _l: None
+    )
+    assert fresh.ran == []
+    # (as JSON text: the pendulum's forward velocity is NaN, which is not equal to itself)
+    assert json.dumps([r["evaluations"] for r in again["runs"]]) == json.dumps(
+        [r["evaluations"] for r in stored["runs"]]
+    )
+    assert all(r["finished"] and r["folder"].startswith("finished/") for r in again["runs"])
 
 
 def test_unfinished_run_is_not_counted_as_finished(tmp_path: Path) -> None:

@@ -2,8 +2,10 @@
 
 Each (mode, seed) run is its own process (`c4il train`), up to ``workers`` at a time; a run
 already finished is skipped and an interrupted one resumes from its checkpoint, so the same
-experiment run again finishes an interrupted one. When the runs are done, `run_experiment` writes
-the report (`c4il_learner.experiment_report`).
+experiment run again finishes an interrupted one. A finished run's small files are kept in the
+experiment's ``finished/`` folder (`c4il_learner.experiment_results.keep_run_record`), which is
+committed: an experiment continued on a fresh clone, without the run folders, skips those runs
+too. When the runs are done, `run_experiment` writes the report (`c4il_learner.experiment_report`).
 
 How a run is executed is a hook: `run_experiment` takes a ``runner`` (`RunFn`), a blocking
 function that runs one `RunSpec` into ``spec.out_dir`` the way `c4il_learner.training.train` does
@@ -28,6 +30,7 @@ from typing import Any
 from c4il_learner.config import TrainConfig
 from c4il_learner.errors import ConfigError, ExperimentError
 from c4il_learner.experiment_report import write_report
+from c4il_learner.experiment_results import FINISHED_DIR, keep_run_record
 from c4il_learner.rewards import REWARD_MODES
 
 
@@ -143,16 +146,29 @@ class ExperimentSettings:
         return specs
 
 
-def is_finished(spec: RunSpec) -> bool:
-    """True when ``spec.out_dir`` holds a finished run with at least the requested budget."""
-    summary = spec.out_dir / "summary.json"
-    if not summary.exists():
-        return False
+def _experiment_dir(spec: RunSpec) -> Path:
+    return spec.out_dir.parent.parent  # <experiment>/runs/<mode>_s<seed>
+
+
+def _summary_done(summary: Path, spec: RunSpec) -> bool:
     try:
         data = json.loads(summary.read_text())
-    except ValueError:
+    except (OSError, ValueError):
         return False
     return int(data.get("num_timesteps", 0)) >= int(spec.config["total_timesteps"])
+
+
+def is_finished(spec: RunSpec) -> bool:
+    """True when ``spec.out_dir``, or the run's kept record in the experiment's ``finished/``,
+    holds a finished run with at least the requested budget."""
+    kept = _experiment_dir(spec) / FINISHED_DIR / spec.name / "summary.json"
+    return _summary_done(spec.out_dir / "summary.json", spec) or _summary_done(kept, spec)
+
+
+def keep_finished(spec: RunSpec) -> None:
+    """Keep the small files of a run that finished in its folder (no-op for one kept already)."""
+    if _summary_done(spec.out_dir / "summary.json", spec):
+        keep_run_record(_experiment_dir(spec), spec.name)
 
 
 def _last_progress(spec: RunSpec) -> str:
@@ -202,6 +218,8 @@ def run_experiment(
     )
     run_one = runner or SubprocessRunner()
     runner_name = str(getattr(run_one, "name", type(run_one).__name__))
+    for spec in specs:
+        keep_finished(spec)  # runs finished by an earlier part that was cut before keeping them
     pending = [s for s in specs if not is_finished(s)]
     done_before = len(specs) - len(pending)
     log(
@@ -231,6 +249,8 @@ def run_experiment(
         if cancelled.is_set():
             log(f"[experiment] stopped {spec.name}")
             return
+        if rc == 0:
+            keep_finished(spec)
         with lock:
             status[spec.name] = "done" if rc == 0 else f"failed ({rc})"
             if rc != 0:

@@ -17,7 +17,7 @@ import numpy as np
 
 from c4il_learner.config import TrainConfig
 from c4il_learner.experiment_kinds import KINDS
-from c4il_learner.experiment_results import MODE_LABELS, binned, read_episodes
+from c4il_learner.experiment_results import MODE_LABELS, binned, read_episodes, run_folder
 from c4il_learner.rewards import GW_MODES
 
 MODE_COLORS = {
@@ -35,7 +35,7 @@ def _curves(out_dir: Path, mode: str, seeds: Sequence[int], edges: np.ndarray) -
     GWIL's part is known only when the rollout ends."""
     rows = []
     for seed in seeds:
-        folder = out_dir / "runs" / f"{mode}_s{seed}"
+        folder = run_folder(out_dir, f"{mode}_s{seed}")
         ep = read_episodes(folder / "episodes.csv")
         if not ep["step"].size:
             continue

@@ -9,6 +9,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import shutil
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -24,6 +25,38 @@ MODE_LABELS = {
     "gw": "GWIL (gw)",
     "gw_combined": "GWIL + env (gw_combined)",
 }
+
+
+#: Sub-folder of an experiment that keeps each finished run's small files, to be committed: the run
+#: folders (``runs/``: checkpoints, TensorBoard) stay out of git, so an experiment continued on
+#: another machine reads what earlier parts finished from here.
+FINISHED_DIR = "finished"
+#: The files of a run the report reads (those a run has; gw_episodes.csv in the gw modes only).
+RECORD_FILES = (
+    "summary.json",
+    "config.json",
+    "evaluations.csv",
+    "episodes.csv",
+    "gw_episodes.csv",
+    "checkpoints/latest.json",
+)
+
+
+def run_folder(out_dir: Path, name: str) -> Path:
+    """Where the report reads run ``name`` (``<mode>_s<seed>``): its kept record if it has one,
+    else its run folder."""
+    kept = out_dir / FINISHED_DIR / name
+    return kept if (kept / "summary.json").exists() else out_dir / "runs" / name
+
+
+def keep_run_record(out_dir: Path, name: str) -> Path:
+    """Copy the small files of the finished run ``name`` into ``out_dir/finished/name``."""
+    source, kept = out_dir / "runs" / name, out_dir / FINISHED_DIR / name
+    for rel in RECORD_FILES:
+        if (source / rel).is_file():
+            (kept / rel).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(source / rel, kept / rel)
+    return kept
 
 
 def read_episodes(path: Path) -> dict[str, np.ndarray]:
@@ -86,7 +119,7 @@ def collect(
     for mode in modes:
         mode_runs: list[dict[str, Any]] = []
         for seed in seeds:
-            folder = out_dir / "runs" / f"{mode}_s{seed}"
+            folder = run_folder(out_dir, f"{mode}_s{seed}")
             summary_path = folder / "summary.json"
             summary = json.loads(summary_path.read_text()) if summary_path.exists() else None
             evals = read_evaluations(folder / "evaluations.csv")
