@@ -40,23 +40,11 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from c4il_sim.conventions import next_episode_index
+from c4il_sim.env_ids import FALL_TERMINATED_ENVS, NEVER_TERMINATED_ENVS, SUPPORTED_ENVS
 from c4il_sim.errors import ActionError, SimError, UnknownEnvError
 
 __all__ = ["SUPPORTED_ENVS", "SimCore", "SimError", "StepOutcome"]
 
-SUPPORTED_ENVS: Final[tuple[str, ...]] = (
-    "InvertedPendulum-v5",
-    "InvertedDoublePendulum-v5",
-    "HalfCheetah-v5",
-    "Ant-v5",
-    "Walker2d-v5",
-)
-
-#: Environments that end an episode when the body falls, and take Gymnasium's
-#: ``terminate_when_unhealthy`` to turn that off (fixed-length episodes, GWIL's setting).
-FALL_TERMINATED_ENVS: Final[tuple[str, ...]] = ("Ant-v5", "Walker2d-v5")
-#: Environments that never end an episode before the time limit.
-NEVER_TERMINATED_ENVS: Final[tuple[str, ...]] = ("HalfCheetah-v5",)
 
 _LOG = logging.getLogger(__name__)
 

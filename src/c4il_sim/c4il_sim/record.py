@@ -21,17 +21,14 @@ from types import FrameType
 
 from c4il_sim.demonstration import DEFAULT_TOPIC, RecordingInfo
 from c4il_sim.demonstration_writer import DemonstrationWriter
+from c4il_sim.env_ids import SUPPORTED_ENVS
 from c4il_sim.errors import SimError
 from c4il_sim.rosbag2_storage import STORAGES
-
-# The environment ids `SimCore` supports; listed here too so that `c4il record --help` needs no
-# MuJoCo import (SimCore itself rejects anything else with the same list).
-_ENVS = ("InvertedPendulum-v5", "InvertedDoublePendulum-v5", "HalfCheetah-v5", "Ant-v5")
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
     """Add the options of `c4il record` to ``parser``."""
-    parser.add_argument("--env", required=True, help=f"environment id, one of {', '.join(_ENVS)}")
+    parser.add_argument("--env", required=True, help=f"environment id, one of {', '.join(SUPPORTED_ENVS)}")
     parser.add_argument("--policy", required=True, type=Path, help="the expert: a stable-baselines3 zip")
     parser.add_argument("--episodes", type=int, default=5, help="episodes to record (default 5)")
     parser.add_argument("--out", required=True, type=Path, help="the bag folder to create (must not exist)")

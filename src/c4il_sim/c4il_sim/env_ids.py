@@ -1,0 +1,23 @@
+"""The Gymnasium environments the simulator supports, and how each one ends its episodes.
+
+Light (no MuJoCo import), so that command-line help can list them without loading the simulator;
+`c4il_sim.env_core.SimCore` refuses any other id with the same list.
+"""
+
+from __future__ import annotations
+
+from typing import Final
+
+SUPPORTED_ENVS: Final[tuple[str, ...]] = (
+    "InvertedPendulum-v5",
+    "InvertedDoublePendulum-v5",
+    "HalfCheetah-v5",
+    "Ant-v5",
+    "Walker2d-v5",
+)
+
+#: Environments that end an episode when the body falls, and take Gymnasium's
+#: ``terminate_when_unhealthy`` to turn that off (fixed-length episodes, GWIL's setting).
+FALL_TERMINATED_ENVS: Final[tuple[str, ...]] = ("Ant-v5", "Walker2d-v5")
+#: Environments that never end an episode before the time limit.
+NEVER_TERMINATED_ENVS: Final[tuple[str, ...]] = ("HalfCheetah-v5",)
