@@ -16,11 +16,12 @@ from pathlib import Path
 from typing import Any
 
 from c4il_learner.config import TrainConfig
-from c4il_learner.errors import ConfigError
-from c4il_learner.experiment_kinds import KINDS
+from c4il_learner.errors import ConfigError, ExpertDataError
+from c4il_learner.experiment_kinds import KINDS, ExperimentKind
 from c4il_learner.experiment_plots import write_plots
-from c4il_learner.experiment_results import MODE_LABELS, collect, stats
+from c4il_learner.experiment_results import EPISODE_LIMIT, MODE_LABELS, TRANSFER_GOAL, collect, stats
 from c4il_learner.rewards import GW_MODES
+from c4il_learner.target_speed import TargetSpeed, target_speed
 
 
 def _machine() -> str:
@@ -134,6 +135,7 @@ def _balance_row(run: dict[str, Any], solved: float) -> str:
 
 
 def _velocity_tables(results: dict[str, Any]) -> list[str]:
+    target = results.get("target_speed")
     lines = [
         "Final return: the last evaluation's mean environment return, mean ± std over seeds; best: the "
         "best evaluation of each seed. Forward velocity: the mean of the environment's `x_velocity` over "
@@ -141,9 +143,23 @@ def _velocity_tables(results: dict[str, Any]) -> list[str]:
         "steps per final evaluation episode (1,000 without a fall). Wall time and training steps/s: "
         "per run, mean ± std.",
         "",
+    ]
+    if target:
+        goal = TRANSFER_GOAL
+        lines += [
+            f"Scaled target: the expert's mean forward speed {target['expert_speed']:.2f} m/s "
+            f"(`{target['forward_joint']}`) times sqrt(reach_learner / reach_expert) = "
+            f"sqrt({target['learner_reach']:.3f} / {target['expert_reach']:.3f}) = {target['scale']:.3f}: "
+            f"**{target['target']:.2f} m/s**. Of target: the final forward velocity over it. Goal: "
+            f"seeds at >= {goal['speed_fraction']:.0%} of it with episodes >= "
+            f"{goal['length_fraction']:.0%} of the {EPISODE_LIMIT:,}-step limit.",
+            "",
+        ]
+    extra = " of target (final) | seeds at goal |" if target else ""
+    lines += [
         "| mode | runs | final return | best return | forward velocity (final) | forward velocity (best) "
-        "| length | wall time | steps/s |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        f"|{extra} length | wall time | steps/s |",
+        "| --- | --- | --- | --- | --- | --- |" + (" --- | --- |" if target else "") + " --- | --- | --- |",
     ]
     for mode in results["modes"]:
         m = results["per_mode"][mode]
@@ -155,25 +171,34 @@ def _velocity_tables(results: dict[str, Any]) -> list[str]:
         lines.append(
             f"| {MODE_LABELS.get(mode, mode)} | {m['finished']}/{m['runs']} | {_pm(m['final_return'])} | "
             f"{_pm(m['best_return'])} | {_pm(m['final_forward_velocity'], 2, ' m/s')} | "
-            f"{_pm(m['best_forward_velocity'], 2, ' m/s')} | {_pm(stats(lengths))} | "
-            f"{_pm(m['wall_time_s'], 0, ' s')} | {_pm(m['train_steps_per_s'])} |"
+            f"{_pm(m['best_forward_velocity'], 2, ' m/s')} | "
+            + (
+                f"{_pm(m['final_speed_fraction'], 2)} | {m['seeds_meeting_goal']}/{m['finished']} | "
+                if target
+                else ""
+            )
+            + f"{_pm(stats(lengths))} | {_pm(m['wall_time_s'], 0, ' s')} | {_pm(m['train_steps_per_s'])} |"
         )
+    columns = ["final return", "best return", "forward velocity (final)"]
+    columns += ["of target"] if target else []
     return lines + _seed_tables(
         results,
-        ["final return", "best return", "forward velocity (final)", "length", "steps/s"],
-        _velocity_row,
+        [*columns, "length", "steps/s"],
+        lambda run: _velocity_row(run, None if target is None else float(target["target"])),
     )
 
 
-def _velocity_row(run: dict[str, Any]) -> str:
-    """A run's row in its mode's table of `_velocity_tables`."""
+def _velocity_row(run: dict[str, Any], target: float | None) -> str:
+    """A run's row in its mode's table of `_velocity_tables` (with its fraction of ``target``)."""
     final = run["evaluations"][-1]
     best = max(e["mean_return"] for e in run["evaluations"])
     rate = run["summary"]["train_steps_per_s"] if run["summary"] else None
+    speed = final.get("mean_forward_velocity", math.nan)
     return (
         f"| {run['seed']} | {final['mean_return']:,.0f}{'' if run['finished'] else ' (unfinished)'} "
-        f"| {best:,.0f} | {final.get('mean_forward_velocity', math.nan):.2f} m/s | "
-        f"{final['mean_length']:,.0f} | {'n/a' if rate is None else f'{rate:,.0f}'} |"
+        f"| {best:,.0f} | {speed:.2f} m/s | "
+        + ("" if target is None else f"{speed / target:.2f} | ")
+        + f"{final['mean_length']:,.0f} | {'n/a' if rate is None else f'{rate:,.0f}'} |"
     )
 
 
@@ -195,6 +220,20 @@ def _seed_tables(
     return lines
 
 
+def _target_speed(
+    kind: ExperimentKind, settings: dict[str, Any] | None, log: Callable[[str], None]
+) -> TargetSpeed | None:
+    """The expert's speed scaled to the learner, for the experiments scored by forward velocity
+    (None, said in the log, where the settings or the demonstration do not give it)."""
+    if kind.yardstick != "forward_velocity" or not settings:
+        return None
+    try:
+        return target_speed(TrainConfig.from_dict(settings.get("base_config", {})))
+    except (ConfigError, ExpertDataError) as exc:
+        log(f"[experiment] no scaled target speed: {exc}")
+        return None
+
+
 def write_report(
     out_dir: Path,
     modes: Sequence[str],
@@ -206,7 +245,8 @@ def write_report(
     settings_path = out_dir / "experiment.json"
     settings = json.loads(settings_path.read_text()) if settings_path.exists() else None
     kind = KINDS[(settings or {}).get("experiment", "ip2idp")]
-    results = collect(out_dir, modes, seeds, runner=runner, kind=kind)
+    target = _target_speed(kind, settings, log)
+    results = collect(out_dir, modes, seeds, runner=runner, kind=kind, target=target)
     results["settings"] = settings
     (out_dir / "results.json").write_text(json.dumps(results, indent=1) + "\n")
     (out_dir / "results.md").write_text(render_markdown(results, settings))

@@ -12,11 +12,12 @@ import math
 import shutil
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, Final
 
 import numpy as np
 
 from c4il_learner.experiment_kinds import KINDS, ExperimentKind
+from c4il_learner.target_speed import TargetSpeed
 
 MODE_LABELS = {
     "env": "vanilla RL (env)",
@@ -102,14 +103,37 @@ def stats(values: Sequence[float]) -> dict[str, float | None]:
     }
 
 
+#: The time limit of every environment the experiments use (Gymnasium's, in steps).
+EPISODE_LIMIT: Final = 1000
+#: The goal of a transfer between bodies (issue 24): forward at >= half the scaled target speed, up
+#: (not fallen) for >= 80 % of the episode limit, at the last evaluation.
+TRANSFER_GOAL: Final = {"speed_fraction": 0.5, "length_fraction": 0.8}
+
+
+def _speed_fractions(finals: Sequence[dict[str, Any]], target: TargetSpeed | None) -> dict[str, Any]:
+    if target is None:
+        return {}
+    fractions = [target.fraction(e.get("mean_forward_velocity", math.nan)) for e in finals]
+    met = sum(
+        1
+        for e, f in zip(finals, fractions, strict=True)
+        if f >= TRANSFER_GOAL["speed_fraction"]
+        and e["mean_length"] >= TRANSFER_GOAL["length_fraction"] * EPISODE_LIMIT
+    )
+    return {"final_speed_fraction": stats(fractions), "seeds_meeting_goal": met}
+
+
 def collect(
     out_dir: Path,
     modes: Sequence[str],
     seeds: Sequence[int],
     runner: str = "in-process",
     kind: ExperimentKind = KINDS["ip2idp"],
+    target: TargetSpeed | None = None,
 ) -> dict[str, Any]:
-    """Everything the report needs, from the run folders under ``out_dir/runs``."""
+    """Everything the report needs, from the run folders under ``out_dir/runs`` (or their kept
+    records); with ``target``, each final forward velocity also as a fraction of the expert's
+    scaled speed, and how many seeds met the transfer goal (`TRANSFER_GOAL`)."""
     from c4il_learner.evaluation import read_evaluations
 
     solved = kind.solved_return if kind.solved_return is not None else math.inf
@@ -152,6 +176,7 @@ def collect(
             "best_forward_velocity": stats(
                 [max(e.get("mean_forward_velocity", math.nan) for e in r["evaluations"]) for r in finished]
             ),
+            **_speed_fractions(finals, target),
             "gw_solve_ms_per_step": stats([_gw_ms_per_step(out_dir / r["folder"]) for r in finished]),
             "steps_to_solved": {
                 "per_seed": reach,
@@ -166,6 +191,7 @@ def collect(
         }
     return {
         "experiment": kind.name,
+        "target_speed": None if target is None else target.to_dict(),
         "solved_return": kind.solved_return,
         "modes": list(modes),
         "seeds": list(seeds),
