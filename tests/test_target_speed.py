@@ -26,7 +26,9 @@ def test_expert_speed_agrees_with_the_recorded_returns() -> None:
     mean rootx velocity times the steps lies within that of each episode's recorded return."""
     speed = target_speed(_config("half_cheetah"))
     demo = read_demonstration(RUNNER)
-    total = sum(float(e.total_return) for e in demo.episodes)
+    returns = [e.total_return for e in demo.episodes]
+    assert all(r is not None for r in returns)
+    total = float(sum(r for r in returns if r is not None))
     steps = sum(len(e.positions) - 1 for e in demo.episodes)  # the reset sample is not a step
     assert speed.forward_joint == "rootx"
     assert 0.0 <= speed.expert_speed * steps - total <= 0.6 * steps
