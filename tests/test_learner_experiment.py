@@ -148,26 +148,32 @@ def test_bad_settings_are_refused(tmp_path: Path) -> None:
 
 
 @pytest.mark.timeout(600)
-def test_cheetah2ant_trains_the_ant_on_every_kind_of_reward_and_reports_its_forward_velocity(
+def test_cheetah2walker_trains_the_walker_on_every_kind_of_reward_and_reports_its_scaled_speed(
     tmp_path: Path,
 ) -> None:
-    out = tmp_path / "c2a"
-    cmd = [sys.executable, "-m", "c4il_learner.cli", "experiment", "cheetah2ant", "--seeds", "1"]
+    out = tmp_path / "c2w"
+    cmd = [sys.executable, "-m", "c4il_learner.cli", "experiment", "cheetah2walker", "--seeds", "1"]
     cmd += ["--modes", "env,combined,gw_combined", "--timesteps", "512", "--eval-every", "512"]
     cmd += ["--eval-episodes", "1", "--workers", "2", "--out", str(out), "--config", str(tmp_path / "c.json")]
     (tmp_path / "c.json").write_text(json.dumps({"n_steps": 256, "batch_size": 64, "n_epochs": 1}))
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=540)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-2000:]
     stored = json.loads((out / "results.json").read_text())
-    assert stored["experiment"] == "cheetah2ant" and all(r["finished"] for r in stored["runs"])
+    assert stored["experiment"] == "cheetah2walker" and all(r["finished"] for r in stored["runs"])
     for run in stored["runs"]:
         config = json.loads((out / run["folder"] / "config.json").read_text())
         assert (config["env_id"], config["expert_robot"], config["learner_robot"]) == (
-            "Ant-v5",
+            "Walker2d-v5",
             "half_cheetah",
-            "ant",
+            "walker2d",
         )
-        assert config["match_overrides"]["expert_held"] == ["rootx"]
+        # GWIL's setting and the motion reward, in every mode; the RL Zoo's network for Walker2d
+        assert (config["preset"], config["alignment"], config["early_termination"]) == (
+            "motion",
+            "window",
+            False,
+        )
+        assert config["net_arch"] == [64, 64] and config["expert_bag"] == "bags/half_cheetah_runner"
         final = run["evaluations"][-1]
         assert np.isfinite(final["mean_forward_velocity"]) and abs(final["mean_forward_velocity"]) < 5.0
     # the combined run's correspondence reward: finite, in (0, 1], per step of every episode
@@ -180,5 +186,32 @@ def test_cheetah2ant_trains_the_ant_on_every_kind_of_reward_and_reports_its_forw
     assert (out / "runs" / "gw_combined_s0" / "gw_episodes.csv").is_file()
     table = (out / "results.md").read_text()
     assert "forward velocity (final)" in table and "| GWIL + env (gw_combined) | 1/1 |" in table
+    # the yardstick: the cheetah's 3.73 m/s scaled by sqrt(reach ratio) ~ 1.2, and each run's fraction
+    target = stored["target_speed"]
+    assert target["forward_joint"] == "rootx" and 4.0 < target["target"] < 5.0
+    assert "of target (final)" in table and f"**{target['target']:.2f} m/s**" in table
+    fraction = stored["per_mode"]["env"]["final_speed_fraction"]["mean"]
+    speed = stored["per_mode"]["env"]["final_forward_velocity"]["mean"]
+    assert fraction == pytest.approx(speed / target["target"])
     for name in ("evaluation_return.png", "forward_velocity.png", "training_reward_gw_combined.png"):
         assert (out / name).read_bytes()[:8] == PNG_MAGIC, name
+
+
+def test_the_locomotion_pairs_share_gwils_setting_and_the_learners_own_ppo_set() -> None:
+    from c4il_learner.config import TrainConfig
+    from c4il_learner.experiment_kinds import ANT_REST_POSE, KINDS
+    from c4il_learner.ppo_sets import ZOO_SETS
+
+    for name, env_id in (("cheetah2ant", "Ant-v5"), ("cheetah2walker", "Walker2d-v5")):
+        kind = KINDS[name]
+        config = TrainConfig.from_dict({**kind.base_config, "expert_bag": kind.expert_bag})
+        config.validate()
+        assert (config.env_id, config.preset, config.alignment, config.early_termination) == (
+            env_id,
+            "motion",
+            "window",
+            False,
+        )
+        assert all(getattr(config, k) == v for k, v in ZOO_SETS[env_id].items()), name
+        assert (kind.timesteps, kind.seeds, kind.yardstick) == (1_000_000, 3, "forward_velocity")
+    assert KINDS["cheetah2ant"].base_config["match_overrides"] == {"learner_reference": ANT_REST_POSE}

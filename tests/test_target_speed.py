@@ -7,6 +7,7 @@ import math
 from pathlib import Path
 
 import pytest
+
 from c4il_learner.config import TrainConfig
 from c4il_learner.errors import ConfigError, ExpertDataError
 from c4il_learner.experiment_results import EPISODE_LIMIT, _speed_fractions

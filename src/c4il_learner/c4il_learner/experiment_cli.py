@@ -1,13 +1,15 @@
 """`c4il experiment`: the thesis' experiment and its next (every reward, several seeds), tables, figures.
 
     c4il experiment ip2idp --seeds 6 --timesteps 300000 --workers 2 --out runs/ip2idp
-    c4il experiment cheetah2ant --seeds 3 --timesteps 500000 --out runs/cheetah2ant
+    c4il experiment cheetah2walker --out docs/results/cheetah2walker   # 1e6 steps, 3 seeds, in parts
     c4il experiment report --out runs/ip2idp        # table and plots again, from the runs there
     c4il experiment figures --out runs/ip2idp       # the correspondence figures 3.2, 4.3, 4.4
 
 ``ip2idp`` trains the double pendulum learner (InvertedDoublePendulum-v5) from the single
 pendulum's demonstration with each reward mode and seed, all with the same settings and budget;
-``cheetah2ant`` the Ant-v5 learner from HalfCheetah's (`c4il_learner.experiment_kinds`).
+``cheetah2ant`` and ``cheetah2walker`` the Ant-v5 and Walker2d-v5 learners from a running
+HalfCheetah's (`c4il_learner.experiment_kinds`). A finished run's small files are also kept in
+``--out``'s ``finished/`` (commit them): the same command on a fresh clone skips those runs.
 Each (mode, seed) run is its own process (`c4il train`), up to ``--workers`` at a time; a run
 already finished is skipped and an interrupted one resumes from its checkpoint, so the same command
 finishes an interrupted experiment (`c4il_learner.experiment`). Every run is evaluated on the
@@ -63,6 +65,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     helps = {
         "ip2idp": "single pendulum expert -> double pendulum learner, every reward",
         "cheetah2ant": "HalfCheetah expert -> Ant learner, every reward",
+        "cheetah2walker": "HalfCheetah expert -> Walker2d learner (GWIL's pair), every reward",
     }
     for kind in KINDS.values():
         _configure_kind(sub.add_parser(kind.name, help=helps.get(kind.name)), kind)

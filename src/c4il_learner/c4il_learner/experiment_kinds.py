@@ -3,15 +3,21 @@
 * ``ip2idp``: the thesis' experiment, a single inverted pendulum teaching a double one
   (InvertedDoublePendulum-v5). Scored by the environment's return and the time balanced.
 * ``cheetah2ant``: the thesis' planned next one (sections 4.1.1, 4.1.3, 5.4), a HalfCheetah-v5
-  expert teaching an Ant-v5 learner: graphs of different size, topology and dimension. Scored by
-  the environment's return and the ant's forward velocity (``x_velocity``, m/s), the same for every
-  mode. The PPO settings are `TrainConfig`'s (the thesis' set); evaluation every 25,000 steps over
-  3 episodes, so that an Ant evaluation (up to 3,000 steps) costs about 12 % of the budget. The
-  correspondence is the default preset's (``body``), with the ant's rest pose as its reference
-  (`ANT_REST_POSE`) and the cheetah's forward travel (``rootx``) held at 0, so that both bodies are
-  compared where they are (docs/results/cheetah2ant/correspondence.md says why).
+  expert teaching an Ant-v5 learner: graphs of different size, topology and dimension.
+* ``cheetah2walker``: GWIL's own locomotion pair (cheetah_run -> walker_walk), on Gymnasium's
+  HalfCheetah-v5 and Walker2d-v5: the same simulator, bodies and step as the rest of C4IL, and the
+  RL Zoo's published PPO levels to hold each learner's own reward against.
 
-Both run every reward mode of `c4il_learner.rewards`: the thesis' three and GWIL's two.
+The two locomotion pairs share one setting (`_locomotion`): the upright running cheetah's
+demonstration (bags/half_cheetah_runner), the ``motion`` preset (base compared base to base, a
+reward that carries motion) with the ``window`` alignment, GWIL's fixed-length training episodes
+(no early termination, in every mode), the RL Zoo's tuned PPO set of the learner, 1e6 steps and 3
+seeds, evaluations every 50,000 steps over 3 episodes (each at most 3,000 steps, 6 % of the
+budget) with the environment's own termination. They are scored by the environment's return, the
+episode length and the forward velocity (``x_velocity``), also as a fraction of the expert's speed
+scaled to the learner (`c4il_learner.target_speed`), the same for every mode.
+
+Each runs every reward mode of `c4il_learner.rewards`: the thesis' three and GWIL's two.
 """
 
 from __future__ import annotations
@@ -19,6 +25,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, Final
 
+from c4il_learner.ppo_sets import ppo_set_values
 from c4il_learner.rewards import REWARD_MODES
 
 #: The ant's reference pose: where Ant-v5 settles under zero action (hips 0, each ankle at the end
@@ -33,6 +40,24 @@ ANT_REST_POSE: Final[dict[str, float]] = {
     "hip_4": 0.0,
     "ankle_4": 0.524,
 }
+
+
+def _locomotion(env_id: str, learner_robot: str, **overrides: Any) -> dict[str, Any]:
+    """The `TrainConfig` fields of a locomotion transfer from the running cheetah (module docstring)."""
+    return {
+        "env_id": env_id,
+        "expert_robot": "half_cheetah",
+        "learner_robot": learner_robot,
+        "preset": "motion",
+        "alignment": "window",
+        "early_termination": False,
+        **ppo_set_values("zoo", env_id),
+        "eval_every": 50_000,
+        "eval_episodes": 3,
+        "checkpoint_every": 50_000,
+        "progress_every": 25_000,
+        **({"match_overrides": overrides} if overrides else {}),
+    }
 
 
 @dataclass(frozen=True)
@@ -73,17 +98,19 @@ KINDS: Final[dict[str, ExperimentKind]] = {
     "cheetah2ant": ExperimentKind(
         name="cheetah2ant",
         title="Ant learner from HalfCheetah's demonstration (cheetah2ant)",
-        expert_bag="bags/half_cheetah_expert",
-        base_config={
-            "env_id": "Ant-v5",
-            "expert_robot": "half_cheetah",
-            "learner_robot": "ant",
-            "match_overrides": {"learner_reference": ANT_REST_POSE, "expert_held": ["rootx"]},
-            "eval_every": 25_000,
-            "eval_episodes": 3,
-            "checkpoint_every": 50_000,
-        },
-        timesteps=500_000,
+        expert_bag="bags/half_cheetah_runner",
+        base_config=_locomotion("Ant-v5", "ant", learner_reference=ANT_REST_POSE),
+        timesteps=1_000_000,
+        seeds=3,
+        solved_return=None,
+        yardstick="forward_velocity",
+    ),
+    "cheetah2walker": ExperimentKind(
+        name="cheetah2walker",
+        title="Walker2d learner from HalfCheetah's demonstration (cheetah2walker, GWIL's pair)",
+        expert_bag="bags/half_cheetah_runner",
+        base_config=_locomotion("Walker2d-v5", "walker2d"),
+        timesteps=1_000_000,
         seeds=3,
         solved_return=None,
         yardstick="forward_velocity",
