@@ -1,6 +1,10 @@
 # The two commands of the README. Each sets itself up first (scripts/setup.sh).
 VENV := .venv
 BIN := $(VENV)/bin
+# Two pytest-xdist workers, a test file each at a time (a file's module fixtures, its nodes
+# included, start once); tests/conftest.py gives each worker its own ROS domain.
+# `make test PYTEST_ARGS=` runs them one after the other.
+PYTEST_ARGS ?= -n 2 --dist loadfile
 
 .PHONY: demo test setup lint typecheck pytest bench
 
