@@ -122,3 +122,27 @@ def test_bad_configurations_are_named(q: object, expected: str) -> None:
     g = load_robot("inverted_pendulum")
     with pytest.raises(ConfigurationError, match=expected):
         g.poses(q)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(
+    ("robot", "xml"),
+    [("walker2d", "walker2d_v5.xml"), ("half_cheetah", "half_cheetah.xml"), (None, "hopper.xml")],
+)
+def test_joint_values_as_mujoco_reports_them_give_mujocos_anchors(robot: str | None, xml: str) -> None:
+    """A hinge or slide with a ``ref`` (Walker2d's and Hopper's rootz: 1.25, the torso's height)
+    moves by q - ref in MuJoCo: the MJCF reader and the shipped description both take that in, so
+    the values a simulator publishes place every joint where MuJoCo does."""
+    model = mujoco.MjModel.from_xml_path(str(ASSETS / xml))
+    data = mujoco.MjData(model)
+    names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in range(model.njnt)]
+    graphs = [load_robot(ASSETS / xml)] + ([load_robot(robot)] if robot else [])
+    rng = np.random.default_rng(3)
+    for _ in range(10):
+        data.qpos[:] = model.qpos0 + rng.uniform(-0.5, 0.5, model.nq)
+        mujoco.mj_kinematics(model, data)
+        values = {n: float(data.qpos[model.jnt_qposadr[j]]) for j, n in enumerate(names)}
+        for g in graphs:
+            poses = g.chain.poses(np.array([values[n] for n in g.chain.joint_names]))
+            frames = list(g.chain.node_names)
+            for j, n in enumerate(names):
+                assert np.allclose(poses[frames.index(n)][:3, 3], data.xanchor[j], atol=1e-9), (g.name, n)

@@ -205,3 +205,37 @@ def test_all_weights_zero_is_refused() -> None:
     zero = {f"w_{t}": 0.0 for t in MOTION_TERMS}
     with pytest.raises(ParameterError, match="all 0"):
         preset_params("motion", **zero)
+
+
+def test_each_body_on_its_feet_is_at_height_zero_and_a_fallen_one_is_below() -> None:
+    """The height term measures from each body's standing height (its base above its lowest point in
+    the reference pose), not from where a description puts its slides: Walker2d's rootz counts from
+    the ground (MuJoCo ref 1.25), the cheetah's from its torso. Upright, both read about 0 (the
+    walker 0.08: its foot capsule's radius below the end point); the walker lying down reads far
+    below, and its height term scores less than standing."""
+    from c4il_sim.env_core import SimCore
+
+    model = MotionModel.build(load_robot("walker2d"), load_robot("half_cheetah"), preset_params("motion"))
+    core = SimCore("Walker2d-v5", seed=0)
+    core.reset(seed=0)
+    names = list(core.joint_names)
+    cols = _columns(names, model.learner.state_names)
+    q = np.asarray(core.joint_positions())[cols][None]
+    v = np.zeros_like(q)
+    standing = model.learner.features(q, v)["base_pose"][0]
+    assert abs(standing[0]) < 0.1 and standing[3] == pytest.approx(1.0, abs=1e-3)  # level, up
+    lying = q.copy()
+    lying[0, list(model.learner.state_names).index("rootz")] = 0.3
+    assert model.learner.features(lying, v)["base_pose"][0, 0] < -0.5
+
+    demo = read_demonstration(BAG.parent / "half_cheetah_runner")
+    ep = demo.episodes[0]
+    assert ep.velocities is not None
+    ec = _columns(list(demo.joint_names), model.expert.state_names)
+    heights = model.expert.features(ep.positions[:, ec], ep.velocities[:, ec])["base_pose"][:, 0]
+    assert abs(float(np.mean(heights))) < 0.1
+    expert_rows = model.expert_features(ep.positions[100:101, ec], ep.velocities[100:101, ec])
+    term = MOTION_TERMS.index("base_pose")
+    up_score = model.term_rewards(model.learner_features(q, v), expert_rows)[0, term]
+    down_score = model.term_rewards(model.learner_features(lying, v), expert_rows)[0, term]
+    assert up_score > 2 * down_score

@@ -258,12 +258,17 @@ def mujoco_joint_specs(model: Any) -> list[JointSpec]:
                         "support; expected hinge, slide or free"
                     )
                 axis = np.asarray(model.jnt_axis[j], dtype=np.float64)
-                specs.append(
-                    JointSpec(jname, kind, parent_node, offset @ anchor, axis / np.linalg.norm(axis))
-                )
+                axis = axis / np.linalg.norm(axis)
+                specs.append(JointSpec(jname, kind, parent_node, offset @ anchor, axis))
                 parent_node = len(specs) - 1
                 # MuJoCo rotates about the anchor inside the body frame: step back to the body frame.
                 offset = _translation(-np.asarray(model.jnt_pos[j]))
+                ref = 0.0 if kind == "floating" else float(model.qpos0[int(model.jnt_qposadr[j])])
+                if ref:
+                    # MuJoCo moves a hinge or slide by q - ref (ref: its value in the model's own
+                    # pose), a URDF joint by q: undo ref below the joint, so that the values MuJoCo
+                    # reports give MuJoCo's poses (Walker2d's and Hopper's rootz: ref 1.25).
+                    offset = _joint_motion(kind, axis, -ref) @ offset
             frame_of_body[b] = (parent_node, offset)
 
         body_node, to_body = frame_of_body[b]
@@ -312,6 +317,16 @@ def _geom_far_end(model: Any, body: int) -> FloatArray | None:
         if half > best_len:
             best, best_len = far, half
     return best
+
+
+def _joint_motion(kind: str, axis: FloatArray, value: float) -> FloatArray:
+    """The transform of a prismatic or revolute joint at ``value`` about the unit ``axis``."""
+    if kind == "prismatic":
+        return _translation(axis * value)
+    k = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
+    t = np.eye(4)
+    t[:3, :3] = np.eye(3) + math.sin(value) * k + (1.0 - math.cos(value)) * (k @ k)
+    return t
 
 
 def _translation(xyz: ArrayLike) -> FloatArray:

@@ -9,8 +9,9 @@ ROS-free. The thesis' reward compares poses, one step at a time; it cannot ask a
   reach from the root, plus ``w_rot`` times the rotation angle), each body seen from its own base;
 - ``base_velocity``: the base's velocity in its heading frame (forward, sideways, up) and its yaw
   rate, in Froude units: velocities over sqrt(g * reach), rates over sqrt(g / reach);
-- ``base_pose``: the base's height above its rest height, in units of reach, plus its tilt (the
-  distance between the two bases' up axes, each in its heading frame);
+- ``base_pose``: the base's height above its standing height (on its lowest point in its
+  reference pose), in units of reach, plus its tilt (the distance between the two bases' up axes,
+  each in its heading frame);
 - ``end``: the matched end points relative to the base, in the heading frame, units of reach;
 - ``node_velocity``: the matched nodes' velocities relative to the base, Froude units.
 
@@ -103,7 +104,7 @@ class BodyMotion:
     corrections: FloatArray | None
     reach: float
     gravity: float
-    rest_height: float
+    rest_height: float  # the base's standing height (`_standing_height`)
     rest_rotation: FloatArray  # the base's world rotation at q = 0, (3, 3)
     state_names: tuple[str, ...]
     n_limbs: int
@@ -135,6 +136,8 @@ class BodyMotion:
             )
         reach = 1.0 / frame.scale if p.scale_by_reach else graph.reach()
         rest = _rest_pose(full)
+        reference = p.learner_reference if which == "learner" else p.expert_reference
+        standing = _standing_height(full, graph, reference, rest, which)
         return cls(
             graph=graph,
             full=full,
@@ -147,7 +150,7 @@ class BodyMotion:
             corrections=frame.corrections,
             reach=float(reach),
             gravity=float(p.gravity),
-            rest_height=float(rest[2, 3]),
+            rest_height=standing,
             rest_rotation=rest[:3, :3].copy(),
             state_names=tuple(names),
             n_limbs=len(graph.joint_names),
@@ -244,6 +247,27 @@ class BodyMotion:
         else:
             out["node_velocity"] = np.zeros_like(pos)
         return out
+
+
+def _standing_height(
+    full: EmbodimentGraph, graph: EmbodimentGraph, reference: object, rest: FloatArray, which: str
+) -> float:
+    """The base's height when the body stands on its lowest point in its reference pose: the base's
+    height at q = 0 above the lowest frame of the body there (0 for a fixed base).
+
+    Not the base's height at q = 0: that depends on where a description puts its slides (Walker2d's
+    start at the ground, the cheetah's at its torso) and on how its legs hang at q = 0, so two
+    bodies at their own standing height would read as one higher than the other. The frames are
+    joints and end points, so a foot's radius below its end point is not counted (about 0.06 m on
+    the walker, 0.05 reach).
+    """
+    if full.base.kind == "fixed":
+        return 0.0
+    from c4il_matcher.reward import _reference
+
+    q = _reference(full, graph, reference, f"{which} reference configuration")  # type: ignore[arg-type]
+    lowest = float(graph.chain.poses(q)[:, 2, 3].min())
+    return float(rest[2, 3]) - lowest
 
 
 def _rest_pose(full: EmbodimentGraph) -> FloatArray:

@@ -20,10 +20,12 @@
   <link name="foot_left_tip_link">  <!-- a point of the body: the toe -->
     <visual><geometry><sphere radius="0.01"/></geometry></visual>
   </link>
+  <!-- MuJoCo's rootz has ref="1.25": its joint value is the torso's height above the ground (1.25
+       standing), so the slides start at the ground, not at the torso -->
   <joint name="rootx" type="prismatic">
     <parent link="base_link"/>
     <child link="rootx_link"/>
-    <origin xyz="0 0 1.25" rpy="0 0 0"/>
+    <origin xyz="0 0 0" rpy="0 0 0"/>
     <axis xyz="1 0 0"/>
     <limit lower="-1000" upper="1000" effort="100" velocity="10"/>
   </joint>
