@@ -150,7 +150,46 @@ def mujoco_joint_reader(env: gym.Env[Any, Any], joint_names: Sequence[str]) -> J
     return lambda: np.asarray(data.qpos[idx], dtype=np.float64)
 
 
-class CorrespondenceRewardWrapper(gym.Wrapper[Any, Any, Any, Any]):
+class _StepRewardWrapper(gym.Wrapper[Any, Any, Any, Any]):
+    """What both reward wrappers share: the learner's episode index, counted as the simulator counts
+    it (0 at a seeded reset, one more at every other), its step within the episode (1 after the
+    first action), and the step's reward and ``info`` from (r_env, r_corr, expert sample)."""
+
+    mix: RewardMix
+    episode: int  # index of the current learner episode (0 after the first reset; -1 before)
+    step_in_episode: int
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[Any, dict[str, Any]]:
+        obs, info = self.env.reset(seed=seed, options=options)
+        # A seeded reset starts a new sequence: the expert cycle restarts at episode 0, so that
+        # reset(seed=s) followed by the same actions gives the same rewards (Gymnasium's
+        # determinism contract). SB3 seeds only the first reset, so training still cycles.
+        self.episode = next_episode_index(self.episode, seeded=seed is not None)
+        self.step_in_episode = 0
+        return obs, info
+
+    def _scored(
+        self,
+        obs: Any,
+        r_env: SupportsFloat,
+        terminated: bool,
+        truncated: bool,
+        info: dict[str, Any],
+        scored: tuple[float, int, int],
+    ) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
+        r_corr, e, t = scored
+        info = dict(info)
+        info[INFO_R_ENV] = float(r_env)
+        info[INFO_R_CORR] = r_corr
+        info[INFO_EXPERT_EPISODE] = e
+        info[INFO_EXPERT_SAMPLE] = t
+        info[INFO_GW_STATE] = np.array(obs, dtype=np.float64)
+        return obs, self.mix.combine(float(r_env), r_corr), terminated, truncated, info
+
+
+class CorrespondenceRewardWrapper(_StepRewardWrapper):
     """Adds the correspondence reward to each step of a learner environment (Eq. 3.6 - 3.8).
 
     Each step: the learner's joint positions q_L (after the action) are compared with one expert
@@ -205,17 +244,6 @@ class CorrespondenceRewardWrapper(gym.Wrapper[Any, Any, Any, Any]):
         self.episode = -1  # episode index of the current learner episode (0 after the first reset)
         self.step_in_episode = 0
 
-    def reset(
-        self, *, seed: int | None = None, options: dict[str, Any] | None = None
-    ) -> tuple[Any, dict[str, Any]]:
-        obs, info = self.env.reset(seed=seed, options=options)
-        # A seeded reset starts a new sequence: the expert cycle restarts at episode 0, so that
-        # reset(seed=s) followed by the same actions gives the same rewards (Gymnasium's
-        # determinism contract). SB3 seeds only the first reset, so training still cycles.
-        self.episode = next_episode_index(self.episode, seeded=seed is not None)
-        self.step_in_episode = 0
-        return obs, info
-
     def correspondence(self, q_learner: FloatArray) -> tuple[float, int, int]:
         """r_corr of learner configuration ``q_learner`` at the current step, and the expert
         (episode, sample) it was compared with."""
@@ -228,14 +256,7 @@ class CorrespondenceRewardWrapper(gym.Wrapper[Any, Any, Any, Any]):
     def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
         obs, r_env, terminated, truncated, info = self.env.step(action)
         self.step_in_episode += 1
-        r_corr, e, t = self.correspondence(self._read())
-        info = dict(info)
-        info[INFO_R_ENV] = float(r_env)
-        info[INFO_R_CORR] = r_corr
-        info[INFO_EXPERT_EPISODE] = e
-        info[INFO_EXPERT_SAMPLE] = t
-        info[INFO_GW_STATE] = np.array(obs, dtype=np.float64)
-        return obs, self.mix.combine(float(r_env), r_corr), terminated, truncated, info
+        return self._scored(obs, r_env, terminated, truncated, info, self.correspondence(self._read()))
 
 
 def _default_reader(env: gym.Env[Any, Any], joints: Sequence[str]) -> JointReader:
@@ -253,7 +274,7 @@ def _default_reader(env: gym.Env[Any, Any], joints: Sequence[str]) -> JointReade
     return mujoco_joint_reader(env, joints)
 
 
-class MotionRewardWrapper(gym.Wrapper[Any, Any, Any, Any]):
+class MotionRewardWrapper(_StepRewardWrapper):
     """Adds the motion reward (`c4il_matcher.motion`) to each step of a learner environment.
 
     The same contract as `CorrespondenceRewardWrapper` (episode index, step id, ``info`` keys), with
@@ -283,24 +304,10 @@ class MotionRewardWrapper(gym.Wrapper[Any, Any, Any, Any]):
         self.episode = -1
         self.step_in_episode = 0
 
-    def reset(
-        self, *, seed: int | None = None, options: dict[str, Any] | None = None
-    ) -> tuple[Any, dict[str, Any]]:
-        obs, info = self.env.reset(seed=seed, options=options)
-        self.episode = next_episode_index(self.episode, seeded=seed is not None)
-        self.step_in_episode = 0
-        return obs, info
-
     def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
         obs, r_env, terminated, truncated, info = self.env.step(action)
         self.step_in_episode += 1
         q = np.asarray(self._positions(), dtype=np.float64)[self._columns]
         v = np.asarray(self._velocities(), dtype=np.float64)[self._columns]
-        r_corr, e, t = self.scorer.score(max(self.episode, 0), self.step_in_episode, q, v)
-        info = dict(info)
-        info[INFO_R_ENV] = float(r_env)
-        info[INFO_R_CORR] = r_corr
-        info[INFO_EXPERT_EPISODE] = e
-        info[INFO_EXPERT_SAMPLE] = t
-        info[INFO_GW_STATE] = np.array(obs, dtype=np.float64)
-        return obs, self.mix.combine(float(r_env), r_corr), terminated, truncated, info
+        scored = self.scorer.score(max(self.episode, 0), self.step_in_episode, q, v)
+        return self._scored(obs, r_env, terminated, truncated, info, scored)
