@@ -196,6 +196,33 @@ def test_cheetah2walker_trains_the_walker_on_every_kind_of_reward_and_reports_it
     for name in ("evaluation_return.png", "forward_velocity.png", "training_reward_gw_combined.png"):
         assert (out / name).read_bytes()[:8] == PNG_MAGIC, name
 
+    # the gait figure: the expert's two toes and the walker's, per mode, in Froude units
+    cmd = [
+        sys.executable,
+        "-m",
+        "c4il_learner.cli",
+        "experiment",
+        "gait",
+        "--out",
+        str(out),
+        "--seconds",
+        "1",
+    ]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    assert (out / "gait.png").read_bytes()[:8] == PNG_MAGIC
+    gait = json.loads((out / "gait.json").read_text())
+    assert [p["mode"] for p in gait["panels"]] == ["expert", "env", "combined", "gw_combined"]
+    expert, walker = gait["panels"][0], gait["panels"][1]
+    assert sorted(expert["feet"]) == ["bfoot_tip", "ffoot_tip"]
+    assert sorted(walker["feet"]) == ["foot_left_tip", "foot_tip"]
+    # 1 s of the walker (0.008 s steps, unless it fell), the expert's 1 s of 0.05 s samples
+    assert 2 <= len(walker["time"]) <= 126 and len(expert["time"]) == 21
+    toes = np.array(list(walker["feet"].values()))
+    assert (
+        np.isfinite(toes).all() and (toes > -0.1).all() and (toes < 1.0).all()
+    )  # above ground, below the hip
+
 
 def test_the_locomotion_pairs_share_gwils_setting_and_the_learners_own_ppo_set() -> None:
     from c4il_learner.config import TrainConfig

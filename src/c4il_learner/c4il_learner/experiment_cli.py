@@ -4,6 +4,7 @@
     c4il experiment cheetah2walker --out docs/results/cheetah2walker   # 1e6 steps, 3 seeds, in parts
     c4il experiment report --out runs/ip2idp        # table and plots again, from the runs there
     c4il experiment figures --out runs/ip2idp       # the correspondence figures 3.2, 4.3, 4.4
+    c4il experiment gait --out docs/results/cheetah2walker   # foot heights: each mode beside the expert
 
 ``ip2idp`` trains the double pendulum learner (InvertedDoublePendulum-v5) from the single
 pendulum's demonstration with each reward mode and seed, all with the same settings and budget;
@@ -74,6 +75,10 @@ def configure(parser: argparse.ArgumentParser) -> None:
     cmp = sub.add_parser("compare", help="evaluations of two experiments' runs side by side (e.g. --graph)")
     cmp.add_argument("reference", type=Path, help="experiment folder, e.g. runs/ip2idp")
     cmp.add_argument("other", type=Path, help="experiment folder, e.g. runs/ip2idp-graph")
+    gait = sub.add_parser("gait", help="foot heights of each mode's policy beside the expert's (locomotion)")
+    gait.add_argument("--out", type=Path, required=True, help="experiment folder, with its runs/")
+    gait.add_argument("--seed", type=int, default=0, help="which seed's policies to draw (default 0)")
+    gait.add_argument("--seconds", type=float, default=4.0, help="learner seconds to draw (default 4)")
     fig = sub.add_parser("figures", help="regenerate the correspondence figures 3.2, 4.3, 4.4 into --out")
     fig.add_argument("--out", type=Path, default=Path("runs/ip2idp"), help="folder for the figures")
     fig.add_argument("--preset", default="body", help="correspondence preset: body (default) or thesis")
@@ -188,6 +193,10 @@ def run(args: argparse.Namespace) -> int:
             write_report(args.out, saved["modes"], saved["seeds"], log=log)
         elif args.experiment == "compare":
             print(compare_runs(args.reference, args.other), end="")
+        elif args.experiment == "gait":
+            from c4il_learner.gait import write_gait_figure
+
+            log(f"[gait] wrote {write_gait_figure(args.out, args.seed, args.seconds)}")
         elif args.experiment == "figures":
             from c4il_learner.figures import write_correspondence_figures
 
