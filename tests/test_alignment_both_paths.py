@@ -115,14 +115,17 @@ CHEETAH_BAG = BAG.parent / "half_cheetah_expert"
 
 
 @pytest.mark.timeout(240)
-def test_the_motion_reward_is_the_same_on_both_paths() -> None:
-    """The motion reward (HalfCheetah expert, Walker2d learner, window alignment): the matcher
-    node reads velocities from the simulator's joint states and resamples the demonstration onto
-    the learner's clock (learner_dt), as `c4il train` does in process."""
-    ns = "/t_align_motion"
+@pytest.mark.parametrize("combine", ["sum", "product"])
+def test_the_motion_reward_is_the_same_on_both_paths(combine: str) -> None:
+    """The motion reward (HalfCheetah expert, Walker2d learner, window alignment), its terms
+    combined either way: the matcher node reads velocities from the simulator's joint states and
+    resamples the demonstration onto the learner's clock (learner_dt), as `c4il train` does in
+    process."""
+    ns = f"/t_align_motion_{combine}"
     reward_topic = f"{ns}/correspondence/reward"
     matcher = {
         "preset": "motion",
+        "combine": combine,
         "alignment": "window",
         "learner_dt": 0.008,
         "learner_robot": "walker2d",
@@ -140,6 +143,7 @@ def test_the_motion_reward_is_the_same_on_both_paths() -> None:
         expert_robot="half_cheetah",
         learner_robot="walker2d",
         preset="motion",
+        match_overrides={"combine": combine},
         alignment="window",
         seed=SEED,
     )
@@ -152,7 +156,7 @@ def test_the_motion_reward_is_the_same_on_both_paths() -> None:
             start_node("sim_node", ns=ns, params={"env_id": WALKER, "mode": "lockstep", "seed": 99})
         )
         match = stack.enter_context(start_node("matcher_node", params=matcher))
-        client = stack.enter_context(ros_client("t_align_motion"))
+        client = stack.enter_context(ros_client(f"t_align_motion_{combine}"))
         link = LinkConfig(namespace=ns, reward_topic=reward_topic, service_timeout=30.0)
         graph = RosVecEnv(
             client.node, WALKER, RewardMix("correspondence"), [link], seed=SEED, executor=client.executor

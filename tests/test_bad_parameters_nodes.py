@@ -64,6 +64,9 @@ CASES = [
         ["expert_bag", "motion"],
         id="matcher-motion-live",
     ),
+    pytest.param(
+        "matcher_node", [*MOTION, "-p", "combine:=max"], ["combine", "'sum', 'product'"], id="matcher-combine"
+    ),
     pytest.param("sim_node", ["-p", "seed:=abc"], ["seed", "INTEGER"], id="sim-int-as-string"),
     pytest.param(
         "sim_node",

@@ -16,6 +16,7 @@ import pytest
 
 from c4il_matcher.errors import ParameterError
 from c4il_matcher.graph import EmbodimentGraph
+from c4il_matcher.match_params import MatchParams
 from c4il_matcher.motion import MOTION_TERMS, MotionDataError, MotionModel
 from c4il_matcher.presets import PRESETS, preset_params
 from c4il_matcher.robots import load_robot, robot_description
@@ -120,9 +121,17 @@ def test_presets_body_and_thesis_keep_every_motion_term_off() -> None:
 
 
 # ---------------------------------------------------------------- known answers
-def test_replay_into_the_same_body_scores_one(cheetah_demo: tuple[list[str], np.ndarray, np.ndarray]) -> None:
+COMBINES = pytest.mark.parametrize("combine", ["sum", "product"])
+
+
+@COMBINES
+def test_replay_into_the_same_body_scores_one(
+    cheetah_demo: tuple[list[str], np.ndarray, np.ndarray], combine: str
+) -> None:
     names, q, v = cheetah_demo
-    model = MotionModel.build(load_robot("half_cheetah"), load_robot("half_cheetah"), preset_params("motion"))
+    model = MotionModel.build(
+        load_robot("half_cheetah"), load_robot("half_cheetah"), preset_params("motion", combine=combine)
+    )
     cols = _columns(names, model.expert.state_names)
     fl = model.learner_features(q[:, cols], v[:, cols])
     fe = model.expert_features(q[:, cols], v[:, cols])
@@ -132,11 +141,14 @@ def test_replay_into_the_same_body_scores_one(cheetah_demo: tuple[list[str], np.
     assert model.rewards(fl[300], fe[310:311])[0] < 0.99
 
 
-def test_a_2x_copy_at_sqrt2_speed_scores_one(cheetah_demo: tuple[list[str], np.ndarray, np.ndarray]) -> None:
+@COMBINES
+def test_a_2x_copy_at_sqrt2_speed_scores_one(
+    cheetah_demo: tuple[list[str], np.ndarray, np.ndarray], combine: str
+) -> None:
     """Froude: lengths x2, speeds x sqrt(2), times x sqrt(2): angles the same, angular rates / sqrt(2)."""
     names, q, v = cheetah_demo
     model = MotionModel.build(
-        _scaled("half_cheetah", 2.0), load_robot("half_cheetah"), preset_params("motion")
+        _scaled("half_cheetah", 2.0), load_robot("half_cheetah"), preset_params("motion", combine=combine)
     )
     assert model.learner.reach == pytest.approx(2 * model.expert.reach)
     assert model.time_scale() == pytest.approx(1 / math.sqrt(2))
@@ -154,15 +166,14 @@ def test_a_2x_copy_at_sqrt2_speed_scores_one(cheetah_demo: tuple[list[str], np.n
     assert model.rewards(fl_slow[500], fe[500:501])[0] < 0.95
 
 
-def test_standing_scores_lower_than_running_and_r_rises_with_speed(
-    cheetah_demo: tuple[list[str], np.ndarray, np.ndarray],
-) -> None:
-    """The 2x copy moves its legs as the expert does, scaled in time, while its base travels at a
-    fraction f of the scaled speed: f = 0 is running on the spot, f = 1 the expert's gait."""
+def _rewards_at_base_speed(
+    cheetah_demo: tuple[list[str], np.ndarray, np.ndarray], params: MatchParams, fractions: np.ndarray
+) -> np.ndarray:
+    """r (fractions, steps) of a 2x copy that moves its legs as the expert does, scaled in time,
+    while its base travels at a fraction f of the scaled speed: f = 0 is running on the spot, f = 1
+    the expert's gait."""
     names, q, v = cheetah_demo
-    model = MotionModel.build(
-        _scaled("half_cheetah", 2.0), load_robot("half_cheetah"), preset_params("motion")
-    )
+    model = MotionModel.build(_scaled("half_cheetah", 2.0), load_robot("half_cheetah"), params)
     cols = _columns(names, model.expert.state_names)
     qe, ve = q[:, cols], v[:, cols]
     fe = model.expert_features(qe, ve)
@@ -172,16 +183,56 @@ def test_standing_scores_lower_than_running_and_r_rises_with_speed(
     ql[:, base[:2]] *= 2.0
     steps = np.arange(400, 800, 20)
     rewards = []
-    for fraction in np.linspace(0.0, 1.0, 6):
+    for fraction in fractions:
         vl = ve / math.sqrt(2)
         vl[:, base[:2]] = ve[:, base[:2]] * math.sqrt(2)
         vl[:, base] *= fraction  # the base slows down, the legs keep their rhythm
         fl = model.learner_features(ql, vl)
         rewards.append([model.rewards(fl[t], fe[t : t + 1])[0] for t in steps])
-    r = np.array(rewards)  # (fractions, steps)
+    return np.array(rewards)
+
+
+@COMBINES
+def test_standing_scores_lower_than_running_and_r_rises_with_speed(
+    cheetah_demo: tuple[list[str], np.ndarray, np.ndarray], combine: str
+) -> None:
+    r = _rewards_at_base_speed(cheetah_demo, preset_params("motion", combine=combine), np.linspace(0, 1, 6))
     assert np.all(np.diff(r, axis=0) > 0), r.min(axis=1)
     np.testing.assert_allclose(r[-1], 1.0, atol=1e-7)
     assert r[0].mean() < 0.8
+
+
+def test_product_rewards_a_first_step_from_standing_more_than_the_sum(
+    cheetah_demo: tuple[list[str], np.ndarray, np.ndarray],
+) -> None:
+    """The point of ``combine="product"``: far from the target speed a sum's speed kernel is flat,
+    so moving at a fifth of the speed instead of standing barely raises r; the geometric mean scales
+    r by the same factor per unit of speed error, wherever it starts."""
+    fractions = np.array([0.0, 0.2])
+    gain = {
+        c: _rewards_at_base_speed(cheetah_demo, preset_params("motion", combine=c), fractions)
+        for c in ("sum", "product")
+    }
+    relative = {c: float((r[1] / r[0]).mean()) for c, r in gain.items()}
+    assert relative["product"] > 1.1 * relative["sum"], relative
+
+
+def test_one_weighted_term_gives_the_same_r_under_sum_and_product(
+    cheetah_demo: tuple[list[str], np.ndarray, np.ndarray],
+) -> None:
+    only_speed = {"w_pose": 0.0, "w_base_pose": 0.0, "w_end": 0.0, "w_node_velocity": 0.0}
+    r = {
+        c: _rewards_at_base_speed(
+            cheetah_demo, preset_params("motion", combine=c, **only_speed), np.array([0.0, 0.5])
+        )
+        for c in ("sum", "product")
+    }
+    np.testing.assert_allclose(r["product"], r["sum"], rtol=1e-12)
+
+
+def test_an_unknown_combine_is_refused() -> None:
+    with pytest.raises(ParameterError, match=r"combine .*one of \['sum', 'product'\]; got 'max'"):
+        preset_params("motion", combine="max")
 
 
 # ---------------------------------------------------------------- bad input

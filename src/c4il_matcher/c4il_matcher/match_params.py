@@ -24,6 +24,8 @@ SIGMA_LENGTH_FRACTION = 0.5
 #: Node rules, rotation modes.
 GRAPH_RULES = ("joint", "body")
 ROTATION_MODES = ("absolute", "relative")
+#: How the motion reward's terms make r (``MatchParams.combine``): weighted mean or geometric mean.
+COMBINE_RULES = ("sum", "product")
 _AXES = {"x": 0, "y": 1, "z": 2}
 
 
@@ -98,6 +100,12 @@ class MatchParams:
     :param tau_end: scale of the end point term (units of reach).
     :param tau_node_velocity: scale of the node velocity term (Froude units).
     :param gravity: g of the Froude units, m/s^2.
+    :param combine: how the weighted terms make r. ``sum``: DeepMimic's weighted mean of the
+        kernels, sum_k w_k exp(-e_k / tau_k) / sum_k w_k. ``product``: their weighted geometric
+        mean, exp(-sum_k w_k e_k / tau_k / sum_k w_k). Both give r = 1 where every e_k = 0 and the
+        same r when one term is weighted; under ``product`` a term far from its target still moves r
+        by the same factor per unit of error (log r is linear in each e_k), where a sum's kernel has
+        gone flat.
     """
 
     graph: str = "body"
@@ -134,6 +142,7 @@ class MatchParams:
     tau_end: float = 0.25
     tau_node_velocity: float = 0.5
     gravity: float = 9.81
+    combine: str = "sum"
 
     @property
     def term_weights(self) -> dict[str, float]:
@@ -212,6 +221,11 @@ class MatchParams:
             )
         for name in ("tau_base_velocity", "tau_base_pose", "tau_end", "tau_node_velocity", "gravity"):
             positive(name, getattr(self, name), False)
+        if self.combine not in COMBINE_RULES:
+            raise ParameterError(
+                f"combine (how the reward's terms make r) must be one of {list(COMBINE_RULES)}; "
+                f"got {self.combine!r}"
+            )
         return self
 
 

@@ -5,6 +5,11 @@ ROS-free. The thesis' reward compares poses, one step at a time; it cannot ask a
 
     r = sum_k w_k exp(-e_k / tau_k) / sum_k w_k,   k in MOTION_TERMS
 
+or, with ``combine="product"``, their weighted geometric mean r = exp(-sum_k w_k e_k / tau_k /
+sum_k w_k): each term then scales r by the same factor per unit of its error however far it is from
+its target, where a sum's kernel has gone flat (a walker standing still against a running expert
+gains almost nothing from a first step forward under the sum).
+
 - ``pose``: d over the matched pairs (the correspondence model's distance: positions in units of
   reach from the root, plus ``w_rot`` times the rotation angle), each body seen from its own base;
 - ``base_velocity``: the base's velocity in its heading frame (forward, sideways, up) and its yaw
@@ -408,15 +413,21 @@ class MotionModel:
         )
         return out
 
-    def term_rewards(self, learner: FloatArray, expert: FloatArray) -> FloatArray:
-        """exp(-e_k / tau_k) of each term, (N, 5)."""
+    def _scaled_errors(self, learner: FloatArray, expert: FloatArray) -> FloatArray:
+        """e_k / tau_k of each term, (N, 5)."""
         p = self.params
         scales = np.array([p.tau, p.tau_base_velocity, p.tau_base_pose, p.tau_end, p.tau_node_velocity])
-        return np.exp(-self.errors(learner, expert) / scales)
+        return self.errors(learner, expert) / scales
+
+    def term_rewards(self, learner: FloatArray, expert: FloatArray) -> FloatArray:
+        """exp(-e_k / tau_k) of each term, (N, 5)."""
+        return np.exp(-self._scaled_errors(learner, expert))
 
     def rewards(self, learner: FloatArray, expert: FloatArray) -> FloatArray:
-        """r (N,) in (0, 1] of learner feature row(s) against N expert rows."""
+        """r (N,) in (0, 1] of learner feature row(s) against N expert rows (``params.combine``)."""
         w = np.array([self.params.term_weights[t] for t in MOTION_TERMS])
+        if self.params.combine == "product":
+            return np.exp(-(self._scaled_errors(learner, expert) @ w) / w.sum())
         return (self.term_rewards(learner, expert) @ w) / w.sum()
 
 
