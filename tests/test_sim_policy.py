@@ -113,6 +113,13 @@ def test_a_policy_trained_on_normalised_observations_is_loaded_with_its_statisti
     (tmp_path / "policy_vecnormalize.pkl").rename(tmp_path / "elsewhere.pkl")
     plain = load_policy(tmp_path / "policy.zip")
     assert plain.normaliser is None
+    # a training checkpoint (checkpoints/step_N/model.zip + vecnormalize.pkl) loads with its statistics
+    step = tmp_path / "checkpoints" / "step_000000128"
+    step.mkdir(parents=True)
+    (tmp_path / "policy.zip").rename(step / "model.zip")
+    (tmp_path / "elsewhere.pkl").rename(step / "vecnormalize.pkl")
+    checkpoint = load_policy(step / "model.zip")
+    assert checkpoint.normaliser is not None and checkpoint.normaliser.source == step / "vecnormalize.pkl"
 
 
 def test_statistics_that_are_not_vecnormalize_are_refused(saved_ppo: Path, tmp_path: Path) -> None:

@@ -25,6 +25,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "c4il_learner.experiment_cli",
         "reproduce the thesis' experiment (three rewards, six seeds)",
     ),
+    "score-reward": (
+        "c4il_learner.reward_probe",
+        "score saved policies under variants of a run's correspondence reward (what it pays for)",
+    ),
     "soak": ("c4il_learner.soak", "a long run of the node graph: every process' memory and every reward"),
 }
 

@@ -83,8 +83,14 @@ class ObsNormaliser:
 
 
 def normaliser_path(policy: Path) -> Path:
-    """Where the observation statistics of ``policy`` (``NAME.zip``) lie: ``NAME_vecnormalize.pkl``."""
-    return policy.with_name(policy.stem + "_vecnormalize.pkl")
+    """Where the observation statistics of ``policy`` (``NAME.zip``) lie: ``NAME_vecnormalize.pkl``,
+    or, for a training checkpoint's ``model.zip`` (``checkpoints/step_N/``), ``vecnormalize.pkl``
+    beside it."""
+    beside = policy.with_name(policy.stem + "_vecnormalize.pkl")
+    checkpoint = policy.with_name("vecnormalize.pkl")
+    if not beside.is_file() and policy.name == "model.zip" and checkpoint.is_file():
+        return checkpoint
+    return beside
 
 
 def _load_normaliser(path: Path) -> ObsNormaliser:
