@@ -23,6 +23,7 @@ from numpy.typing import NDArray
 from c4il_learner.config import TrainConfig
 from c4il_learner.errors import ConfigError
 from c4il_learner.experiment_results import MODE_LABELS
+from c4il_learner.rewards import REWARD_MODES
 
 FloatArray = NDArray[np.float64]
 
@@ -112,7 +113,8 @@ def write_gait_figure(out_dir: Path, seed: int = 0, seconds: float = 4.0) -> Pat
         raise ConfigError(f"{out_dir} holds no experiment.json: run `c4il experiment <name> --out {out_dir}`")
     settings = json.loads(settings_path.read_text())
     config = TrainConfig.from_dict(settings["base_config"])
-    modes = [m for m in settings["modes"] if (out_dir / "runs" / f"{m}_s{seed}" / "policy.zip").is_file()]
+    # every mode with a policy, not only the last part's (experiment.json holds the modes last run)
+    modes = [m for m in REWARD_MODES if (out_dir / "runs" / f"{m}_s{seed}" / "policy.zip").is_file()]
     if not modes:
         raise ConfigError(f"no run of seed {seed} in {out_dir / 'runs'} has a policy.zip to draw")
 
