@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 import mujoco
 import numpy as np
 import pytest
 
 from c4il_learner.errors import ConfigError
-from c4il_learner.gait import foot_heights
+from c4il_learner.gait import foot_heights, write_gait_figure
 from c4il_sim.env_core import SimCore
 
 
@@ -59,3 +62,32 @@ def test_foot_heights_are_where_mujoco_puts_the_feet(env_id: str, robot: str, ge
 def test_foot_heights_name_the_missing_joints() -> None:
     with pytest.raises(ConfigError, match=r"lack \['hip_1'"):
         foot_heights("ant", ["root_x"], np.zeros((2, 1)))
+
+
+def test_the_figure_draws_every_mode_with_a_policy_not_only_the_last_parts(tmp_path: Path) -> None:
+    """An experiment run in parts rewrites experiment.json with the modes of its last part; the
+    figure must still draw the runs of the earlier parts."""
+    import torch
+    from stable_baselines3 import PPO
+
+    from c4il_learner.config import TrainConfig
+
+    torch.set_num_threads(1)
+    base = TrainConfig(
+        env_id="Walker2d-v5",
+        expert_bag=str(Path(__file__).resolve().parents[1] / "bags" / "half_cheetah_runner"),
+        expert_robot="half_cheetah",
+        learner_robot="walker2d",
+        preset="motion",
+        alignment="window",
+    )
+    settings = {"experiment": "cheetah2walker", "modes": ["combined"], "base_config": base.to_dict()}
+    (tmp_path / "experiment.json").write_text(json.dumps(settings))
+    with SimCore("Walker2d-v5", seed=0) as core:
+        model = PPO("MlpPolicy", core.env, n_steps=64, batch_size=32, seed=0, device="cpu")
+    for mode in ("env", "combined"):  # env finished in an earlier part
+        (tmp_path / "runs" / f"{mode}_s0").mkdir(parents=True)
+        model.save(tmp_path / "runs" / f"{mode}_s0" / "policy.zip")
+    write_gait_figure(tmp_path, seconds=0.5)
+    gait = json.loads((tmp_path / "gait.json").read_text())
+    assert [p["mode"] for p in gait["panels"]] == ["expert", "env", "combined"]
