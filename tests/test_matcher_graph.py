@@ -116,6 +116,17 @@ def _load(xml: str) -> EmbodimentGraph:
             "link 'nowhere', which does not exist",
         ),
         (GOOD.replace('<axis xyz="0 1 0"/>', '<axis xyz="0 0 0"/>'), "zero or invalid axis"),
+        # an empty description names the file and what is missing, not a parser's KeyError
+        (
+            "<robot></robot>",
+            'test.urdf: the <robot> element has no name; a URDF starts with <robot name="...">',
+        ),
+        ('<robot name=" "><link name="a"/></robot>', "test.urdf: the <robot> element has no name"),
+        (
+            '<robot name="r"><link name="a"/></robot>',
+            "test.urdf: robot 'r' has no joints; an embodiment graph needs at least one <joint> between "
+            "two <link>s (it has the links",
+        ),
     ],
 )
 def test_bad_urdf_is_named(xml: str, expected: str) -> None:

@@ -200,3 +200,31 @@ def test_a_held_expert_joint_does_not_change_the_reward_on_any_path() -> None:
     assert free.reward(ql, qe[4]) < 1e-6 < held.reward(ql, qe[4])  # 50 m away: nothing left without it
     with pytest.raises(ParameterError, match="expert_held names joints"):
         CorrespondenceModel.build(ant, cheetah, preset_params("body", expert_held=("tail",)))
+
+
+def test_solve_seconds_starts_after_the_solvers_import() -> None:
+    """``solve_seconds`` times the solve: POT (the srfgw solver's library, seconds to import on a
+    first call) is imported before the clock is read. Checked by order, in a fresh interpreter,
+    not by a duration."""
+    import subprocess
+    import sys
+
+    probe = """
+import sys, time
+import c4il_matcher.reward as reward
+from c4il_matcher.presets import preset_params
+from c4il_matcher.robots import load_robot
+assert "ot" not in sys.modules, "POT imported before the first solve"
+seen = []
+clock = time.perf_counter
+def watched():
+    seen.append("ot" in sys.modules)
+    return clock()
+reward.time.perf_counter = watched
+reward.CorrespondenceModel.build(load_robot("inverted_pendulum"), load_robot("inverted_double_pendulum"),
+                                 preset_params("body"))
+assert seen and seen[0], seen
+print("ok")
+"""
+    proc = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0 and proc.stdout.strip() == "ok", proc.stderr[-2000:]

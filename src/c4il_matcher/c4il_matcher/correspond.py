@@ -16,7 +16,7 @@ from numpy.typing import NDArray
 from c4il_matcher.affinity import DirectedAffinity, FactorisedAffinity, edge_affinity, node_affinity
 from c4il_matcher.graph_arrays import GraphArrays
 from c4il_matcher.match_params import SIGMA_LENGTH_FRACTION, MatchParams
-from c4il_matcher.matching import Correspondence, MatchingProblem, SolverOptions, solve
+from c4il_matcher.matching import Correspondence, MatchingProblem, SolverOptions, prepare_solver, solve
 
 FloatArray = NDArray[np.float64]
 
@@ -33,6 +33,7 @@ def correspond(
     from c4il_matcher.se3 import pairwise_d_r
 
     p = params.validate()
+    prepare_solver(p.solver)
     started = time.perf_counter() if started is None else started
     len_l, len_e = learner.edge_lengths(), expert.edge_lengths()
     sigma_e, sigma_v = _default_sigmas(p, len_l, len_e)

@@ -50,6 +50,10 @@ def urdf_joint_specs(xml: str, source: str = "<string>") -> tuple[str, list[Join
     import yourdfpy
 
     root = urdf_root(xml, source)
+    if not (root.get("name") or "").strip():
+        raise RobotDescriptionError(
+            f'{source}: the <robot> element has no name; a URDF starts with <robot name="...">'
+        )
     # yourdfpy accepts unknown joint types silently: check them first, by name.
     # (Direct children only: <transmission> also holds <joint> elements, without a type.)
     for j in root.findall("joint"):
@@ -67,6 +71,11 @@ def urdf_joint_specs(xml: str, source: str = "<string>") -> tuple[str, list[Join
         raise RobotDescriptionError(f"{source}: yourdfpy could not parse the URDF ({exc})") from exc
     robot = model.robot
     specs, root_link = _urdf_joints(robot, source)
+    if not specs:
+        raise RobotDescriptionError(
+            f"{source}: robot {robot.name!r} has no joints; an embodiment graph needs at least one "
+            f"<joint> between two <link>s (it has the links {[link.name for link in robot.links]})"
+        )
     return robot.name or "robot", specs, root_link
 
 

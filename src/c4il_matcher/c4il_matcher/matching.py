@@ -340,6 +340,16 @@ def get_solver(name: str) -> Solver:
         raise ParameterError(f"unknown solver {name!r}; expected one of {sorted(SOLVERS)}") from None
 
 
+def prepare_solver(name: str) -> Solver:
+    """:func:`get_solver`, with the library the solver runs on imported now (POT for the transport
+    solvers, 0.7 s on a first call here), so that a first solve's ``solve_seconds`` times the solve
+    and not an import."""
+    solver = get_solver(name)
+    if name in TRANSPORT_SOLVERS:
+        _pot()
+    return solver
+
+
 def _assignment_matrix(scores: FloatArray, allowed: NDArray[np.bool_] | None = None) -> FloatArray:
     rows, cols = _assignment(_masked(scores, allowed))
     out = np.zeros_like(scores)

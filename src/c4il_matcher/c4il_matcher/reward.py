@@ -36,7 +36,7 @@ from c4il_matcher.fast_path import FastPath
 from c4il_matcher.graph import EmbodimentGraph
 from c4il_matcher.kinematics import Configuration, KinematicChain
 from c4il_matcher.match_params import MatchParams
-from c4il_matcher.matching import Correspondence
+from c4il_matcher.matching import Correspondence, prepare_solver
 
 FloatArray = NDArray[np.float64]
 _ONES3 = np.ones(3)
@@ -74,6 +74,7 @@ class CorrespondenceModel:
         those graphs.
         """
         p = (params or MatchParams()).validate()
+        prepare_solver(p.solver)  # the solver's imports are not the solve
         started = time.perf_counter()
         full_l, full_e = learner.with_rule(p.graph), expert.with_rule(p.graph)
         learner, expert = (
