@@ -16,6 +16,8 @@ from c4il_learner.cli import main
 from c4il_learner.config import TrainConfig
 from c4il_learner.errors import ConfigError
 from c4il_learner.reward_probe import ZERO_POLICY, parse_variant, probe
+from c4il_matcher.motion import MOTION_TERMS
+from c4il_matcher.presets import preset_params
 
 BAG = Path(__file__).resolve().parents[1] / "bags" / "half_cheetah_runner"
 
@@ -68,6 +70,13 @@ def test_product_never_scores_above_sum_and_rows_cover_every_pair(untrained_poli
         s, p = by["sum", policy], by["product", policy]
         assert s.steps == p.steps == 60  # no early termination: the episode runs to the step limit
         assert 0.0 < p.mean_reward < s.mean_reward <= 1.0
+    # the term kernels are those at the sample r was scored on: under the sum, r is their weighted mean
+    weights = preset_params("motion").term_weights
+    for policy in ("ppo", ZERO_POLICY):
+        row = by["sum", policy]
+        assert sorted(row.terms) == sorted(MOTION_TERMS)
+        rebuilt = sum(weights[t] * row.terms[t] for t in MOTION_TERMS) / sum(weights.values())
+        assert rebuilt == pytest.approx(row.mean_reward, rel=1e-9)
     assert by["sum", "ppo"].ratio_to_first == 1.0
     assert by["sum", ZERO_POLICY].ratio_to_first == pytest.approx(
         by["sum", ZERO_POLICY].mean_reward / by["sum", "ppo"].mean_reward
@@ -80,7 +89,10 @@ def test_the_command_writes_its_table(untrained_policy: Path, tmp_path: Path) ->
     out = tmp_path / "probe.md"
     argv = ["score-reward", "--config", str(config), "--policy", f"ppo={untrained_policy}"]
     assert main([*argv, "--policy", "zero", "--steps", "20", "--out", str(out)]) == 0
-    assert "| run | ppo | 20 |" in out.read_text() and "| run | zero | 20 |" in out.read_text()
+    table = out.read_text()
+    assert (
+        "| run | ppo | 20 |" in table and "| run | zero | 20 |" in table and "base_velocity kernel" in table
+    )
     rows = json.loads(out.with_suffix(".json").read_text())
     assert [r["policy"] for r in rows] == ["ppo", "zero"]
 

@@ -33,6 +33,7 @@ import numpy as np
 from c4il_learner.config import TrainConfig, read_config_file
 from c4il_learner.errors import ConfigError, LearnerError
 from c4il_matcher.errors import MatcherError
+from c4il_matcher.motion import MOTION_TERMS
 from c4il_sim.errors import SimError
 
 #: The built-in policy that sends zero actions (a body left to gravity and its joints' springs).
@@ -49,6 +50,9 @@ class ProbeRow:
     mean_reward: float
     mean_forward_velocity: float
     ratio_to_first: float  # mean_reward over the first policy's under the same variant
+    #: mean exp(-e_k / tau_k) of each motion term at the expert sample the alignment picks (empty
+    #: for the pose reward): which terms hold r down
+    terms: dict[str, float] = dataclasses.field(default_factory=dict)
 
 
 def parse_named(text: str, what: str) -> tuple[str, str]:
@@ -76,35 +80,41 @@ def parse_variant(text: str) -> tuple[str, dict[str, Any]]:
     return name, match
 
 
-def episode_rewards(config: TrainConfig, policy: str, steps: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
-    """Per-step correspondence reward and forward velocity (NaN where the environment gives none) of
-    one episode of ``policy`` (a path, or ``zero``) in ``config``'s training environment, at most
-    ``steps`` steps."""
-    from c4il_learner.rewards import INFO_R_CORR
+def episode_rewards(
+    config: TrainConfig, policy: str, steps: int, seed: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per-step correspondence reward, forward velocity (NaN where the environment gives none) and
+    motion term kernels (steps, 5) (no columns for the pose reward) of one episode of ``policy`` (a
+    path, or ``zero``) in ``config``'s training environment, at most ``steps`` steps."""
+    from c4il_learner.rewards import INFO_R_CORR, MotionRewardWrapper
     from c4il_learner.sim_env import make_env_factory
     from c4il_sim.policy import load_policy
 
-    env = make_env_factory(config)()
+    vec = make_env_factory(config)()
+    env = vec.envs[0]  # the reward wrapper itself: no auto-reset, its state readable after a step
+    motion = env if isinstance(env, MotionRewardWrapper) else None
     try:
-        env.seed(seed)
-        obs = env.reset()
+        obs, _ = env.reset(seed=seed)
         action_dim = int(np.prod(env.action_space.shape))
         act = (
             None
             if policy == ZERO_POLICY
-            else load_policy(policy, observation_dim=obs.shape[1], action_dim=action_dim)
+            else load_policy(policy, observation_dim=len(obs), action_dim=action_dim)
         )
-        rewards, speeds = [], []
+        rewards, speeds, terms = [], [], []
         for _ in range(steps):
-            action = np.zeros((1, action_dim)) if act is None else np.asarray(act(obs[0])).reshape(1, -1)
-            obs, _, done, info = env.step(action)
-            rewards.append(float(info[0][INFO_R_CORR]))
-            speeds.append(float(info[0].get("x_velocity", math.nan)))
-            if done[0]:
+            action = np.zeros(action_dim) if act is None else np.asarray(act(np.asarray(obs))).reshape(-1)
+            obs, _, terminated, truncated, info = env.step(action)
+            rewards.append(float(info[INFO_R_CORR]))
+            speeds.append(float(info.get("x_velocity", math.nan)))
+            if motion is not None:
+                q, v = motion.scored_state()
+                terms.append(motion.scorer.term_scores(max(motion.episode, 0), motion.step_in_episode, q, v))
+            if terminated or truncated:
                 break
-        return np.asarray(rewards), np.asarray(speeds)
+        return np.asarray(rewards), np.asarray(speeds), np.asarray(terms).reshape(len(rewards), -1)
     finally:
-        env.close()
+        vec.close()
 
 
 def probe(
@@ -129,7 +139,7 @@ def probe(
         variant.validate()
         first = math.nan
         for pname, path in policies:
-            r, v = episode_rewards(variant, path, steps, seed)
+            r, v, kernels = episode_rewards(variant, path, steps, seed)
             mean = float(r.mean()) if len(r) else math.nan
             first = mean if math.isnan(first) else first
             rows.append(
@@ -140,6 +150,9 @@ def probe(
                     mean_reward=mean,
                     mean_forward_velocity=float(np.nanmean(v)) if np.isfinite(v).any() else math.nan,
                     ratio_to_first=mean / first if first > 0 else math.nan,
+                    terms={t: float(k) for t, k in zip(MOTION_TERMS, kernels.mean(axis=0), strict=False)}
+                    if kernels.size
+                    else {},
                 )
             )
             if progress:
@@ -148,16 +161,18 @@ def probe(
 
 
 def markdown(rows: Sequence[ProbeRow]) -> str:
+    """The rows as a table; the motion terms' columns when any row has them."""
     first = rows[0].policy if rows else ""
-    lines = [
-        f"| variant | policy | steps | mean r | r / r({first}) | forward velocity (m/s) |",
-        "| --- | --- | --- | --- | --- | --- |",
-    ]
-    lines += [
-        f"| {r.variant} | {r.policy} | {r.steps} | {r.mean_reward:.3f} | {r.ratio_to_first:.2f} | "
-        f"{r.mean_forward_velocity:.2f} |"
-        for r in rows
-    ]
+    terms = [t for t in MOTION_TERMS if any(t in r.terms for r in rows)]
+    head = ["variant", "policy", "steps", "mean r", f"r / r({first})", "forward velocity (m/s)"]
+    head += [f"{t} kernel" for t in terms]
+    lines = ["| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
+    for r in rows:
+        cells = [r.variant, r.policy, str(r.steps), f"{r.mean_reward:.3f}", f"{r.ratio_to_first:.2f}"]
+        cells += [f"{r.mean_forward_velocity:.2f}"] + [
+            f"{r.terms[t]:.3f}" if t in r.terms else "" for t in terms
+        ]
+        lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 

@@ -304,10 +304,15 @@ class MotionRewardWrapper(_StepRewardWrapper):
         self.episode = -1
         self.step_in_episode = 0
 
+    def scored_state(self) -> tuple[FloatArray, FloatArray]:
+        """The environment's joint positions and velocities now, in the scorer's columns."""
+        q = np.asarray(self._positions(), dtype=np.float64)[self._columns]
+        v = np.asarray(self._velocities(), dtype=np.float64)[self._columns]
+        return q, v
+
     def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
         obs, r_env, terminated, truncated, info = self.env.step(action)
         self.step_in_episode += 1
-        q = np.asarray(self._positions(), dtype=np.float64)[self._columns]
-        v = np.asarray(self._velocities(), dtype=np.float64)[self._columns]
+        q, v = self.scored_state()
         scored = self.scorer.score(max(self.episode, 0), self.step_in_episode, q, v)
         return self._scored(obs, r_env, terminated, truncated, info, scored)

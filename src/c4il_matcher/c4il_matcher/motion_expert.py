@@ -200,6 +200,14 @@ class MotionScorer:
         best = int(np.argmax(r))
         return float(r[best]), int(index[best, 0]), int(index[best, 1])
 
+    def term_scores(self, episode_index: int, step: int, q: FloatArray, v: FloatArray | None) -> FloatArray:
+        """exp(-e_k / tau_k) of each term (:data:`~c4il_matcher.motion.MOTION_TERMS` order) against
+        the expert sample :meth:`score` picks: which terms hold r down (``c4il score-reward``)."""
+        fl = self.model.learner_features(q, v)
+        rows, _ = self.expert.candidates(self.alignment, episode_index, step, self.window)
+        best = int(np.argmax(self.model.rewards(fl, rows)))
+        return self.model.term_rewards(fl, rows[best : best + 1])[0]
+
 
 def learner_state_columns(names: Sequence[str], scorer: MotionScorer, where: str) -> NDArray[np.intp]:
     """Columns of the scorer's learner state in a joint-state name list; a clear error if absent."""
