@@ -69,8 +69,22 @@ def _param_arg(value: Any) -> str:
     return str(value)
 
 
+# Run before the command, in the same process (exec): SIGINT and SIGTERM at their defaults and
+# unblocked, whatever the test process that starts it has done with them. An ignored signal stays
+# ignored across exec, and a Python command then never sees its KeyboardInterrupt: a test that
+# stops it with SIGINT waits, kills it, and its children live on.
+_DEFAULT_SIGNALS = (
+    "import os, signal, sys\n"
+    "signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})\n"
+    "signal.signal(signal.SIGINT, signal.SIG_DFL)\n"
+    "signal.signal(signal.SIGTERM, signal.SIG_DFL)\n"
+    "os.execvp(sys.argv[1], sys.argv[1:])\n"
+)
+
+
 class NodeProcess:
-    """A started node process (its own process group); stdout and stderr go to one temporary file."""
+    """A started node process (its own process group, its signals at their defaults); stdout and
+    stderr go to one temporary file."""
 
     def __init__(self, argv: list[str], env: Mapping[str, str]) -> None:
         self.argv = argv
@@ -79,7 +93,8 @@ class NodeProcess:
         self._log = os.fdopen(fd, "wb")
         self._final_output: str | None = None
         self.popen = subprocess.Popen(
-            argv, stdout=self._log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=dict(env),
+            [sys.executable, "-c", _DEFAULT_SIGNALS, *argv],
+            stdout=self._log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=dict(env),
             start_new_session=True,
         )  # fmt: skip
 
