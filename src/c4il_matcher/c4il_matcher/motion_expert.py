@@ -189,23 +189,28 @@ class MotionScorer:
         """The learner joint-state names a step needs, in order (limbs, then the base's)."""
         return self.model.learner.state_names
 
+    def _best(
+        self, episode_index: int, step: int, q: FloatArray, v: FloatArray | None
+    ) -> tuple[FloatArray, FloatArray, NDArray[np.intp], float, int]:
+        """Learner features, the candidate expert rows and their indices, and the best r and row."""
+        fl = self.model.learner_features(q, v)
+        rows, index = self.expert.candidates(self.alignment, episode_index, step, self.window)
+        r = self.model.rewards(fl, rows)
+        best = int(np.argmax(r))
+        return fl, rows, index, float(r[best]), best
+
     def score(
         self, episode_index: int, step: int, q: FloatArray, v: FloatArray | None
     ) -> tuple[float, int, int]:
         """(r, expert episode position (0-based), resampled sample) of learner state (q, v) at
         ``step`` of its episode ``episode_index``."""
-        fl = self.model.learner_features(q, v)
-        rows, index = self.expert.candidates(self.alignment, episode_index, step, self.window)
-        r = self.model.rewards(fl, rows)
-        best = int(np.argmax(r))
-        return float(r[best]), int(index[best, 0]), int(index[best, 1])
+        _, _, index, r, best = self._best(episode_index, step, q, v)
+        return r, int(index[best, 0]), int(index[best, 1])
 
     def term_scores(self, episode_index: int, step: int, q: FloatArray, v: FloatArray | None) -> FloatArray:
         """exp(-e_k / tau_k) of each term (:data:`~c4il_matcher.motion.MOTION_TERMS` order) against
         the expert sample :meth:`score` picks: which terms hold r down (``c4il score-reward``)."""
-        fl = self.model.learner_features(q, v)
-        rows, _ = self.expert.candidates(self.alignment, episode_index, step, self.window)
-        best = int(np.argmax(self.model.rewards(fl, rows)))
+        fl, rows, _, _, best = self._best(episode_index, step, q, v)
         return self.model.term_rewards(fl, rows[best : best + 1])[0]
 
 
