@@ -228,3 +228,18 @@ def test_gw_and_matching_options_are_checked(tmp_path: Path, flags: tuple[str, .
     )
     assert proc.returncode == 2 and message in proc.stderr, proc.stderr[-2000:]
     assert not (tmp_path / "run" / "config.json").exists()  # nothing written for a run that cannot start
+
+
+def test_an_interrupt_while_a_command_imports_is_status_130(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # Ctrl-C (or a test's SIGINT) during the seconds a command's module takes to import: once it
+    # escaped as a KeyboardInterrupt, and the process died by SIGINT (status -2, not 130).
+    from c4il_learner import cli
+
+    def interrupted(name: str) -> None:
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli.importlib, "import_module", interrupted)
+    assert cli.main(["bench"]) == 130
+    assert "c4il: interrupted" in capsys.readouterr().err

@@ -8,6 +8,7 @@ choosing the executor.
 from __future__ import annotations
 
 import signal
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -110,6 +111,53 @@ def test_sigint_stops_every_node_promptly_under_either_executor(
     interrupted = 130 if executable in ("learner_node", "composed_graph") else 0
     assert code == interrupted, output
     assert "Traceback" not in output, output
+
+
+# A node that signals itself inside a timer callback and then, still inside it, waits long enough
+# for rclpy's own handler thread to have shut the context down.
+_SIGNALS_ITSELF = """#!{python}
+import os, sys, time
+from rclpy.node import Node
+from c4il_sim.node_runtime import run_node
+
+class SignalsItself(Node):
+    def __init__(self):
+        super().__init__("signals_itself")
+        self.ticks = 0
+        self.create_timer(0.05, self.tick)
+
+    def tick(self):
+        self.ticks += 1
+        if self.ticks == 1:
+            os.kill(os.getpid(), {signum})
+            time.sleep(0.5)
+            print(f"inside the callback: ok={{self.context.ok()}}", flush=True)
+
+    def destroy_node(self):
+        print(f"ticks={{self.ticks}}", flush=True)
+        super().destroy_node()
+
+sys.exit(run_node("signals_itself", SignalsItself, None))
+"""
+
+
+@pytest.mark.parametrize("executor", EXECUTORS)
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_a_signal_never_shuts_the_context_down_inside_a_spin(
+    executor: str, signum: int, tmp_path: Path
+) -> None:
+    # A context shut down while the EventsExecutor registers a node's entities leaves callbacks
+    # registered, and the process aborts when the executor goes ("Destroying callback manager with
+    # callbacks remaining"; once in CI, on sim_node). The stop waits for the spin to return.
+    script = tmp_path / "signals_itself.py"
+    script.write_text(_SIGNALS_ITSELF.format(python=sys.executable, signum=int(signum)))
+    script.chmod(0o755)
+    with start_node(str(script), env={"C4IL_EXECUTOR": executor}) as proc:
+        code = proc.popen.wait(timeout=60.0)
+        output = proc.output()
+    assert code == 0, output
+    assert "inside the callback: ok=True" in output, output
+    assert "ticks=1" in output, output  # stopped right after that spin, before another tick
 
 
 @pytest.mark.parametrize("executable", ["sim_node", "matcher_node", "bag_player", "learner_node"])

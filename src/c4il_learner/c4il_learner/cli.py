@@ -46,7 +46,16 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict[str, argparse.Argument
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    argv = list(sys.argv[1:] if argv is None else argv)
+    # Ctrl-C while a command's module is still importing (seconds, for torch) is an interrupt too:
+    # status 130, not Python's death by SIGINT.
+    try:
+        return _main(list(sys.argv[1:] if argv is None else argv))
+    except KeyboardInterrupt:
+        print("c4il: interrupted", file=sys.stderr)
+        return 130
+
+
+def _main(argv: list[str]) -> int:
     parser, parsers = build_parser()
     # Configure only the chosen subcommand: importing every module would cost seconds.
     chosen = next((a for a in argv if not a.startswith("-")), None)
@@ -58,11 +67,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help()
         return 2
     module = importlib.import_module(COMMANDS[args.command][0])
-    try:
-        return int(module.run(args) or 0)
-    except KeyboardInterrupt:
-        print("c4il: interrupted", file=sys.stderr)
-        return 130
+    return int(module.run(args) or 0)
 
 
 if __name__ == "__main__":

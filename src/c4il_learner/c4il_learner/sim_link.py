@@ -47,7 +47,7 @@ from rclpy.node import Node
 
 from c4il_learner.errors import LearnerError
 from c4il_learner.settings import setting
-from c4il_sim.node_runtime import STEP_QOS, make_executor, release
+from c4il_sim.node_runtime import STEP_QOS, make_executor, release, spin_once
 
 # Results older than this many steps are dropped from the buffers (they can no longer be awaited).
 _KEEP_STEPS: Final = 64
@@ -350,7 +350,7 @@ class RosGraph:
             left = deadline - time.monotonic()
             if left <= 0:
                 return done()
-            self.executor.spin_once(timeout_sec=min(left, 0.05))
+            spin_once(self.executor, min(left, 0.05))
         return True
 
     def wait_for_subscribers(self, links: Sequence[SimLink], timeout: float) -> None:

@@ -5,7 +5,8 @@ Executors (``C4IL_EXECUTOR``): ``events`` (default), rclpy's C++ ``EventsExecuto
 half the CPU of the Python ``SingleThreadedExecutor`` per message (it does not rebuild a wait set
 and Task objects on every wake-up); ``single`` is the Python one. Both are spun with a finite
 timeout (`spin`): the EventsExecutor spun without one busy-loops and never serves a service, and
-with one it also sees a shutdown (SIGINT) within that timeout.
+with one it also sees a shutdown (SIGINT, SIGTERM) within that timeout. A signal shuts the context
+down only between spins (`_StopSignals`).
 
 Exit codes of every node's ``main()`` (`run_node`): 0 after a clean stop (SIGINT, SIGTERM, or the
 node's work finished), 2 when the node cannot start (bad ``--ros-args``, a bad parameter, a bad
@@ -34,6 +35,7 @@ from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.qos_overriding_options import QoSOverridingOptions
+from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
 from rclpy.task import Future
 
@@ -163,10 +165,50 @@ def make_executor(context: Context | None = None, kind: str | None = None) -> Ex
     return SingleThreadedExecutor(context=context)
 
 
+class _StopSignals:
+    """SIGINT and SIGTERM as a shutdown of the default context that never lands inside a spin.
+
+    rclpy's own handlers shut the context down from a thread of their own, at any moment: also
+    while the EventsExecutor, inside a spin, registers a node's entities, which then fails halfway
+    and leaves callbacks registered that nobody removes; the executor aborts the process when it is
+    destroyed with them ("Destroying callback manager with callbacks remaining"). Here a signal
+    sets a flag; the context is shut down at once when the main thread is not spinning, else as
+    soon as that spin (`spin_once`) returns, which a finite timeout bounds.
+    """
+
+    def __init__(self) -> None:
+        self.asked: int | None = None  # the signal that asked for a stop
+        self.spinning = 0  # nesting depth of `spin_once` calls in progress
+        self.installed = False
+
+    def handle(self, signum: int, _frame: object) -> None:
+        self.asked = signum
+        if not self.spinning:
+            self.shutdown_if_asked()
+
+    def shutdown_if_asked(self) -> None:
+        if self.installed and self.asked is not None:
+            rclpy.try_shutdown()
+
+
+_STOP_SIGNALS = _StopSignals()
+
+
+def spin_once(executor: Executor, timeout_sec: float) -> None:
+    """``executor.spin_once``, after which a stop signal that arrived during it takes effect."""
+    _STOP_SIGNALS.spinning += 1
+    try:
+        executor.spin_once(timeout_sec=timeout_sec)
+    finally:
+        _STOP_SIGNALS.spinning -= 1
+        if not _STOP_SIGNALS.spinning:
+            _STOP_SIGNALS.shutdown_if_asked()
+
+
 def spin(executor: Executor, context: Context, until: Future | None = None) -> None:
     """Run callbacks until the context shuts down (a signal) or ``until`` is done."""
     while context.ok() and (until is None or not until.done()):
-        executor.spin_once(timeout_sec=SPIN_PERIOD_S)
+        spin_once(executor, SPIN_PERIOD_S)
 
 
 def release(executor: Executor, nodes: Sequence[Node] = ()) -> None:
@@ -192,13 +234,6 @@ def _close(node: Node) -> None:
         node.destroy_node()
 
 
-def _sigint_without_exception(_signum: int, _frame: object) -> None:
-    """Python's part of SIGINT: nothing. rclpy's handler (installed by rclpy.init, calling this one
-    after it) shuts the context down, and every spin loop ends on that. A KeyboardInterrupt instead
-    could land anywhere: halfway through registering a node with the EventsExecutor, which then
-    aborts the process when it is destroyed with those callbacks still registered."""
-
-
 def run_node(
     name: str,
     build: Callable[[], Node],
@@ -217,13 +252,18 @@ def run_node(
         ``finished`` future (when it has one) is done; a failure holding an exception is raised as
         a start error, a finished node exits 0 (a bag player that played its bag once).
     """
-    in_main_thread = threading.current_thread() is threading.main_thread()
-    previous_sigint = signal.signal(signal.SIGINT, _sigint_without_exception) if in_main_thread else None
+    # Only the main thread may install signal handlers; elsewhere rclpy's own stay (see _StopSignals).
+    if threading.current_thread() is not threading.main_thread():
+        return _run(name, build, args, start_errors, work, SignalHandlerOptions.ALL)
+    stops = (signal.SIGINT, signal.SIGTERM)
+    previous = {signum: signal.signal(signum, _STOP_SIGNALS.handle) for signum in stops}
+    _STOP_SIGNALS.asked, _STOP_SIGNALS.installed = None, True
     try:
-        return _run(name, build, args, start_errors, work)
+        return _run(name, build, args, start_errors, work, SignalHandlerOptions.NO)
     finally:
-        if previous_sigint is not None:
-            signal.signal(signal.SIGINT, previous_sigint)
+        _STOP_SIGNALS.installed = False
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
 
 
 def _run(
@@ -232,13 +272,15 @@ def _run(
     args: Sequence[str] | None,
     start_errors: StartErrors,
     work: Callable[[Node, Executor], int] | None,
+    signal_handlers: SignalHandlerOptions,
 ) -> int:
     try:
-        rclpy.init(args=list(args) if args is not None else None)
+        rclpy.init(args=list(args) if args is not None else None, signal_handler_options=signal_handlers)
     except (RCLError, ValueError, RuntimeError) as exc:
         print(f"{name}: cannot start: bad command line ({exc}); expected --ros-args -p name:=value",
               file=sys.stderr)  # fmt: skip
         return 2
+    _STOP_SIGNALS.shutdown_if_asked()  # a signal that came before the context existed
     cannot_start: tuple[type[BaseException], ...] = (*start_errors, StartError)
     node: Node | None = None
     executor: Executor | None = None
