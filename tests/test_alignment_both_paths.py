@@ -115,13 +115,13 @@ CHEETAH_BAG = BAG.parent / "half_cheetah_expert"
 
 
 @pytest.mark.timeout(240)
-@pytest.mark.parametrize("combine", ["sum", "product"])
-def test_the_motion_reward_is_the_same_on_both_paths(combine: str) -> None:
+@pytest.mark.parametrize(("combine", "start_speed"), [("sum", 0.0), ("product", 0.0), ("product", 1.5)])
+def test_the_motion_reward_is_the_same_on_both_paths(combine: str, start_speed: float) -> None:
     """The motion reward (HalfCheetah expert, Walker2d learner, window alignment), its terms
     combined either way: the matcher node reads velocities from the simulator's joint states and
     resamples the demonstration onto the learner's clock (learner_dt), as `c4il train` does in
-    process."""
-    ns = f"/t_align_motion_{combine}"
+    process. With a start speed, both simulators draw the same one at every reset."""
+    ns = f"/t_align_motion_{combine}_{int(start_speed * 10)}"
     reward_topic = f"{ns}/correspondence/reward"
     matcher = {
         "preset": "motion",
@@ -145,6 +145,7 @@ def test_the_motion_reward_is_the_same_on_both_paths(combine: str) -> None:
         preset="motion",
         match_overrides={"combine": combine},
         alignment="window",
+        start_speed=start_speed,
         seed=SEED,
     )
     local = make_env_factory(config)()
@@ -153,10 +154,14 @@ def test_the_motion_reward_is_the_same_on_both_paths(combine: str) -> None:
     actions = np.random.default_rng(4).uniform(-1.0, 1.0, size=(STEPS, 1, 6))
     with ExitStack() as stack:
         sim = stack.enter_context(
-            start_node("sim_node", ns=ns, params={"env_id": WALKER, "mode": "lockstep", "seed": 99})
+            start_node(
+                "sim_node",
+                ns=ns,
+                params={"env_id": WALKER, "mode": "lockstep", "seed": 99, "start_speed": start_speed},
+            )
         )
         match = stack.enter_context(start_node("matcher_node", params=matcher))
-        client = stack.enter_context(ros_client(f"t_align_motion_{combine}"))
+        client = stack.enter_context(ros_client(f"t_align_motion_{combine}_{int(start_speed * 10)}"))
         link = LinkConfig(namespace=ns, reward_topic=reward_topic, service_timeout=30.0)
         graph = RosVecEnv(
             client.node, WALKER, RewardMix("correspondence"), [link], seed=SEED, executor=client.executor

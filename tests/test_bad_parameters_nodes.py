@@ -74,6 +74,12 @@ CASES = [
         ["InvertedPendulum-v5", "cannot be turned off"],
         id="sim-pendulum-fixed-length",
     ),
+    pytest.param(
+        "sim_node",
+        ["-p", "start_speed:=1.0"],
+        ["start_speed", "InvertedPendulum-v5"],
+        id="sim-pendulum-start-speed",
+    ),
     pytest.param("sim_node", ["-p", "mode:=turbo"], ["mode", "turbo"], id="sim-unknown-mode"),
     pytest.param("sim_node", ["-p", "max_episode_steps:=1.5"], ["max_episode_steps"], id="sim-double-as-int"),
     pytest.param("sim_node", ["--bogus"], ["--bogus"], id="sim-unknown-option"),

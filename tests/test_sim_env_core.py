@@ -159,12 +159,44 @@ def test_unknown_env_id_names_the_supported_ones() -> None:
 
 
 @pytest.mark.parametrize(
-    "kwargs", [{"seed": -1}, {"max_episode_steps": 0}, {"seed": True}, {"early_termination": False}]
+    "kwargs",
+    [
+        {"seed": -1},
+        {"max_episode_steps": 0},
+        {"seed": True},
+        {"early_termination": False},
+        {"start_speed": 1.0},
+    ],
 )
 def test_bad_constructor_arguments(kwargs: dict[str, Any]) -> None:
     # A pendulum's task ends its episode when it falls: there is no fixed-length variant to ask for.
     with pytest.raises(SimError):
         SimCore("InvertedPendulum-v5", **kwargs)
+
+
+@pytest.mark.parametrize("speed", [-0.5, np.nan, np.inf, "2"])
+def test_a_start_speed_must_be_a_finite_speed(speed: Any) -> None:
+    with pytest.raises(SimError, match="start_speed must be a finite speed"):
+        SimCore("Walker2d-v5", start_speed=speed)
+
+
+@pytest.mark.parametrize("env_id", ["Walker2d-v5", "Ant-v5", "HalfCheetah-v5"])
+def test_episodes_start_moving_forward_at_a_drawn_speed_the_seed_repeats(env_id: str) -> None:
+    def forward_speeds(start_speed: float) -> list[float]:
+        with SimCore(env_id, start_speed=start_speed) as core:
+            speeds = []
+            for episode in range(6):
+                core.reset(seed=7 if episode == 0 else None)
+                speeds.append(float(core.joint_velocities()[0]))  # rootx, or the free joint's x
+            return speeds
+
+    at_rest, moving = np.array(forward_speeds(0.0)), np.array(forward_speeds(2.0))
+    assert np.abs(at_rest).max() < 0.5  # Gymnasium's reset noise only
+    # The seeded reset draws the same noise, then the speed (which moves the stream on).
+    assert 0.0 <= moving[0] - at_rest[0] <= 2.0
+    assert (np.abs(moving - 1.0) < 1.5).all() and moving.mean() > at_rest.mean() + 0.3, moving
+    assert np.ptp(moving) > 0.2, moving
+    assert forward_speeds(2.0) == moving.tolist()
 
 
 def test_no_early_termination_runs_a_fallen_walker_to_the_time_limit() -> None:

@@ -32,6 +32,7 @@ IDENTITY_FIELDS = (
     "alignment",
     "alignment_window",
     "early_termination",
+    "start_speed",
     "preset",
     "tau",
     "match_overrides",
@@ -111,6 +112,10 @@ class TrainConfig:
         "End a training episode when the body falls, as Gymnasium does (Walker2d, Ant). Off: every "
         "episode runs to the time limit, GWIL's setting. Evaluations keep the environment's own "
         "termination, so their episode length says how long the body stays up.")
+    start_speed: float = setting(0.0, "--start-speed", low=0, doc=
+        "Training episodes start with the base moving forward at a speed drawn from [0, start_speed] "
+        "m/s (a cross-body reference state initialisation: the expert's scaled speed is the one part "
+        "of its state every body shares). 0: Gymnasium's resting start. Evaluations start at rest.")
     preset: str = setting("body", "--preset", doc=
         "Correspondence preset of c4il_matcher (graph rule, matching, reward): ``body`` (the default: graphs "
         "of the body, fused Gromov-Wasserstein, a reward normalised by reach and pairs) or ``thesis`` (the "

@@ -81,7 +81,10 @@ class GraphRunner:
             n_envs=config.n_envs,
             mode=self.mode,
             params_dir=spec.out_dir,
-            sim_params={"early_termination": bool(config.early_termination)},
+            sim_params={
+                "early_termination": bool(config.early_termination),
+                "start_speed": float(config.start_speed),
+            },
         )
         main = main_process(commands)
         env = isolated_ros_env({**os.environ, "ROS_DOMAIN_ID": str(self._domain())})

@@ -36,19 +36,27 @@ class SimCoreEnv(gym.Env[NDArray[np.float64], NDArray[np.float64]]):
     :param env_id: one of c4il_sim's supported environments.
     :param max_episode_steps: time limit (None: the environment's own).
     :param early_termination: False: a body that falls runs on to the time limit.
+    :param start_speed: episodes start moving forward at up to this speed (`SimCore`).
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": []}
 
     def __init__(
-        self, env_id: str, max_episode_steps: int | None = None, early_termination: bool = True
+        self,
+        env_id: str,
+        max_episode_steps: int | None = None,
+        early_termination: bool = True,
+        start_speed: float = 0.0,
     ) -> None:
         from c4il_sim.env_core import SimCore
         from c4il_sim.errors import SimError
 
         try:
             self.core = SimCore(
-                env_id, max_episode_steps=max_episode_steps, early_termination=early_termination
+                env_id,
+                max_episode_steps=max_episode_steps,
+                early_termination=early_termination,
+                start_speed=start_speed,
             )
         except SimError as exc:
             raise ConfigError(str(exc)) from exc
@@ -202,7 +210,9 @@ def make_env_factory(config: TrainConfig) -> EnvFactory:
 
     def build() -> DummyVecEnv:
         def plain() -> SimCoreEnv:
-            return SimCoreEnv(config.env_id, early_termination=config.early_termination)
+            return SimCoreEnv(
+                config.env_id, early_termination=config.early_termination, start_speed=config.start_speed
+            )
 
         if motion:
             scorer = build_motion_scorer(config, plain().dt)

@@ -30,6 +30,7 @@ class returns NaN.
 from __future__ import annotations
 
 import logging
+import math
 from dataclasses import dataclass, field
 from types import TracebackType
 from typing import Any, Final
@@ -117,9 +118,14 @@ class SimCore:
     :param max_episode_steps: time limit in steps (None: the environment's default, 1000).
     :param early_termination: False: episodes of a body that falls run on to the time limit
         (:data:`FALL_TERMINATED_ENVS`); a no-op where nothing ends them early.
+    :param start_speed: each episode's base starts moving forward (+x, the way the body faces) at
+        a speed drawn uniformly from [0, start_speed] m/s by the environment's own generator: a
+        cross-body reference state initialisation (DeepMimic's RSI with the one part of an
+        expert's state that carries over to any body, its scaled speed). Locomotion envs only.
     :raises UnknownEnvError: (a :class:`SimError`) for an unsupported ``env_id``.
     :raises SimError: for a negative seed or a non-positive ``max_episode_steps``, or
-        ``early_termination=False`` for an environment whose task ends its episodes.
+        ``early_termination=False`` for an environment whose task ends its episodes, or a
+        ``start_speed`` that is negative, not finite, or given for a body that does not walk.
 
     Ids: ``episode_id`` is 0 before the first reset and increases by one at every reset;
     ``step_id`` is 0 after a reset and t after the t-th step of the episode; ``episode_index`` is
@@ -133,6 +139,7 @@ class SimCore:
         seed: int | None = None,
         max_episode_steps: int | None = None,
         early_termination: bool = True,
+        start_speed: float = 0.0,
     ) -> None:
         if env_id not in SUPPORTED_ENVS:
             raise UnknownEnvError(f"unknown env_id {env_id!r}; supported: {', '.join(SUPPORTED_ENVS)}")
@@ -156,10 +163,21 @@ class SimCore:
                 f"off; fixed-length episodes exist for {list(FALL_TERMINATED_ENVS + NEVER_TERMINATED_ENVS)}"
             )
         self.early_termination: bool = bool(early_termination)
+        locomotion = FALL_TERMINATED_ENVS + NEVER_TERMINATED_ENVS
+        if not (isinstance(start_speed, (int, float)) and math.isfinite(start_speed) and start_speed >= 0):
+            raise SimError(f"start_speed must be a finite speed >= 0 in m/s; got {start_speed!r}")
+        if start_speed and env_id not in locomotion:
+            raise SimError(
+                f"start_speed is for a body that walks ({', '.join(locomotion)}); {env_id} does not"
+            )
+        self.start_speed: float = float(start_speed)
         self.env: gym.Env[Any, Any] = gym.make(env_id, **kwargs)
         unwrapped: Any = self.env.unwrapped
         self._model: mujoco.MjModel = unwrapped.model
         self._data: mujoco.MjData = unwrapped.data
+        # The base's forward velocity: a free joint's world-frame x, or a planar base's x slide
+        # (rootx), the first joint of every locomotion env.
+        self._forward_dof: int = int(self._model.jnt_dofadr[0])
         self.dt: float = float(unwrapped.dt)
         self.max_episode_steps: int | None = self.env.spec.max_episode_steps if self.env.spec else None
 
@@ -262,6 +280,8 @@ class SimCore:
         else:
             self._pending_seed = None
         obs, _info = self.env.reset(seed=None if seed is None else int(seed))
+        if self.start_speed:
+            obs = self._start_moving()
         obs = np.asarray(obs, dtype=np.float64)
         if not (np.isfinite(obs).all() and np.isfinite(self._data.qpos).all()):
             raise SimError(f"{self.env_id}: reset produced a non-finite state")
@@ -271,6 +291,14 @@ class SimCore:
         self._done = False
         self._observation = obs
         return obs.copy()
+
+    def _start_moving(self) -> Any:
+        """Add a forward base speed from U[0, start_speed] to the reset state; its observation."""
+        unwrapped: Any = self.env.unwrapped
+        qpos, qvel = self._data.qpos.copy(), self._data.qvel.copy()
+        qvel[self._forward_dof] += unwrapped.np_random.uniform(0.0, self.start_speed)
+        unwrapped.set_state(qpos, qvel)
+        return unwrapped._get_obs()
 
     def state(self) -> NDArray[np.float64]:
         """The full physical state (qpos, qvel, and the constraint solver's warm start, which

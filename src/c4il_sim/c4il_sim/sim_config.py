@@ -39,6 +39,8 @@ class SimNodeConfig:
     """Lock-step: start the next episode at once when one ends (no reset call needed)."""
     early_termination: bool = True
     """False: a body that falls runs on to the time limit (GWIL's fixed-length episodes)."""
+    start_speed: float = 0.0
+    """Episodes start moving forward at a speed from [0, start_speed] m/s (`SimCore`)."""
 
 
 def declare_sim_parameters(node: Node) -> SimNodeConfig:
@@ -96,6 +98,15 @@ def declare_sim_parameters(node: Node) -> SimNodeConfig:
                 "limit (Ant-v5, Walker2d-v5 only)"
             ),
         ),
+        (
+            "start_speed",
+            0.0,
+            descriptor(
+                "each episode's base starts moving forward at a speed drawn from [0, start_speed] m/s "
+                "(a cross-body reference state initialisation; locomotion envs only)",
+                floats=(0.0, 100.0),
+            ),
+        ),
     ]
     try:
         for name, default, desc in declared:
@@ -127,4 +138,5 @@ def declare_sim_parameters(node: Node) -> SimNodeConfig:
         status_period=float(get("status_period")),
         auto_reset=bool(get("auto_reset")),
         early_termination=bool(get("early_termination")),
+        start_speed=float(get("start_speed")),
     )

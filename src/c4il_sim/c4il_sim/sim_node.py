@@ -90,6 +90,7 @@ class SimNode(Node):
                 self.config.seed,
                 self.config.max_episode_steps,
                 early_termination=self.config.early_termination,
+                start_speed=self.config.start_speed,
             )
             self.policy: Policy | None = None
             if self.config.policy:
