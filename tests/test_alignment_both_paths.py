@@ -115,17 +115,22 @@ CHEETAH_BAG = BAG.parent / "half_cheetah_expert"
 
 
 @pytest.mark.timeout(240)
-@pytest.mark.parametrize(("combine", "start_speed"), [("sum", 0.0), ("product", 0.0), ("product", 1.5)])
-def test_the_motion_reward_is_the_same_on_both_paths(combine: str, start_speed: float) -> None:
+@pytest.mark.parametrize(
+    ("combine", "kernel", "start_speed"),
+    [("sum", "exp", 0.0), ("product", "exp", 0.0), ("product", "exp", 1.5), ("sum", "linear", 0.0)],
+)
+def test_the_motion_reward_is_the_same_on_both_paths(combine: str, kernel: str, start_speed: float) -> None:
     """The motion reward (HalfCheetah expert, Walker2d learner, window alignment), its terms
     combined either way: the matcher node reads velocities from the simulator's joint states and
     resamples the demonstration onto the learner's clock (learner_dt), as `c4il train` does in
     process. With a start speed, both simulators draw the same one at every reset."""
-    ns = f"/t_align_motion_{combine}_{int(start_speed * 10)}"
+    case = f"{combine}_{kernel}_{int(start_speed * 10)}"
+    ns = f"/t_align_motion_{case}"
     reward_topic = f"{ns}/correspondence/reward"
     matcher = {
         "preset": "motion",
         "combine": combine,
+        "kernel": kernel,
         "alignment": "window",
         "learner_dt": 0.008,
         "learner_robot": "walker2d",
@@ -143,7 +148,7 @@ def test_the_motion_reward_is_the_same_on_both_paths(combine: str, start_speed: 
         expert_robot="half_cheetah",
         learner_robot="walker2d",
         preset="motion",
-        match_overrides={"combine": combine},
+        match_overrides={"combine": combine, "kernel": kernel},
         alignment="window",
         start_speed=start_speed,
         seed=SEED,
@@ -161,7 +166,7 @@ def test_the_motion_reward_is_the_same_on_both_paths(combine: str, start_speed: 
             )
         )
         match = stack.enter_context(start_node("matcher_node", params=matcher))
-        client = stack.enter_context(ros_client(f"t_align_motion_{combine}_{int(start_speed * 10)}"))
+        client = stack.enter_context(ros_client(f"t_align_motion_{case}"))
         link = LinkConfig(namespace=ns, reward_topic=reward_topic, service_timeout=30.0)
         graph = RosVecEnv(
             client.node, WALKER, RewardMix("correspondence"), [link], seed=SEED, executor=client.executor

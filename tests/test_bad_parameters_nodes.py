@@ -67,6 +67,9 @@ CASES = [
     pytest.param(
         "matcher_node", [*MOTION, "-p", "combine:=max"], ["combine", "'sum', 'product'"], id="matcher-combine"
     ),
+    pytest.param(
+        "matcher_node", [*MOTION, "-p", "kernel:=cubic"], ["kernel", "'exp', 'linear'"], id="matcher-kernel"
+    ),
     pytest.param("sim_node", ["-p", "seed:=abc"], ["seed", "INTEGER"], id="sim-int-as-string"),
     pytest.param(
         "sim_node",

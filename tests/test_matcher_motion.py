@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 import re
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -121,16 +122,23 @@ def test_presets_body_and_thesis_keep_every_motion_term_off() -> None:
 
 
 # ---------------------------------------------------------------- known answers
-COMBINES = pytest.mark.parametrize("combine", ["sum", "product"])
+# The reward's shapes: how the terms combine, and each term's kernel. The linear kernel's speed
+# scale is above the expert's scaled speed (Froude units, 0.86 on average here, up to 1.6), so that
+# it pays from standing.
+SHAPES = pytest.mark.parametrize(
+    "shape",
+    [{"combine": "sum"}, {"combine": "product"}, {"kernel": "linear", "tau_base_velocity": 2.0}],
+    ids=["sum", "product", "linear"],
+)
 
 
-@COMBINES
+@SHAPES
 def test_replay_into_the_same_body_scores_one(
-    cheetah_demo: tuple[list[str], np.ndarray, np.ndarray], combine: str
+    cheetah_demo: tuple[list[str], np.ndarray, np.ndarray], shape: dict[str, Any]
 ) -> None:
     names, q, v = cheetah_demo
     model = MotionModel.build(
-        load_robot("half_cheetah"), load_robot("half_cheetah"), preset_params("motion", combine=combine)
+        load_robot("half_cheetah"), load_robot("half_cheetah"), preset_params("motion", **shape)
     )
     cols = _columns(names, model.expert.state_names)
     fl = model.learner_features(q[:, cols], v[:, cols])
@@ -141,14 +149,14 @@ def test_replay_into_the_same_body_scores_one(
     assert model.rewards(fl[300], fe[310:311])[0] < 0.99
 
 
-@COMBINES
+@SHAPES
 def test_a_2x_copy_at_sqrt2_speed_scores_one(
-    cheetah_demo: tuple[list[str], np.ndarray, np.ndarray], combine: str
+    cheetah_demo: tuple[list[str], np.ndarray, np.ndarray], shape: dict[str, Any]
 ) -> None:
     """Froude: lengths x2, speeds x sqrt(2), times x sqrt(2): angles the same, angular rates / sqrt(2)."""
     names, q, v = cheetah_demo
     model = MotionModel.build(
-        _scaled("half_cheetah", 2.0), load_robot("half_cheetah"), preset_params("motion", combine=combine)
+        _scaled("half_cheetah", 2.0), load_robot("half_cheetah"), preset_params("motion", **shape)
     )
     assert model.learner.reach == pytest.approx(2 * model.expert.reach)
     assert model.time_scale() == pytest.approx(1 / math.sqrt(2))
@@ -192,11 +200,11 @@ def _rewards_at_base_speed(
     return np.array(rewards)
 
 
-@COMBINES
+@SHAPES
 def test_standing_scores_lower_than_running_and_r_rises_with_speed(
-    cheetah_demo: tuple[list[str], np.ndarray, np.ndarray], combine: str
+    cheetah_demo: tuple[list[str], np.ndarray, np.ndarray], shape: dict[str, Any]
 ) -> None:
-    r = _rewards_at_base_speed(cheetah_demo, preset_params("motion", combine=combine), np.linspace(0, 1, 6))
+    r = _rewards_at_base_speed(cheetah_demo, preset_params("motion", **shape), np.linspace(0, 1, 6))
     assert np.all(np.diff(r, axis=0) > 0), r.min(axis=1)
     np.testing.assert_allclose(r[-1], 1.0, atol=1e-7)
     assert r[0].mean() < 0.8
@@ -233,6 +241,33 @@ def test_one_weighted_term_gives_the_same_r_under_sum_and_product(
 def test_an_unknown_combine_is_refused() -> None:
     with pytest.raises(ParameterError, match=r"combine .*one of \['sum', 'product'\]; got 'max'"):
         preset_params("motion", combine="max")
+
+
+def test_an_unknown_kernel_or_a_linear_product_is_refused() -> None:
+    with pytest.raises(ParameterError, match=r"kernel .*one of \['exp', 'linear'\]; got 'cubic'"):
+        preset_params("motion", kernel="cubic")
+    with pytest.raises(ParameterError, match="kernel 'linear' needs combine 'sum'"):
+        preset_params("motion", kernel="linear", combine="product")
+
+
+def test_the_linear_kernel_pays_the_same_for_each_unit_of_speed(
+    cheetah_demo: tuple[list[str], np.ndarray, np.ndarray],
+) -> None:
+    """With only the speed term, r = max(0, 1 - |v - v_target| / tau): equal steps of speed, equal
+    steps of r, and nothing for standing when tau is the target speed."""
+    names, q, v = cheetah_demo
+    only_speed = {"w_pose": 0.0, "w_base_pose": 0.0, "w_end": 0.0, "w_node_velocity": 0.0}
+    model = MotionModel.build(
+        _scaled("half_cheetah", 2.0), load_robot("half_cheetah"), preset_params("motion")
+    )
+    cols = _columns(names, model.expert.state_names)
+    target = np.linalg.norm(
+        model.expert_features(q[:, cols], v[:, cols])[600, model._slices()["base_velocity"]]
+    )
+    params = preset_params("motion", kernel="linear", tau_base_velocity=float(target), **only_speed)
+    r = _rewards_at_base_speed(cheetah_demo, params, np.linspace(0, 1, 5))[:, 10]  # sample 600
+    np.testing.assert_allclose(np.diff(r), 0.25, atol=0.02)
+    assert r[0] < 0.02 and r[-1] == pytest.approx(1.0)
 
 
 # ---------------------------------------------------------------- bad input

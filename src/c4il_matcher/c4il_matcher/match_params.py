@@ -26,6 +26,8 @@ GRAPH_RULES = ("joint", "body")
 ROTATION_MODES = ("absolute", "relative")
 #: How the motion reward's terms make r (``MatchParams.combine``): weighted mean or geometric mean.
 COMBINE_RULES = ("sum", "product")
+#: The shape of each term's kernel (``MatchParams.kernel``): exp(-e / tau), or max(0, 1 - e / tau).
+KERNELS = ("exp", "linear")
 _AXES = {"x": 0, "y": 1, "z": 2}
 
 
@@ -106,6 +108,11 @@ class MatchParams:
         same r when one term is weighted; under ``product`` a term far from its target still moves r
         by the same factor per unit of error (log r is linear in each e_k), where a sum's kernel has
         gone flat.
+    :param kernel: the shape of each term's kernel under ``combine="sum"``. ``exp``: DeepMimic's
+        exp(-e_k / tau_k). ``linear``: max(0, 1 - e_k / tau_k), which pays the same for each unit of
+        error from tau_k (nothing) down to 0 (one), as Gymnasium's locomotion rewards pay forward
+        speed: set tau_k to the error range that should pay (``tau_base_velocity`` the scaled
+        expert speed, in Froude units, makes a walker that stands earn nothing for speed).
     """
 
     graph: str = "body"
@@ -143,6 +150,7 @@ class MatchParams:
     tau_node_velocity: float = 0.5
     gravity: float = 9.81
     combine: str = "sum"
+    kernel: str = "exp"
 
     @property
     def term_weights(self) -> dict[str, float]:
@@ -225,6 +233,16 @@ class MatchParams:
             raise ParameterError(
                 f"combine (how the reward's terms make r) must be one of {list(COMBINE_RULES)}; "
                 f"got {self.combine!r}"
+            )
+        if self.kernel not in KERNELS:
+            raise ParameterError(
+                f"kernel (the shape of each term's reward) must be one of {list(KERNELS)}; "
+                f"got {self.kernel!r}"
+            )
+        if self.kernel == "linear" and self.combine != "sum":
+            raise ParameterError(
+                "kernel 'linear' needs combine 'sum': a linear kernel reaches 0, and a product with a 0 "
+                f"in it is 0 whatever the other terms do; got combine {self.combine!r}"
             )
         return self
 

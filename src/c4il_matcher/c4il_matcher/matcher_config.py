@@ -14,7 +14,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from c4il_matcher.errors import MatcherError, ParameterError
-from c4il_matcher.match_params import COMBINE_RULES, GRAPH_RULES, ROTATION_MODES, MatchParams
+from c4il_matcher.match_params import COMBINE_RULES, GRAPH_RULES, KERNELS, ROTATION_MODES, MatchParams
 from c4il_matcher.matching import SOLVERS
 from c4il_matcher.motion_expert import DEFAULT_WINDOW_SECONDS
 from c4il_matcher.presets import DEFAULT_PRESET, PRESETS
@@ -71,6 +71,7 @@ MATCH_PARAMETERS = (
     "tau_node_velocity",
     "gravity",
     "combine",
+    "kernel",
 )
 
 
@@ -209,6 +210,7 @@ _MATCH_FIELDS: dict[str, Callable[[Any], Any]] = {
     "tau_node_velocity": float,
     "gravity": float,
     "combine": str,
+    "kernel": str,
 }
 
 
@@ -338,6 +340,8 @@ def declare_matcher_parameters(node: Node) -> tuple[MatcherNodeConfig, MatchPara
         ("gravity", float(pre.gravity), "g of the Froude units, m/s^2", rw, _floats(1e-9, 1e9)),
         ("combine", pre.combine, "how the reward's terms make r: weighted mean (sum) or geometric mean",
          rw, {"constraints": one_of + ", ".join(COMBINE_RULES)}),
+        ("kernel", pre.kernel, "the shape of each term's reward: exp(-e / tau) (exp) or max(0, 1 - e / tau)",
+         rw, {"constraints": one_of + ", ".join(KERNELS)}),
         ("markers_topic", "/correspondence/markers",
          "visualization_msgs/MarkerArray of both skeletons and the pairs (RViz2, Foxglove)", ro, {}),
         ("markers_period", 0.2, "seconds between marker arrays (only after new samples); 0 = none", ro,

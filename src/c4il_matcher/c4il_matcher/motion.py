@@ -8,7 +8,9 @@ ROS-free. The thesis' reward compares poses, one step at a time; it cannot ask a
 or, with ``combine="product"``, their weighted geometric mean r = exp(-sum_k w_k e_k / tau_k /
 sum_k w_k): each term then scales r by the same factor per unit of its error however far it is from
 its target, where a sum's kernel has gone flat (a walker standing still against a running expert
-gains almost nothing from a first step forward under the sum).
+gains almost nothing from a first step forward under the sum). With ``kernel="linear"`` each term
+of the sum is max(0, 1 - e_k / tau_k) instead: the same gain for each unit of error, as Gymnasium's
+locomotion rewards pay forward speed.
 
 - ``pose``: d over the matched pairs (the correspondence model's distance: positions in units of
   reach from the root, plus ``w_rot`` times the rotation angle), each body seen from its own base;
@@ -420,11 +422,15 @@ class MotionModel:
         return self.errors(learner, expert) / scales
 
     def term_rewards(self, learner: FloatArray, expert: FloatArray) -> FloatArray:
-        """exp(-e_k / tau_k) of each term, (N, 5)."""
-        return np.exp(-self._scaled_errors(learner, expert))
+        """Each term's kernel, exp(-e_k / tau_k) or max(0, 1 - e_k / tau_k) (``params.kernel``), (N, 5)."""
+        scaled = self._scaled_errors(learner, expert)
+        if self.params.kernel == "linear":
+            return np.maximum(1.0 - scaled, 0.0)
+        return np.exp(-scaled)
 
     def rewards(self, learner: FloatArray, expert: FloatArray) -> FloatArray:
-        """r (N,) in (0, 1] of learner feature row(s) against N expert rows (``params.combine``)."""
+        """r (N,) in [0, 1] of learner feature row(s) against N expert rows (``params.combine``,
+        ``params.kernel``); 1 where every error is 0."""
         w = np.array([self.params.term_weights[t] for t in MOTION_TERMS])
         if self.params.combine == "product":
             return np.exp(-(self._scaled_errors(learner, expert) @ w) / w.sum())
