@@ -155,7 +155,9 @@ def test_learner_node_trains_through_killed_nodes(tmp_path: Path) -> None:
     assert summary["num_timesteps"] >= 1536
     log = trainer.output()
     assert "waiting" in log and "for the graph" in log and "training goes on" in log
-    assert "simulator restored at episode" in log, log
+    # The simulator's outage ends one of two ways, by timing: killed inside an episode, the new one
+    # is restored at the learner's step; killed as an episode ended, the next episode is reset.
+    assert "simulator restored at episode" in log or "resetting it through its service" in log, log
 
 
 def graph_output(*nodes: Restartable) -> str:

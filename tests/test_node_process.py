@@ -16,8 +16,8 @@ from ros_procs import NodeProcess
 
 WAITS_FOR_SIGINT = (
     "import sys, time\n"
-    "print('up', flush=True)\n"
     "try:\n"
+    "    print('up', flush=True)\n"  # inside the try: a SIGINT right after 'up' is still caught
     "    time.sleep(120)\n"
     "except KeyboardInterrupt:\n"
     "    print('interrupted', flush=True)\n"
