@@ -116,15 +116,23 @@ CHEETAH_BAG = BAG.parent / "half_cheetah_expert"
 
 @pytest.mark.timeout(240)
 @pytest.mark.parametrize(
-    ("combine", "kernel", "start_speed"),
-    [("sum", "exp", 0.0), ("product", "exp", 0.0), ("product", "exp", 1.5), ("sum", "linear", 0.0)],
+    ("combine", "kernel", "start_speed", "expert_start"),
+    [
+        ("sum", "exp", 0.0, 0.0),
+        ("product", "exp", 0.0, 0.0),
+        ("product", "exp", 1.5, 0.0),
+        ("sum", "linear", 0.0, 2.5),
+    ],
 )
-def test_the_motion_reward_is_the_same_on_both_paths(combine: str, kernel: str, start_speed: float) -> None:
+def test_the_motion_reward_is_the_same_on_both_paths(
+    combine: str, kernel: str, start_speed: float, expert_start: float
+) -> None:
     """The motion reward (HalfCheetah expert, Walker2d learner, window alignment), its terms
     combined either way: the matcher node reads velocities from the simulator's joint states and
     resamples the demonstration onto the learner's clock (learner_dt), as `c4il train` does in
-    process. With a start speed, both simulators draw the same one at every reset."""
-    case = f"{combine}_{kernel}_{int(start_speed * 10)}"
+    process. With a start speed, both simulators draw the same one at every reset; with an expert
+    start, both align step 0 that far into each expert episode."""
+    case = f"{combine}_{kernel}_{int(start_speed * 10)}_{int(expert_start * 10)}"
     ns = f"/t_align_motion_{case}"
     reward_topic = f"{ns}/correspondence/reward"
     matcher = {
@@ -132,6 +140,7 @@ def test_the_motion_reward_is_the_same_on_both_paths(combine: str, kernel: str, 
         "combine": combine,
         "kernel": kernel,
         "alignment": "window",
+        "expert_start": expert_start,
         "learner_dt": 0.008,
         "learner_robot": "walker2d",
         "expert_robot": "half_cheetah",
@@ -151,6 +160,7 @@ def test_the_motion_reward_is_the_same_on_both_paths(combine: str, kernel: str, 
         match_overrides={"combine": combine, "kernel": kernel},
         alignment="window",
         start_speed=start_speed,
+        expert_start=expert_start,
         seed=SEED,
     )
     local = make_env_factory(config)()
@@ -172,18 +182,23 @@ def test_the_motion_reward_is_the_same_on_both_paths(combine: str, kernel: str, 
             client.node, WALKER, RewardMix("correspondence"), [link], seed=SEED, executor=client.executor
         )
         graph.reset()
-        in_process, through_graph, ends = [], [], 0
+        in_process, through_graph, samples, ends = [], [], [], 0
         for action in actions:
             _, _, done_local, info_local = local.step(action)
             _, _, done_graph, info_graph = graph.step(action)
             in_process.append(info_local[0][INFO_R_CORR])
             through_graph.append(info_graph[0][INFO_R_CORR])
+            samples.append(info_local[0]["expert_sample"])
             assert bool(done_local[0]) == bool(done_graph[0]), (
                 f"episode ends differ at step {len(in_process)}"
             )
             ends += int(done_local[0])
         assert sim.alive() and match.alive()
+    scorer = local.envs[0].scorer
     local.close()
+    # Every step is scored at or after the expert start, less the window.
+    assert scorer.start == round(expert_start / (scorer.expert.ratio * scorer.expert.expert_dt))
+    assert min(samples) >= scorer.start - scorer.window
     differing = [i for i, (a, b) in enumerate(zip(in_process, through_graph, strict=True)) if a != b]
     assert not differing, (
         f"{len(differing)} of {STEPS} steps differ, first at step {differing[0]}: "

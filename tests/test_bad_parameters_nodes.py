@@ -70,6 +70,18 @@ CASES = [
     pytest.param(
         "matcher_node", [*MOTION, "-p", "kernel:=cubic"], ["kernel", "'exp', 'linear'"], id="matcher-kernel"
     ),
+    pytest.param(
+        "matcher_node",
+        ["-p", "expert_start:=1.0"],
+        ["expert_start", "needs the motion reward"],
+        id="matcher-expert-start-pose-reward",
+    ),
+    pytest.param(
+        "matcher_node",
+        [*MOTION, "-p", f"expert_bag:={CHEETAH_BAG}", "-p", "learner_dt:=0.008", "-p", "expert_start:=99.0"],
+        ["expert_start 99.0", "past the end of the shortest expert episode"],
+        id="matcher-expert-start-past-the-end",
+    ),
     pytest.param("sim_node", ["-p", "seed:=abc"], ["seed", "INTEGER"], id="sim-int-as-string"),
     pytest.param(
         "sim_node",

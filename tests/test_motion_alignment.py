@@ -142,6 +142,68 @@ def test_standing_still_scores_low_in_a_window_but_nearest_finds_the_start(
     assert running > r["window"] + 0.3
 
 
+def test_expert_start_aligns_the_first_step_later_in_each_expert_episode(
+    demo: Demonstration, cheetah_model: MotionModel
+) -> None:
+    """Known answers: with expert_start S, step t is scored exactly as step t + S / dt is with no
+    start, and the sample reported is that later one; the demonstration replayed from S scores 1."""
+    expert = ExpertMotion.from_demonstration(demo, cheetah_model, CHEETAH_DT)
+    assert expert.ratio == 1.0  # the cheetah on its own clock: 1 s is 20 samples
+    q, v = _states(demo, cheetah_model, 1)
+    for alignment in ("time", "window"):
+        late = MotionScorer(cheetah_model, expert, alignment, 0.2, start_seconds=1.0)
+        plain = MotionScorer(cheetah_model, expert, alignment, 0.2)
+        assert late.start == 20
+        for t in (0, 7, 300):
+            r, e, k = late.score(1, t, q[t + 20], v[t + 20])
+            assert r == pytest.approx(1.0, abs=1e-12)
+            if alignment == "time":
+                assert (e, k) == (1, t + 20)
+            assert late.score(1, t, q[t], v[t]) == plain.score(1, t + 20, q[t], v[t])
+    # Near the end, the alignment holds the episode's last sample, as it does with no start.
+    late = MotionScorer(cheetah_model, expert, "time", start_seconds=1.0)
+    assert late.score(1, 990, q[-1], v[-1])[2] == expert.lengths[1] - 1
+
+
+def test_a_learner_standing_still_matches_the_experts_start_up_unless_it_is_skipped(
+    demo: Demonstration, cheetah_model: MotionModel
+) -> None:
+    """Why expert_start exists: a demonstration that starts from rest pays a learner's first steps
+    for standing still; aligned 2.5 s in, standing scores as low as it does mid-run."""
+    expert = ExpertMotion.from_demonstration(demo, cheetah_model, CHEETAH_DT)
+    q0, _ = _states(demo, cheetah_model, 0)
+    still_q, still_v = q0[0], np.zeros(q0.shape[1])
+
+    def first_steps(start: float) -> float:
+        scorer = MotionScorer(cheetah_model, expert, "window", 0.2, start_seconds=start)
+        return float(np.mean([scorer.score(0, t, still_q, still_v)[0] for t in range(5)]))
+
+    assert first_steps(0.0) > 0.9
+    assert first_steps(2.5) < 0.6
+
+
+@pytest.mark.parametrize(
+    ("alignment", "start", "words"),
+    [
+        ("window", -1.0, "expert_start must be >= 0"),
+        ("time", float("nan"), "expert_start must be >= 0"),
+        ("window", 60.0, r"past the end of the shortest expert episode \(50.00 expert seconds\)"),
+        ("nearest", 1.0, "nearest alignment searches every sample"),
+    ],
+)
+def test_a_bad_expert_start_is_refused(
+    demo: Demonstration, cheetah_model: MotionModel, alignment: str, start: float, words: str
+) -> None:
+    expert = ExpertMotion.from_demonstration(demo, cheetah_model, CHEETAH_DT)
+    with pytest.raises(MotionDataError, match=words):
+        MotionScorer(cheetah_model, expert, alignment, 0.2, start_seconds=start)
+
+
+def test_expert_start_needs_the_motion_reward() -> None:
+    with pytest.raises(ConfigError, match=r"expert_start 1.0 needs the motion reward"):
+        make_env_factory(_walker_config(preset="body", alignment="time", expert_start=1.0))
+
+
 def test_window_width_is_in_expert_seconds(demo: Demonstration) -> None:
     model = MotionModel.build(load_robot("walker2d"), load_robot("half_cheetah"), preset_params("motion"))
     expert = ExpertMotion.from_demonstration(demo, model, 0.008)

@@ -31,6 +31,7 @@ IDENTITY_FIELDS = (
     "w_corr",
     "alignment",
     "alignment_window",
+    "expert_start",
     "early_termination",
     "start_speed",
     "preset",
@@ -108,6 +109,10 @@ class TrainConfig:
     alignment_window: float = setting(0.2, "--alignment-window", low=0, doc=
         "Half-width of the ``window`` alignment in expert seconds (0.2: about half a stride of the "
         "HalfCheetah expert).")
+    expert_start: float = setting(0.0, "--expert-start", low=0, doc=
+        "Motion reward: where in each expert episode, in expert seconds, the learner's first step is "
+        "aligned (``time`` and ``window``). A demonstration that speeds up from rest asks the learner's "
+        "first steps to stand still; 2.5 puts them in the HalfCheetah runner's steady gait.")
     early_termination: bool = setting(True, "--no-early-termination", doc=
         "End a training episode when the body falls, as Gymnasium does (Walker2d, Ant). Off: every "
         "episode runs to the time limit, GWIL's setting. Evaluations keep the environment's own "

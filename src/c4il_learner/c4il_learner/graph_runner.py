@@ -68,7 +68,11 @@ class GraphRunner:
         if uses_motion(config):
             # The matcher resamples the demonstration onto the learner's clock.
             with SimCore(config.env_id) as core:
-                matcher |= {"alignment_window": float(config.alignment_window), "learner_dt": core.dt}
+                matcher |= {
+                    "alignment_window": float(config.alignment_window),
+                    "expert_start": float(config.expert_start),
+                    "learner_dt": core.dt,
+                }
         if config.expert_topic:
             matcher["expert_bag_topic"] = config.expert_topic
         if config.expert_joint_names:

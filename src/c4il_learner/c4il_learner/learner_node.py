@@ -48,6 +48,7 @@ MATCHER_SIDE = (
     "learner_robot",
     "alignment",
     "alignment_window",
+    "expert_start",
     "preset",
     "tau",
     "match_overrides",

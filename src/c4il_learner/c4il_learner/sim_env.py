@@ -168,7 +168,7 @@ def build_motion_scorer(config: TrainConfig, learner_dt: float) -> Any:
             config.expert_bag, topic=config.expert_topic, joint_names=config.expert_joint_names
         )
         expert = ExpertMotion.from_demonstration(demo, model, learner_dt)
-        return MotionScorer(model, expert, config.alignment, config.alignment_window)
+        return MotionScorer(model, expert, config.alignment, config.alignment_window, config.expert_start)
     except SimError as exc:
         raise ExpertDataError(f"cannot read the expert demonstration {config.expert_bag}: {exc}") from exc
     except MotionDataError as exc:
@@ -206,6 +206,11 @@ def make_env_factory(config: TrainConfig) -> EnvFactory:
         raise ConfigError(
             "alignment 'window' needs the motion reward (preset 'motion'); the pose reward has 'time' "
             "and 'nearest'"
+        )
+    if not motion and config.expert_start > 0:
+        raise ConfigError(
+            f"expert_start {config.expert_start} needs the motion reward (preset 'motion'); the pose "
+            "reward aligns each learner step with the expert's from the start"
         )
 
     def build() -> DummyVecEnv:

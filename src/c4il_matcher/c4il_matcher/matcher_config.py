@@ -115,6 +115,8 @@ class MatcherNodeConfig:
     """The expert skeleton is drawn this far along y from the learner's."""
     alignment_window: float
     """Half-width in expert seconds of the motion reward's ``window`` alignment."""
+    expert_start: float
+    """Where in each expert episode (expert seconds) the motion reward aligns the learner's step 0."""
     learner_dt: float
     """The learner's control period in seconds (the motion reward resamples the expert onto it)."""
 
@@ -173,6 +175,7 @@ _CONFIG_FIELDS: dict[str, Callable[[Any], Any]] = {
     "markers_frame": str,
     "markers_offset": float,
     "alignment_window": float,
+    "expert_start": float,
     "learner_dt": float,
 }
 
@@ -275,6 +278,9 @@ def declare_matcher_parameters(node: Node) -> tuple[MatcherNodeConfig, MatchPara
          {"constraints": one_of + ", ".join(ALIGNMENTS)}),
         ("alignment_window", DEFAULT_WINDOW_SECONDS,
          "half-width in expert seconds of the window alignment (motion reward)", ro, _floats(0.0, 3600.0)),
+        ("expert_start", 0.0,
+         "expert seconds into each episode where the learner's step 0 is aligned (motion reward: time, "
+         "window)", ro, _floats(0.0, 86400.0)),
         ("learner_dt", 0.0,
          "the learner's control period in seconds, needed by the motion reward (Walker2d-v5: 0.008)", ro,
          _floats(0.0, 3600.0)),

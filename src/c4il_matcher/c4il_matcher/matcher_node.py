@@ -64,7 +64,8 @@ The motion reward (``preset:=motion``, or any motion weight ``w_base_velocity``,
 ``w_end``, ``w_node_velocity`` > 0): the node needs ``expert_bag`` and ``learner_dt`` (the
 learner's control period), reads the learner's velocities from its JointStates, and scores each
 step with `c4il_matcher.motion_expert.MotionScorer` (``time``, ``window`` within
-``alignment_window`` expert seconds, or ``nearest``), the scorer ``c4il train`` uses in process.
+``alignment_window`` expert seconds, or ``nearest``), the scorer ``c4il train`` uses in process;
+``expert_start`` aligns the learner's step 0 that many expert seconds into each expert episode.
 Switching between the pose and the motion reward at run time is refused (restart the node).
 
 Matching parameters start from the read-only ``preset`` (``body``, the default, or ``thesis``; see
@@ -249,9 +250,14 @@ class MatcherNode(Node):
     def _motion_scorer(self, params: MatchParams) -> MotionScorer | None:
         """The motion reward's scorer for ``params`` (None for the pose reward): the same
         `MotionScorer` ``c4il train`` builds in process."""
-        if not params.uses_motion:
-            return None
         cfg = self.config
+        if not params.uses_motion:
+            if cfg.expert_start > 0:
+                raise MatcherStartError(
+                    f"expert_start {cfg.expert_start} needs the motion reward (preset motion, or a motion "
+                    "weight > 0); the pose reward aligns each learner step with the expert's from the start"
+                )
+            return None
         if self.demonstration is None:
             raise MatcherStartError(
                 "the motion reward (motion weights > 0) scores against a whole demonstration: set "
@@ -267,7 +273,7 @@ class MatcherNode(Node):
         try:
             model = MotionModel.build(learner, expert, params)
             motion = ExpertMotion.from_demonstration(self.demonstration, model, cfg.learner_dt)
-            return MotionScorer(model, motion, cfg.stream.alignment, cfg.alignment_window)
+            return MotionScorer(model, motion, cfg.stream.alignment, cfg.alignment_window, cfg.expert_start)
         except MatcherError as exc:
             raise MatcherStartError(f"no motion reward from expert_bag {cfg.expert_bag!r}: {exc}") from None
 

@@ -134,7 +134,7 @@ class ExpertMotion:
         return tuple(len(f) for f in self.features)
 
     def window_steps(self, seconds: float) -> int:
-        """The window's half-width in resampled samples (learner steps)."""
+        """Expert seconds in resampled samples (learner steps): the window's half-width, the start."""
         return max(0, round(seconds / (self.ratio * self.expert_dt)))
 
     def candidates(
@@ -176,13 +176,32 @@ class MotionScorer:
     expert: ExpertMotion
     alignment: str = "window"
     window_seconds: float = DEFAULT_WINDOW_SECONDS
+    start_seconds: float = 0.0
+    """Where in each expert episode (expert seconds) the learner's first step is aligned: a
+    demonstration that starts from rest and speeds up asks a learner's short early episodes to
+    stand still; aligned past the start-up, every step asks for the steady gait."""
 
     def __post_init__(self) -> None:
         if self.alignment not in MOTION_ALIGNMENTS:
             raise MotionDataError(f"alignment {self.alignment!r} is not one of {list(MOTION_ALIGNMENTS)}")
         if not (math.isfinite(self.window_seconds) and self.window_seconds >= 0):
             raise MotionDataError(f"the alignment window must be >= 0 seconds, got {self.window_seconds}")
+        if not (math.isfinite(self.start_seconds) and self.start_seconds >= 0):
+            raise MotionDataError(f"expert_start must be >= 0 expert seconds, got {self.start_seconds}")
+        if self.start_seconds > 0 and self.alignment == "nearest":
+            raise MotionDataError(
+                "expert_start sets where the time and window alignments start in each expert episode; "
+                "the nearest alignment searches every sample. Set expert_start to 0 or pick another alignment"
+            )
         self.window = self.expert.window_steps(self.window_seconds)
+        self.start = self.expert.window_steps(self.start_seconds)
+        shortest = min(self.expert.lengths)
+        if self.start >= shortest:
+            seconds = (shortest - 1) * self.expert.ratio * self.expert.expert_dt
+            raise MotionDataError(
+                f"expert_start {self.start_seconds} s is past the end of the shortest expert episode "
+                f"({seconds:.2f} expert seconds); expected a start inside every episode"
+            )
 
     @property
     def state_names(self) -> tuple[str, ...]:
@@ -194,7 +213,7 @@ class MotionScorer:
     ) -> tuple[FloatArray, FloatArray, NDArray[np.intp], float, int]:
         """Learner features, the candidate expert rows and their indices, and the best r and row."""
         fl = self.model.learner_features(q, v)
-        rows, index = self.expert.candidates(self.alignment, episode_index, step, self.window)
+        rows, index = self.expert.candidates(self.alignment, episode_index, step + self.start, self.window)
         r = self.model.rewards(fl, rows)
         best = int(np.argmax(r))
         return fl, rows, index, float(r[best]), best
