@@ -143,3 +143,24 @@ def test_train_expert_evaluates_a_saved_policy(saved_ppo: Path, capsys: pytest.C
         main(["--env", "InvertedPendulum-v5", "--evaluate", str(saved_ppo), "--eval-seeds", "2"]) == 1
     )  # < 1000
     assert main(["--evaluate", str(saved_ppo.with_name("missing.zip"))]) == 2
+
+
+SHIPPED_WALKER = Path(__file__).resolve().parents[1] / "bags/policies/cheetah2walker_correspondence.zip"
+
+
+def test_the_shipped_correspondence_only_walker_walks() -> None:
+    """bags/policies/cheetah2walker_correspondence.zip, trained on the cheetah's motion alone
+    (docs/results/cheetah2walker_expert_start, seed 0), with its statistics beside it: on the first
+    evaluation seed it stays up for all 1,000 steps at more than half the scaled target speed
+    (4.48 m/s); a walker that stands or falls does neither."""
+    policy = load_policy(SHIPPED_WALKER, observation_dim=17, action_dim=6)
+    speeds = []
+    with SimCore("Walker2d-v5") as core:
+        obs = core.reset(seed=1000)
+        done = False
+        while not done:
+            outcome = core.step(policy(obs))
+            speeds.append(outcome.info["x_velocity"])
+            obs, done = outcome.observation, outcome.done
+        assert core.step_id == 1000
+    assert float(np.mean(speeds)) > 0.5 * 4.48
