@@ -42,7 +42,7 @@ import rclpy.context
 import rclpy.executors
 import rclpy.node
 
-__all__ = ["NodeProcess", "RosClient", "ros_client", "start_node", "wait_for"]
+__all__ = ["NodeProcess", "RosClient", "descendants", "ros_client", "start_node", "wait_for"]
 
 
 def _resolve(executable: str) -> str:
@@ -80,6 +80,36 @@ _DEFAULT_SIGNALS = (
     "signal.signal(signal.SIGTERM, signal.SIG_DFL)\n"
     "os.execvp(sys.argv[1], sys.argv[1:])\n"
 )
+
+
+def _start_time(pid: int) -> int | None:
+    """When the process started (clock ticks since boot), None if there is none with this pid."""
+    try:
+        return int(Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[19])
+    except (OSError, IndexError, ValueError):
+        return None
+
+
+def descendants(pid: int) -> dict[int, int]:
+    """Every live descendant of ``pid`` (children, their children, ...) with its start time."""
+    children: dict[int, list[int]] = {}
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            ppid = int((entry / "stat").read_text().rsplit(")", 1)[1].split()[1])
+        except (OSError, IndexError, ValueError):
+            continue
+        children.setdefault(ppid, []).append(int(entry.name))
+    found: dict[int, int] = {}
+    todo = list(children.get(pid, []))
+    while todo:
+        child = todo.pop()
+        started = _start_time(child)
+        if started is not None and child not in found:
+            found[child] = started
+            todo += children.get(child, [])
+    return found
 
 
 class NodeProcess:
@@ -130,17 +160,30 @@ class NodeProcess:
     def stop(self, sig: int = signal.SIGINT, timeout: float = 10.0) -> int:
         """Send ``sig`` to the process group, wait up to ``timeout`` s, then SIGKILL the group.
 
+        Every descendant goes too, also one in a session of its own (a launcher's nodes): one left
+        alive would talk to the next test's nodes in the same ROS domain. A process that has not
+        stopped after ``timeout`` s is asked for its Python stack first (SIGUSR1: the c4il command
+        and every node dump it), which :meth:`output` then holds.
         Returns the exit status. Idempotent; afterwards :meth:`output` still works.
         """
+        family = descendants(self.popen.pid)
         if self.popen.poll() is None:
             self._signal_group(sig)
             try:
                 self.popen.wait(timeout=timeout)
             except subprocess.TimeoutExpired:
+                family |= descendants(self.popen.pid)
+                with suppress(ProcessLookupError):
+                    os.kill(self.popen.pid, signal.SIGUSR1)
+                time.sleep(1.0)
                 self._signal_group(signal.SIGKILL)
                 self.popen.wait(timeout=timeout)
         # Stray children of the group (if any) go too; the group id is the leader's pid.
         self._signal_group(signal.SIGKILL)
+        for pid, started in family.items():
+            if _start_time(pid) == started:  # the same process, not a new one with its pid
+                with suppress(ProcessLookupError, PermissionError):
+                    os.kill(pid, signal.SIGKILL)
         if self._final_output is None:
             self._log.close()
             self._final_output = self._log_path.read_text(errors="replace")

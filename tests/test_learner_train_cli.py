@@ -16,6 +16,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from c4il_learner import cli
+
 BAG = Path(__file__).resolve().parents[1] / "bags" / "inverted_pendulum_expert"
 TINY = ["--n-steps", "64", "--batch-size", "64", "--n-epochs", "2", "--eval-episodes", "1"]
 
@@ -243,3 +245,15 @@ def test_an_interrupt_while_a_command_imports_is_status_130(
     monkeypatch.setattr(cli.importlib, "import_module", interrupted)
     assert cli.main(["bench"]) == 130
     assert "c4il: interrupted" in capsys.readouterr().err
+
+
+def test_an_interrupt_during_the_imports_waits_for_them_then_stops_the_command() -> None:
+    # Ctrl-C inside mujoco's initialisation breaks it ("ImportError: initialization failed"); the
+    # command holds it until its imports are done and then stops with it.
+    before, reached_the_end = signal.getsignal(signal.SIGINT), False
+    with pytest.raises(KeyboardInterrupt), cli._interrupt_after_imports():
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(0.2)  # a handler that raised would have raised here
+        reached_the_end = True
+    assert reached_the_end
+    assert signal.getsignal(signal.SIGINT) is before

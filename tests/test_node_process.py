@@ -11,8 +11,9 @@ import os
 import signal
 import sys
 import time
+from pathlib import Path
 
-from ros_procs import NodeProcess
+from ros_procs import NodeProcess, descendants
 
 WAITS_FOR_SIGINT = (
     "import sys, time\n"
@@ -36,3 +37,42 @@ def test_a_command_stops_on_sigint_even_when_its_starter_ignores_it() -> None:
         time.sleep(0.05)
     assert proc.stop(signal.SIGINT, timeout=30.0) == 130, proc.output()
     assert "interrupted" in proc.output()
+
+
+# Ignores SIGINT (a command stuck where no signal reaches it), starts a child in a session of its
+# own (as a launcher starts its nodes), and dumps its stack on SIGUSR1 (as every c4il command does).
+STUCK_WITH_A_CHILD = (
+    "import faulthandler, signal, subprocess, sys, time\n"
+    "signal.signal(signal.SIGINT, signal.SIG_IGN)\n"
+    "faulthandler.register(signal.SIGUSR1)\n"
+    "sleeper = [sys.executable, '-c', 'import time; time.sleep(120)']\n"
+    "child = subprocess.Popen(sleeper, start_new_session=True)\n"
+    "print('up', child.pid, flush=True)\n"
+    "def stuck_here():\n"
+    "    time.sleep(120)\n"
+    "stuck_here()\n"
+)
+
+
+def test_a_command_that_never_stops_is_killed_with_its_stack_and_every_descendant() -> None:
+    proc = NodeProcess([sys.executable, "-c", STUCK_WITH_A_CHILD], dict(os.environ))
+    deadline = time.monotonic() + 60.0
+    while "up" not in proc.output() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    child = int(proc.output().split()[1])
+    assert child in descendants(proc.pid)
+    assert proc.stop(signal.SIGINT, timeout=2.0) == -signal.SIGKILL
+    assert "in stuck_here" in proc.output(), proc.output()  # the stack, printed before the kill
+    deadline = time.monotonic() + 10.0
+    while _alive(child) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not _alive(child), "the child in its own session outlived the stop"
+
+
+def _alive(pid: int) -> bool:
+    """Whether ``pid`` is a live process (a zombie is not: an orphan's reaper may be slow)."""
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"

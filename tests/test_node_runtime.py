@@ -168,3 +168,15 @@ def test_a_bad_command_line_is_one_line_and_status_2(executable: str) -> None:
         output = proc.output()
     assert code == 2, output
     assert "Traceback" not in output and "cannot start" in output, output
+
+
+def test_sigusr1_prints_where_a_node_is_and_lets_it_go_on() -> None:
+    params, ready = NODES["sim_node"]
+    with start_node("sim_node", params=params) as proc:
+        wait_for(lambda: ready in proc.output(), 60.0, "sim_node to start", proc=proc)
+        proc.popen.send_signal(signal.SIGUSR1)
+        wait_for(lambda: "most recent call first" in proc.output(), 30.0, "the stack dump", proc=proc)
+        assert proc.alive(), proc.output()
+        assert "node_runtime.py" in proc.output(), proc.output()  # the dump is of its spin loop
+        proc.popen.send_signal(signal.SIGINT)
+        assert proc.popen.wait(timeout=60.0) == 0, proc.output()

@@ -7,9 +7,14 @@ Each subcommand lives in the package that owns it and is imported only when it r
 from __future__ import annotations
 
 import argparse
+import faulthandler
 import importlib
+import signal
 import sys
-from collections.abc import Sequence
+import threading
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager, suppress
+from typing import Any
 
 # name -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
@@ -48,6 +53,9 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict[str, argparse.Argument
 def main(argv: Sequence[str] | None = None) -> int:
     # Ctrl-C while a command's module is still importing (seconds, for torch) is an interrupt too:
     # status 130, not Python's death by SIGINT.
+    # `kill -USR1 PID` prints where a command is (every thread's stack) and lets it go on.
+    with suppress(OSError, ValueError):
+        faulthandler.register(signal.SIGUSR1, file=2, all_threads=True)  # fd 2: stderr as started
     try:
         return _main(list(sys.argv[1:] if argv is None else argv))
     except KeyboardInterrupt:
@@ -55,12 +63,39 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
 
 
+@contextmanager
+def _interrupt_after_imports() -> Iterator[None]:
+    """Hold SIGINT until the block is done, then raise it as KeyboardInterrupt.
+
+    An interrupt inside a C extension's initialisation breaks the extension instead of stopping the
+    import: mujoco then fails with "ImportError: initialization failed" or the process crashes.
+    """
+    if threading.current_thread() is not threading.main_thread():  # only there can signals be set
+        yield
+        return
+    held: list[int] = []
+
+    def hold(signum: int, _frame: Any) -> None:
+        held.append(signum)
+
+    previous = signal.signal(signal.SIGINT, hold)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if held:
+        raise KeyboardInterrupt
+
+
 def _main(argv: list[str]) -> int:
     parser, parsers = build_parser()
     # Configure only the chosen subcommand: importing every module would cost seconds.
     chosen = next((a for a in argv if not a.startswith("-")), None)
     if chosen in parsers:
-        module = importlib.import_module(COMMANDS[chosen][0])
+        with _interrupt_after_imports():
+            module = importlib.import_module(COMMANDS[chosen][0])
+            # Most commands simulate, some only deep inside (a lazy import): import it here, held.
+            importlib.import_module("mujoco")
         module.configure(parsers[chosen])
     args = parser.parse_args(argv)
     if args.command is None:

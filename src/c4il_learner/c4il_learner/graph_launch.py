@@ -3,11 +3,14 @@
 ROS 2's ``launch`` is not on PyPI, so `c4il demo` and `c4il experiment --graph` use this small
 launcher: each node runs as its own process (its own process group, output to a log file), the
 launcher watches them, and on exit, however it exits, stops every process it started (SIGINT,
-then SIGKILL after a grace period).
+then SIGKILL after a grace period). A launcher killed outright (SIGKILL, the OOM killer) cannot
+stop anything: on Linux each node then gets SIGTERM from the kernel, so that none lives on
+talking to whatever starts next in the same ROS domain.
 """
 
 from __future__ import annotations
 
+import ctypes
 import os
 import random
 import shutil
@@ -15,7 +18,7 @@ import signal
 import subprocess
 import sys
 import time
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager, suppress
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -100,6 +103,25 @@ class NodeProcess:
             os.killpg(self.process.pid, sig)
 
 
+_PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
+
+
+def _stopped_with_launcher() -> Callable[[], None] | None:
+    """For Popen's preexec_fn: the child gets SIGTERM when the launcher dies (Linux); None elsewhere."""
+    try:
+        prctl = ctypes.CDLL(None, use_errno=True).prctl  # looked up before the fork
+    except (OSError, AttributeError):
+        return None
+    launcher = os.getpid()
+
+    def in_child() -> None:
+        prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+        if os.getppid() != launcher:  # the launcher died before prctl took
+            os.kill(os.getpid(), signal.SIGTERM)
+
+    return in_child
+
+
 class Graph:
     """The processes of one graph; use `launched` to get one that always cleans up."""
 
@@ -114,7 +136,12 @@ class Graph:
         log_path = log_path or self.log_dir / f"{name}.log"
         log = log_path.open("ab")
         process = subprocess.Popen(
-            list(argv), stdout=log, stderr=subprocess.STDOUT, env=self.env, start_new_session=True
+            list(argv),
+            stdout=log,
+            stderr=subprocess.STDOUT,
+            env=self.env,
+            start_new_session=True,
+            preexec_fn=_stopped_with_launcher(),
         )
         node = NodeProcess(name, list(argv), log_path, process, log)
         self.nodes.append(node)

@@ -16,6 +16,7 @@ robot description or bag; one line says what), 1 when it failed while running.
 from __future__ import annotations
 
 import copy
+import faulthandler
 import os
 import signal
 import sys
@@ -255,6 +256,9 @@ def run_node(
     # Only the main thread may install signal handlers; elsewhere rclpy's own stay (see _StopSignals).
     if threading.current_thread() is not threading.main_thread():
         return _run(name, build, args, start_errors, work, SignalHandlerOptions.ALL)
+    # `kill -USR1 PID` prints where the node is (every thread's stack) and lets it go on.
+    with suppress(OSError, ValueError):
+        faulthandler.register(signal.SIGUSR1, file=2, all_threads=True)  # fd 2: stderr as started
     stops = (signal.SIGINT, signal.SIGTERM)
     previous = {signum: signal.signal(signum, _STOP_SIGNALS.handle) for signum in stops}
     _STOP_SIGNALS.asked, _STOP_SIGNALS.installed = None, True
