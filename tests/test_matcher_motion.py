@@ -7,6 +7,7 @@ expert scores lower than running, and r rises monotonically with the speed.
 
 from __future__ import annotations
 
+import itertools
 import math
 import re
 from pathlib import Path
@@ -325,3 +326,68 @@ def test_each_body_on_its_feet_is_at_height_zero_and_a_fallen_one_is_below() -> 
     up_score = model.term_rewards(model.learner_features(q, v), expert_rows)[0, term]
     down_score = model.term_rewards(model.learner_features(lying, v), expert_rows)[0, term]
     assert up_score > 2 * down_score
+
+
+# ---------------------------------------------------------------- the heading term
+def _ant_against_cheetah(**overrides: Any) -> tuple[MotionModel, np.ndarray, np.ndarray, np.ndarray]:
+    """The ant at its reset state, velocities 0, and the cheetah runner's sample 100 as the expert."""
+    from c4il_sim.env_core import SimCore
+
+    model = MotionModel.build(
+        load_robot("ant"), load_robot("half_cheetah"), preset_params("motion", **overrides)
+    )
+    core = SimCore("Ant-v5", seed=0)
+    core.reset(seed=0)
+    q = np.asarray(core.joint_positions())[_columns(list(core.joint_names), model.learner.state_names)][None]
+    demo = read_demonstration(BAG.parent / "half_cheetah_runner")
+    ep = demo.episodes[0]
+    assert ep.velocities is not None
+    ec = _columns(list(demo.joint_names), model.expert.state_names)
+    return (
+        model,
+        q,
+        np.zeros_like(q),
+        model.expert_features(ep.positions[100:101, ec], ep.velocities[100:101, ec]),
+    )
+
+
+def test_heading_sees_a_free_base_turn_off_the_experts_line_and_no_other_term_does() -> None:
+    """The ant turned about the vertical by yaw: its heading feature is (cos yaw, sin yaw), the
+    cheetah's (planar) is (1, 0), so e = 2 sin(yaw / 2); every other term sees the body from its
+    own heading and does not change."""
+    model, q, v, expert = _ant_against_cheetah(w_heading=0.2)
+    rz = list(model.learner.state_names).index("root_rz")
+    assert list(model.learner.state_names)[rz - 2 : rz + 1] == ["root_rx", "root_ry", "root_rz"]
+    heading = MOTION_TERMS.index("heading")
+    kernels = []
+    for yaw in np.linspace(0.0, math.pi, 7):
+        turned = q.copy()
+        turned[0, rz - 2 : rz + 1] = (0.0, 0.0, yaw)  # level, facing yaw
+        feature = model.learner.features(turned, v)["heading"][0]
+        np.testing.assert_allclose(feature, [math.cos(yaw), math.sin(yaw)], atol=1e-12)
+        k = model.term_rewards(model.learner_features(turned, v), expert)[0]
+        assert k[heading] == pytest.approx(math.exp(-2 * math.sin(yaw / 2) / 0.5), rel=1e-9)
+        kernels.append(k)
+    others = [i for i in range(len(MOTION_TERMS)) if i != heading]
+    for k in kernels:
+        np.testing.assert_allclose(k[others], kernels[0][others], rtol=0, atol=1e-9)
+    assert all(a[heading] > b[heading] for a, b in itertools.pairwise(kernels))
+
+
+def test_heading_between_two_planar_bases_always_pays_in_full(cheetah_demo: Any) -> None:
+    names, q, v = cheetah_demo
+    model = MotionModel.build(load_robot("walker2d"), load_robot("half_cheetah"), preset_params("motion"))
+    cols = _columns(names, model.expert.state_names)
+    rows = model.expert_features(q[::50, cols], v[::50, cols])
+    assert np.all(model.errors(rows, rows[::-1])[:, MOTION_TERMS.index("heading")] == 0.0)
+
+
+def test_a_reward_that_does_not_weight_heading_is_the_reward_without_it_to_the_last_bit() -> None:
+    model, q, v, expert = _ant_against_cheetah()
+    assert model.params.w_heading == 0.0
+    turned = q.copy()
+    turned[0, list(model.learner.state_names).index("root_rz")] = 1.0  # heading far off: no matter
+    learner = model.learner_features(turned, v)
+    w = np.array([model.params.term_weights[t] for t in MOTION_TERMS[:5]])
+    before = (model.term_rewards(learner, expert)[:, :5] @ w) / w.sum()
+    assert np.array_equal(model.rewards(learner, expert), before)

@@ -97,10 +97,15 @@ class MatchParams:
         of its tilt (its up axis in the heading frame).
     :param w_end: weight of the matched end points relative to the base, in the heading frame.
     :param w_node_velocity: weight of the matched nodes' velocities relative to the base (Froude).
+    :param w_heading: weight of where the base faces in the world (cos and sin of its yaw): a free
+        base that turns off the expert's line of travel pays for it. 0 leaves every other reward
+        as it was, to the last bit.
     :param tau_base_velocity: scale of the base velocity term (Froude units).
     :param tau_base_pose: scale of the height and tilt term.
     :param tau_end: scale of the end point term (units of reach).
     :param tau_node_velocity: scale of the node velocity term (Froude units).
+    :param tau_heading: scale of the heading term: the distance between the two (cos yaw, sin yaw),
+        2 sin(|yaw difference| / 2) (0.5 is about 29 degrees off).
     :param gravity: g of the Froude units, m/s^2.
     :param combine: how the weighted terms make r. ``sum``: DeepMimic's weighted mean of the
         kernels, sum_k w_k exp(-e_k / tau_k) / sum_k w_k. ``product``: their weighted geometric
@@ -144,10 +149,12 @@ class MatchParams:
     w_base_pose: float = 0.0
     w_end: float = 0.0
     w_node_velocity: float = 0.0
+    w_heading: float = 0.0
     tau_base_velocity: float = 0.25
     tau_base_pose: float = 0.25
     tau_end: float = 0.25
     tau_node_velocity: float = 0.5
+    tau_heading: float = 0.5
     gravity: float = 9.81
     combine: str = "sum"
     kernel: str = "exp"
@@ -161,6 +168,7 @@ class MatchParams:
             "base_pose": self.w_base_pose,
             "end": self.w_end,
             "node_velocity": self.w_node_velocity,
+            "heading": self.w_heading,
         }
 
     @property
@@ -227,7 +235,8 @@ class MatchParams:
             raise ParameterError(
                 "the reward's term weights (w_pose, w_base_velocity, ...) are all 0; weight one of them"
             )
-        for name in ("tau_base_velocity", "tau_base_pose", "tau_end", "tau_node_velocity", "gravity"):
+        taus = ("tau_base_velocity", "tau_base_pose", "tau_end", "tau_node_velocity", "tau_heading")
+        for name in (*taus, "gravity"):
             positive(name, getattr(self, name), False)
         if self.combine not in COMBINE_RULES:
             raise ParameterError(

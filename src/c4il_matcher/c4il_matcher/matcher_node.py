@@ -61,7 +61,7 @@ t's stamp); ``nearest`` takes the closest of the last ``nearest_buffer`` expert 
 ``latest`` the most recent expert sample (a live expert or a real robot).
 
 The motion reward (``preset:=motion``, or any motion weight ``w_base_velocity``, ``w_base_pose``,
-``w_end``, ``w_node_velocity`` > 0): the node needs ``expert_bag`` and ``learner_dt`` (the
+``w_end``, ``w_node_velocity``, ``w_heading`` > 0): the node needs ``expert_bag`` and ``learner_dt`` (the
 learner's control period), reads the learner's velocities from its JointStates, and scores each
 step with `c4il_matcher.motion_expert.MotionScorer` (``time``, ``window`` within
 ``alignment_window`` expert seconds, or ``nearest``), the scorer ``c4il train`` uses in process;

@@ -20,7 +20,12 @@ locomotion rewards pay forward speed.
   reference pose), in units of reach, plus its tilt (the distance between the two bases' up axes,
   each in its heading frame);
 - ``end``: the matched end points relative to the base, in the heading frame, units of reach;
-- ``node_velocity``: the matched nodes' velocities relative to the base, Froude units.
+- ``node_velocity``: the matched nodes' velocities relative to the base, Froude units;
+- ``heading``: where the base faces in the world, (cos yaw, sin yaw) of its forward axis. Every
+  other term is seen from the body's own heading, so without this one a free base (the ant) that
+  runs in circles or turns off the expert's line scores as well as one that runs straight. A
+  planar base heads along +x (its plane's forward axis), so between two planar bases the term is
+  always 1.
 
 Each e_k is a mean distance between the learner's and the expert's features. Two bodies of
 different size moving alike in Froude units (a copy scaled by s, at sqrt(s) times the speed) have
@@ -55,11 +60,16 @@ FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
 
 #: The reward's terms, in the order of :meth:`MotionModel.terms`.
-MOTION_TERMS: Final = ("pose", "base_velocity", "base_pose", "end", "node_velocity")
+MOTION_TERMS: Final = ("pose", "base_velocity", "base_pose", "end", "node_velocity", "heading")
+#: The terms before ``heading`` came: a reward that does not weight it is summed over these alone,
+#: in the same order, so that it stays the same to the last bit.
+_TERMS_BEFORE_HEADING: Final = 5
 #: Terms that need the joint velocities.
 VELOCITY_TERMS: Final = ("base_velocity", "node_velocity")
 #: Terms that need the base's state.
-BASE_TERMS: Final = ("base_velocity", "base_pose", "end")
+BASE_TERMS: Final = ("base_velocity", "base_pose", "end", "heading")
+#: The feature blocks of a packed row, in order (`MotionModel._slices` gives their widths).
+_FEATURES: Final = ("position", "rotation", "base_velocity", "base_pose", "end", "node_velocity", "heading")
 #: Components of a free joint ``J`` in a joint state (c4il_sim's naming).
 FREE_COMPONENTS: Final = ("x", "y", "z", "rx", "ry", "rz")
 
@@ -241,6 +251,7 @@ class BodyMotion:
         froude_t = math.sqrt(self.reach / self.gravity)
         v_h = np.einsum("bij,bj->bi", heading_t, v_lin) / froude_v
         out["base_velocity"] = np.concatenate([v_h, (v_ang[:, 2] * froude_t)[:, None]], axis=1)
+        out["heading"] = np.stack([c, s], axis=1)
         up = np.einsum("bij,bj->bi", heading_t, r_base @ a[2])
         height = (p_base[:, 2] - self.rest_height) / self.reach
         out["base_pose"] = np.concatenate([height[:, None], up], axis=1)
@@ -358,13 +369,7 @@ class MotionModel:
         if not np.isfinite(q2).all() or (v2 is not None and not np.isfinite(v2).all()):
             raise MotionDataError(f"{which} state holds non-finite positions or velocities")
         f = body.features(q2, v2)
-        return np.concatenate(
-            [
-                f[k].reshape(len(q2), -1)
-                for k in ("position", "rotation", "base_velocity", "base_pose", "end", "node_velocity")
-            ],
-            axis=1,
-        )
+        return np.concatenate([f[k].reshape(len(q2), -1) for k in _FEATURES], axis=1)
 
     # ------------------------------------------------------------------ reward
     def _slices(self) -> dict[str, slice]:
@@ -376,6 +381,7 @@ class MotionModel:
             "base_pose": 4,
             "end": 3 * e,
             "node_velocity": 3 * p,
+            "heading": 2,
         }
         out, start = {}, 0
         for k, size in sizes.items():
@@ -384,7 +390,7 @@ class MotionModel:
         return out
 
     def errors(self, learner: FloatArray, expert: FloatArray) -> FloatArray:
-        """Each term's error e_k (N, 5) of one learner feature row (F,) (or N rows) against N
+        """Each term's error e_k (N, 6) of one learner feature row (F,) (or N rows) against N
         expert rows (N, F); columns in :data:`MOTION_TERMS` order."""
         s = self._slices()
         fl = np.atleast_2d(learner)
@@ -413,16 +419,19 @@ class MotionModel:
         out[:, 4] = np.linalg.norm(rows(fl, "node_velocity", 3) - rows(fe, "node_velocity", 3), axis=-1).mean(
             axis=1
         )
+        out[:, 5] = np.linalg.norm(fl[:, s["heading"]] - fe[:, s["heading"]], axis=1)
         return out
 
     def _scaled_errors(self, learner: FloatArray, expert: FloatArray) -> FloatArray:
-        """e_k / tau_k of each term, (N, 5)."""
+        """e_k / tau_k of each term, (N, 6)."""
         p = self.params
-        scales = np.array([p.tau, p.tau_base_velocity, p.tau_base_pose, p.tau_end, p.tau_node_velocity])
+        scales = np.array(
+            [p.tau, p.tau_base_velocity, p.tau_base_pose, p.tau_end, p.tau_node_velocity, p.tau_heading]
+        )
         return self.errors(learner, expert) / scales
 
     def term_rewards(self, learner: FloatArray, expert: FloatArray) -> FloatArray:
-        """Each term's kernel, exp(-e_k / tau_k) or max(0, 1 - e_k / tau_k) (``params.kernel``), (N, 5)."""
+        """Each term's kernel, exp(-e_k / tau_k) or max(0, 1 - e_k / tau_k) (``params.kernel``), (N, 6)."""
         scaled = self._scaled_errors(learner, expert)
         if self.params.kernel == "linear":
             return np.maximum(1.0 - scaled, 0.0)
@@ -432,9 +441,11 @@ class MotionModel:
         """r (N,) in [0, 1] of learner feature row(s) against N expert rows (``params.combine``,
         ``params.kernel``); 1 where every error is 0."""
         w = np.array([self.params.term_weights[t] for t in MOTION_TERMS])
+        used = len(MOTION_TERMS) if self.params.w_heading > 0 else _TERMS_BEFORE_HEADING
+        w = w[:used]
         if self.params.combine == "product":
-            return np.exp(-(self._scaled_errors(learner, expert) @ w) / w.sum())
-        return (self.term_rewards(learner, expert) @ w) / w.sum()
+            return np.exp(-(self._scaled_errors(learner, expert)[:, :used] @ w) / w.sum())
+        return (self.term_rewards(learner, expert)[:, :used] @ w) / w.sum()
 
 
 def state_columns(names: Sequence[str], wanted: Sequence[str], where: str, terms: Sequence[str]) -> IntArray:
