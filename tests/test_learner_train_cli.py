@@ -257,3 +257,21 @@ def test_an_interrupt_during_the_imports_waits_for_them_then_stops_the_command()
         reached_the_end = True
     assert reached_the_end
     assert signal.getsignal(signal.SIGINT) is before
+
+
+def test_an_interrupt_after_the_command_is_done_leaves_its_status() -> None:
+    # The README test stopped `c4il record` with SIGINT just as it finished: the interrupt landed
+    # while the interpreter shut down, and a recording that had worked ended as death by SIGINT.
+    script = (
+        "import os, signal, sys, time\n"
+        "from c4il_learner import cli\n"
+        "sys.argv = ['c4il']\n"  # no command: prints the help, status 2
+        "code = cli.main()\n"
+        "os.kill(os.getpid(), signal.SIGINT)\n"
+        "time.sleep(0.5)\n"
+        "sys.exit(code)\n"
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, timeout=120, env=_env()
+    )
+    assert proc.returncode == 2, proc.stderr

@@ -61,6 +61,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("c4il: interrupted", file=sys.stderr)
         return 130
+    finally:
+        if argv is None and threading.current_thread() is threading.main_thread():
+            # Run as the program, its status is now decided: a Ctrl-C while the interpreter shuts
+            # down (a second or more, with torch loaded) would turn it into death by SIGINT (-2).
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 @contextmanager
