@@ -82,11 +82,27 @@ _DEFAULT_SIGNALS = (
 )
 
 
+def _stat_fields(pid: int | str) -> list[str] | None:
+    """The fields of ``/proc/<pid>/stat`` after the command name (state first), None if there is
+    no such process. The name is cut at its last ')': it may itself hold spaces and brackets."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except (OSError, IndexError):
+        return None
+
+
+def is_live(pid: int) -> bool:
+    """Whether ``pid`` is a live process (a zombie is not: an orphan's reaper may be slow to wait)."""
+    fields = _stat_fields(pid)
+    return fields is not None and fields[0] != "Z"
+
+
 def _start_time(pid: int) -> int | None:
     """When the process started (clock ticks since boot), None if there is none with this pid."""
+    fields = _stat_fields(pid)
     try:
-        return int(Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[19])
-    except (OSError, IndexError, ValueError):
+        return int(fields[19]) if fields is not None else None
+    except (IndexError, ValueError):
         return None
 
 
@@ -94,13 +110,13 @@ def descendants(pid: int) -> dict[int, int]:
     """Every live descendant of ``pid`` (children, their children, ...) with its start time."""
     children: dict[int, list[int]] = {}
     for entry in Path("/proc").iterdir():
-        if not entry.name.isdigit():
-            continue
+        fields = _stat_fields(entry.name) if entry.name.isdigit() else None
         try:
-            ppid = int((entry / "stat").read_text().rsplit(")", 1)[1].split()[1])
-        except (OSError, IndexError, ValueError):
-            continue
-        children.setdefault(ppid, []).append(int(entry.name))
+            ppid = int(fields[1]) if fields is not None else None
+        except (IndexError, ValueError):
+            ppid = None
+        if ppid is not None:
+            children.setdefault(ppid, []).append(int(entry.name))
     found: dict[int, int] = {}
     todo = list(children.get(pid, []))
     while todo:

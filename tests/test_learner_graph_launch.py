@@ -13,6 +13,7 @@ from pathlib import Path
 import pytest
 
 from c4il_learner.graph_launch import launched
+from ros_procs import is_live
 
 SLEEPER = [sys.executable, "-c", "import time; time.sleep(60)"]
 
@@ -40,15 +41,6 @@ def test_an_error_without_a_signal_is_left_as_it_is(tmp_path: Path) -> None:
     assert node.process.returncode is not None
 
 
-def _gone(pid: int) -> bool:
-    """No such process, or only its zombie (an orphan's reaper may be slow to wait for it)."""
-    try:
-        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
-    except OSError:
-        return True
-    return state == "Z"
-
-
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the parent-death signal is Linux's")
 def test_a_node_does_not_outlive_a_launcher_killed_outright(tmp_path: Path) -> None:
     # SIGKILL leaves the launcher no time to stop its graph, and each node has a session of its own:
@@ -65,13 +57,13 @@ def test_a_node_does_not_outlive_a_launcher_killed_outright(tmp_path: Path) -> N
     launcher = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
     assert launcher.stdout is not None
     node_pid = int(launcher.stdout.readline())
-    assert not _gone(node_pid)
+    assert is_live(node_pid)
     launcher.kill()
     launcher.wait(timeout=10)
     deadline = time.monotonic() + 10.0
-    while not _gone(node_pid) and time.monotonic() < deadline:
+    while is_live(node_pid) and time.monotonic() < deadline:
         time.sleep(0.05)
-    alive = not _gone(node_pid)
+    alive = is_live(node_pid)
     if alive:
         os.kill(node_pid, signal.SIGKILL)
     assert not alive, "the node outlived its launcher by 10 s"

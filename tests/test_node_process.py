@@ -11,9 +11,8 @@ import os
 import signal
 import sys
 import time
-from pathlib import Path
 
-from ros_procs import NodeProcess, descendants
+from ros_procs import NodeProcess, descendants, is_live
 
 WAITS_FOR_SIGINT = (
     "import sys, time\n"
@@ -64,15 +63,6 @@ def test_a_command_that_never_stops_is_killed_with_its_stack_and_every_descendan
     assert proc.stop(signal.SIGINT, timeout=2.0) == -signal.SIGKILL
     assert "in stuck_here" in proc.output(), proc.output()  # the stack, printed before the kill
     deadline = time.monotonic() + 10.0
-    while _alive(child) and time.monotonic() < deadline:
+    while is_live(child) and time.monotonic() < deadline:
         time.sleep(0.05)
-    assert not _alive(child), "the child in its own session outlived the stop"
-
-
-def _alive(pid: int) -> bool:
-    """Whether ``pid`` is a live process (a zombie is not: an orphan's reaper may be slow)."""
-    try:
-        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
-    except OSError:
-        return False
-    return state != "Z"
+    assert not is_live(child), "the child in its own session outlived the stop"
