@@ -17,6 +17,7 @@ import math
 import gymnasium as gym
 import numpy as np
 
+from c4il_sim.env_core import observes_contact_forces
 from c4il_sim.policy import load_policy
 
 
@@ -60,11 +61,13 @@ def main() -> int:
     parser.add_argument("policies", nargs="+", help="policy.zip files (each with its _vecnormalize.pkl)")
     parser.add_argument("--episodes", type=int, default=10, help="seeds 1000 .. 1000 + N - 1")
     args = parser.parse_args()
-    env = gym.make("Ant-v5")
     print(
         "policy | seed | length | z end | z max | heading end (rad) | v heading (m/s) | v x (m/s) | |action|"
     )
     for path in args.policies:
+        # a policy learned without the contact forces (27 numbers) is played without them
+        forces = observes_contact_forces("Ant-v5", load_policy(path).observation_dim)
+        env = gym.make("Ant-v5", include_cfrc_ext_in_observation=forces)
         obs, _ = env.reset(seed=0)
         act = load_policy(path, observation_dim=len(obs), action_dim=int(np.prod(env.action_space.shape)))
         for seed in range(1000, 1000 + args.episodes):

@@ -95,6 +95,18 @@ CASES = [
         ["start_speed", "InvertedPendulum-v5"],
         id="sim-pendulum-start-speed",
     ),
+    pytest.param(
+        "sim_node",
+        ["-p", "contact_forces:=false"],
+        ["InvertedPendulum-v5", "no contact forces", "Ant-v5"],
+        id="sim-pendulum-contact-forces",
+    ),
+    pytest.param(
+        "sim_node",
+        ["-p", "env_id:=Ant-v5", "-p", "mode:=realtime", "-p", "policy:={tmp}/ant27.zip"],
+        ["ant27.zip", "27", "105", "contact_forces:=true", "false"],
+        id="sim-ant-policy-without-contact-forces",
+    ),
     pytest.param("sim_node", ["-p", "mode:=turbo"], ["mode", "turbo"], id="sim-unknown-mode"),
     pytest.param("sim_node", ["-p", "max_episode_steps:=1.5"], ["max_episode_steps"], id="sim-double-as-int"),
     pytest.param("sim_node", ["--bogus"], ["--bogus"], id="sim-unknown-option"),
@@ -157,6 +169,14 @@ def scratch(tmp_path_factory: pytest.TempPathFactory) -> Path:
     d = tmp_path_factory.mktemp("bad_params")
     (d / "truncated.urdf").write_text('<robot name="r"><link name="a"/><joint name="j" type="fix')
     (d / "nan.urdf").write_text(NAN_URDF)
+    import torch
+    from stable_baselines3 import PPO
+
+    from c4il_sim.env_core import SimCore
+
+    torch.set_num_threads(1)
+    with SimCore("Ant-v5", seed=0, contact_forces=False) as core:  # a policy of 27 numbers
+        PPO("MlpPolicy", core.env, n_steps=64, batch_size=32, seed=0, device="cpu").save(d / "ant27")
     return d
 
 

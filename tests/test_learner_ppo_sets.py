@@ -61,3 +61,16 @@ def test_an_environment_without_a_zoo_set_is_refused_by_name() -> None:
 @pytest.mark.parametrize("env_id", sorted(ZOO_SETS))
 def test_every_zoo_set_is_a_valid_config(env_id: str) -> None:
     TrainConfig.from_dict({"env_id": env_id, **ppo_set_values("zoo", env_id)}).validate()
+
+
+def test_zoo_ant_set_observes_ant_v5_as_the_zoo_measured_ant_v3_without_contact_forces() -> None:
+    from c4il_learner.ros_env import _spaces
+    from c4il_learner.sim_env import make_env_factory, make_eval_env_factory
+
+    c = _config("--env", "Ant-v5", "--ppo-set", "zoo")
+    assert c.contact_forces is False
+    train_env, eval_env = make_env_factory(c)(), make_eval_env_factory(c)()
+    assert train_env.observation_space.shape == eval_env.observation_space.shape == (27,)
+    assert _spaces("Ant-v5", c.contact_forces)[0].shape == (27,)  # the node graph's learner
+    assert _config("--env", "Ant-v5").contact_forces is True  # Gymnasium's default otherwise
+    assert _config("--env", "Ant-v5", "--no-contact-forces").contact_forces is False

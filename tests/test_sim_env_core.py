@@ -9,7 +9,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from c4il_sim.env_core import SUPPORTED_ENVS, SimCore, SimError, StepOutcome
+from c4il_sim.env_core import SUPPORTED_ENVS, SimCore, SimError, StepOutcome, observes_contact_forces
 from c4il_sim.errors import ActionError, UnknownEnvError
 
 
@@ -166,6 +166,7 @@ def test_unknown_env_id_names_the_supported_ones() -> None:
         {"seed": True},
         {"early_termination": False},
         {"start_speed": 1.0},
+        {"contact_forces": False},
     ],
 )
 def test_bad_constructor_arguments(kwargs: dict[str, Any]) -> None:
@@ -285,3 +286,29 @@ def test_restore_refuses_a_state_that_is_not_one() -> None:
             core.restore(np.zeros(n), 0, 0, 0)
         with pytest.raises(SimError, match="past InvertedPendulum-v5's time limit"):
             core.restore(np.zeros(n), 1, 1000, 0)
+
+
+def test_ant_without_its_contact_forces_observes_the_first_27_numbers_and_pays_the_same() -> None:
+    rng = np.random.default_rng(3)
+    actions = rng.uniform(-1, 1, size=(40, 8))
+    runs = {}
+    for forces in (True, False):
+        with SimCore("Ant-v5", contact_forces=forces) as core:
+            obs = [core.reset(seed=5)]
+            rewards = []
+            for a in actions:
+                out = core.step(a)
+                obs.append(out.observation)
+                rewards.append(out.reward)
+            runs[forces] = (np.array(obs), np.array(rewards), core.observation_dim)
+    (with_obs, with_r, with_dim), (without_obs, without_r, without_dim) = runs[True], runs[False]
+    assert (with_dim, without_dim) == (105, 27)
+    np.testing.assert_array_equal(without_obs, with_obs[:, :27])  # the body moves alike
+    assert np.abs(with_obs[1:, 27:]).max() > 0  # what is left out: forces, not zeros
+    np.testing.assert_array_equal(without_r, with_r)  # the reward still charges them
+
+
+def test_a_policys_observation_length_says_whether_it_saw_the_contact_forces() -> None:
+    assert observes_contact_forces("Ant-v5", 105) is True
+    assert observes_contact_forces("Ant-v5", 27) is False
+    assert observes_contact_forces("HalfCheetah-v5", 17) is True

@@ -145,6 +145,26 @@ def test_train_expert_evaluates_a_saved_policy(saved_ppo: Path, capsys: pytest.C
     assert main(["--evaluate", str(saved_ppo.with_name("missing.zip"))]) == 2
 
 
+@pytest.mark.parametrize("forces", [False, True])
+def test_an_ant_policy_is_evaluated_in_the_observation_it_learned_on(
+    forces: bool, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # Untrained, so its episodes are short; what matters is that 27 and 105 numbers both play.
+    import torch
+    from stable_baselines3 import PPO
+
+    from c4il_sim.train_expert import main
+
+    torch.set_num_threads(1)
+    with SimCore("Ant-v5", seed=0, contact_forces=forces) as core:
+        PPO("MlpPolicy", core.env, n_steps=64, batch_size=32, seed=0, device="cpu").save(tmp_path / "ant")
+    rc = main(
+        ["--env", "Ant-v5", "--evaluate", str(tmp_path / "ant.zip"), "--eval-seeds", "1", "--target=-1e9"]
+    )
+    assert rc == 0, capsys.readouterr().err
+    assert "episode lengths: [" in capsys.readouterr().out
+
+
 SHIPPED_WALKER = Path(__file__).resolve().parents[1] / "bags/policies/cheetah2walker_correspondence.zip"
 
 

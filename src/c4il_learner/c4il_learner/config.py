@@ -34,6 +34,7 @@ IDENTITY_FIELDS = (
     "expert_start",
     "early_termination",
     "start_speed",
+    "contact_forces",
     "preset",
     "tau",
     "match_overrides",
@@ -121,6 +122,11 @@ class TrainConfig:
         "Training episodes start with the base moving forward at a speed drawn from [0, start_speed] "
         "m/s (a cross-body reference state initialisation: the expert's scaled speed is the one part "
         "of its state every body shares). 0: Gymnasium's resting start. Evaluations start at rest.")
+    contact_forces: bool = setting(True, "--no-contact-forces", doc=
+        "The observation holds the external contact forces of the bodies (Ant-v5, Gymnasium's default: "
+        "78 of its 105 numbers). Off: its 27 positions and velocities, the observation Ant-v3 gave in "
+        "effect (its contact forces read zero under MuJoCo 2), on which the RL Zoo's Ant level was "
+        "measured. The reward still charges the forces; training and evaluation observe alike.")
     preset: str = setting("body", "--preset", doc=
         "Correspondence preset of c4il_matcher (graph rule, matching, reward): ``body`` (the default: graphs "
         "of the body, fused Gromov-Wasserstein, a reward normalised by reach and pairs) or ``thesis`` (the "

@@ -80,7 +80,7 @@ def _policy_episode(config: TrainConfig, policy: Path, seconds: float) -> tuple[
     from c4il_sim.env_core import SimCore
     from c4il_sim.policy import load_policy
 
-    core = SimCore(config.env_id, seed=config.eval_seed)
+    core = SimCore(config.env_id, seed=config.eval_seed, contact_forces=config.contact_forces)
     try:
         act = load_policy(policy, observation_dim=core.observation_dim, action_dim=core.action_dim)
         obs = core.reset(seed=config.eval_seed)

@@ -88,6 +88,7 @@ class GraphRunner:
             sim_params={
                 "early_termination": bool(config.early_termination),
                 "start_speed": float(config.start_speed),
+                "contact_forces": bool(config.contact_forces),
             },
         )
         main = main_process(commands)

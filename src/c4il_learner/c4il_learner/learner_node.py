@@ -173,7 +173,17 @@ def train_on_graph(node: LearnerNode, executor: Executor | None = None) -> int:
     made: list[RosVecEnv] = []
 
     def make_env() -> RosVecEnv:
-        made.append(RosVecEnv(node, config.env_id, reward, links, seed=config.seed, executor=executor))
+        made.append(
+            RosVecEnv(
+                node,
+                config.env_id,
+                reward,
+                links,
+                seed=config.seed,
+                executor=executor,
+                contact_forces=config.contact_forces,
+            )
+        )
         return made[-1]
 
     try:

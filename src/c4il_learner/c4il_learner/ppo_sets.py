@@ -9,7 +9,10 @@ for the -v5 environments, which share their bodies and rewards:
 - HalfCheetah, Hopper, Walker2d: tuned sets, 512-step rollouts, 20 or 5 epochs;
   HalfCheetah and Hopper with ``log_std_init=-2, ortho_init=False``, ReLU and [256, 256] networks;
   Walker2d with SB3's default policy ([64, 64], tanh);
-- Ant: SB3's PPO defaults with normalisation (the zoo's "mujoco defaults").
+- Ant: SB3's PPO defaults with normalisation (the zoo's "mujoco defaults"), on the observation
+  the zoo measured them on: Ant-v3's contact forces read zero under MuJoCo 2 (gym issue 1541), so
+  the set observes Ant-v5 without them (``contact_forces`` False, 27 numbers). With them (105
+  numbers) the same set reached 767 at 1e6 steps here (docs/results/cheetah2ant_expert_start).
 
 Every set normalises observations and rewards (``normalize: true`` in the zoo). Published levels at
 1e6 steps (the zoo's benchmark): Ant-v3 2,934 +- 1,271, Walker2d-v3 3,572 +- 808, HalfCheetah-v3
@@ -88,6 +91,7 @@ ZOO_SETS: Final[dict[str, dict[str, Any]]] = {
         "max_grad_norm": 0.5,
         "vf_coef": 0.5,
         **_ZOO_DEFAULT_NETWORK,
+        "contact_forces": False,
     },
 }
 

@@ -33,10 +33,12 @@ from c4il_learner.sim_link import (
     reset_links,
     run_step,
 )
+from c4il_sim.env_ids import CONTACT_FORCE_ENVS
 
 
-def _spaces(env_id: str) -> tuple[gym.spaces.Box, gym.spaces.Box]:
-    env = gym.make(env_id)
+def _spaces(env_id: str, contact_forces: bool = True) -> tuple[gym.spaces.Box, gym.spaces.Box]:
+    kwargs = {"include_cfrc_ext_in_observation": contact_forces} if env_id in CONTACT_FORCE_ENVS else {}
+    env = gym.make(env_id, **kwargs)
     try:
         obs_space, act_space = env.observation_space, env.action_space
     finally:
@@ -113,6 +115,8 @@ class RosVecEnv(VecEnv):
     :param links: one `LinkConfig` per simulator.
     :param seed: base seed; simulator i is reset first with ``seed + i``.
     :param executor: the executor to spin while waiting (default: a new one for ``node``).
+    :param contact_forces: whether the simulators' observations hold Ant's contact forces (their
+        ``contact_forces`` parameter).
     """
 
     def __init__(
@@ -123,10 +127,11 @@ class RosVecEnv(VecEnv):
         links: Sequence[LinkConfig],
         seed: int | None = None,
         executor: Executor | None = None,
+        contact_forces: bool = True,
     ) -> None:
         if not links:
             raise ValueError("RosVecEnv needs at least one simulator link")
-        obs_space, act_space = _spaces(env_id)
+        obs_space, act_space = _spaces(env_id, contact_forces)
         super().__init__(len(links), obs_space, act_space)
         self.reward_mix = reward
         self.graph = RosGraph(node, executor)

@@ -37,6 +37,7 @@ class SimCoreEnv(gym.Env[NDArray[np.float64], NDArray[np.float64]]):
     :param max_episode_steps: time limit (None: the environment's own).
     :param early_termination: False: a body that falls runs on to the time limit.
     :param start_speed: episodes start moving forward at up to this speed (`SimCore`).
+    :param contact_forces: False: Ant's observation leaves out its contact forces (`SimCore`).
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": []}
@@ -47,6 +48,7 @@ class SimCoreEnv(gym.Env[NDArray[np.float64], NDArray[np.float64]]):
         max_episode_steps: int | None = None,
         early_termination: bool = True,
         start_speed: float = 0.0,
+        contact_forces: bool = True,
     ) -> None:
         from c4il_sim.env_core import SimCore
         from c4il_sim.errors import SimError
@@ -57,6 +59,7 @@ class SimCoreEnv(gym.Env[NDArray[np.float64], NDArray[np.float64]]):
                 max_episode_steps=max_episode_steps,
                 early_termination=early_termination,
                 start_speed=start_speed,
+                contact_forces=contact_forces,
             )
         except SimError as exc:
             raise ConfigError(str(exc)) from exc
@@ -216,7 +219,10 @@ def make_env_factory(config: TrainConfig) -> EnvFactory:
     def build() -> DummyVecEnv:
         def plain() -> SimCoreEnv:
             return SimCoreEnv(
-                config.env_id, early_termination=config.early_termination, start_speed=config.start_speed
+                config.env_id,
+                early_termination=config.early_termination,
+                start_speed=config.start_speed,
+                contact_forces=config.contact_forces,
             )
 
         if motion:
@@ -242,4 +248,4 @@ def make_env_factory(config: TrainConfig) -> EnvFactory:
 
 def make_eval_env_factory(config: TrainConfig) -> EvalEnvFactory:
     """The evaluation environment: a plain `SimCoreEnv` (the environment's own reward)."""
-    return lambda: SimCoreEnv(config.env_id)
+    return lambda: SimCoreEnv(config.env_id, contact_forces=config.contact_forces)

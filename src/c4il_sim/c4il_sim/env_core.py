@@ -41,7 +41,12 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from c4il_sim.conventions import next_episode_index
-from c4il_sim.env_ids import FALL_TERMINATED_ENVS, NEVER_TERMINATED_ENVS, SUPPORTED_ENVS
+from c4il_sim.env_ids import (
+    CONTACT_FORCE_ENVS,
+    FALL_TERMINATED_ENVS,
+    NEVER_TERMINATED_ENVS,
+    SUPPORTED_ENVS,
+)
 from c4il_sim.errors import ActionError, SimError, UnknownEnvError
 
 __all__ = ["SUPPORTED_ENVS", "SimCore", "SimError", "StepOutcome"]
@@ -122,10 +127,15 @@ class SimCore:
         a speed drawn uniformly from [0, start_speed] m/s by the environment's own generator: a
         cross-body reference state initialisation (DeepMimic's RSI with the one part of an
         expert's state that carries over to any body, its scaled speed). Locomotion envs only.
+    :param contact_forces: False: the observation leaves out the bodies' external contact forces
+        (:data:`CONTACT_FORCE_ENVS`: Ant-v5's last 78 numbers; 27 remain). The reward still charges
+        them. Ant-v3's observation read them as zeros (MuJoCo 2 stopped computing them by default,
+        gym issue 1541), so the published Ant results were learned without them.
     :raises UnknownEnvError: (a :class:`SimError`) for an unsupported ``env_id``.
     :raises SimError: for a negative seed or a non-positive ``max_episode_steps``, or
         ``early_termination=False`` for an environment whose task ends its episodes, or a
-        ``start_speed`` that is negative, not finite, or given for a body that does not walk.
+        ``start_speed`` that is negative, not finite, or given for a body that does not walk, or
+        ``contact_forces=False`` for an environment whose observation holds none.
 
     Ids: ``episode_id`` is 0 before the first reset and increases by one at every reset;
     ``step_id`` is 0 after a reset and t after the t-th step of the episode; ``episode_index`` is
@@ -140,6 +150,7 @@ class SimCore:
         max_episode_steps: int | None = None,
         early_termination: bool = True,
         start_speed: float = 0.0,
+        contact_forces: bool = True,
     ) -> None:
         if env_id not in SUPPORTED_ENVS:
             raise UnknownEnvError(f"unknown env_id {env_id!r}; supported: {', '.join(SUPPORTED_ENVS)}")
@@ -171,6 +182,14 @@ class SimCore:
                 f"start_speed is for a body that walks ({', '.join(locomotion)}); {env_id} does not"
             )
         self.start_speed: float = float(start_speed)
+        if env_id in CONTACT_FORCE_ENVS:
+            kwargs["include_cfrc_ext_in_observation"] = bool(contact_forces)
+        elif not contact_forces:
+            raise SimError(
+                f"{env_id}'s observation holds no contact forces to leave out; only "
+                f"{', '.join(CONTACT_FORCE_ENVS)} take contact_forces=False"
+            )
+        self.contact_forces: bool = bool(contact_forces)
         self.env: gym.Env[Any, Any] = gym.make(env_id, **kwargs)
         unwrapped: Any = self.env.unwrapped
         self._model: mujoco.MjModel = unwrapped.model
@@ -441,6 +460,17 @@ class SimCore:
 
     def __repr__(self) -> str:
         return f"SimCore({self.env_id!r}, episode_id={self.episode_id}, step_id={self.step_id})"
+
+
+def observes_contact_forces(env_id: str, observation_dim: int) -> bool:
+    """Whether a policy that takes ``observation_dim`` numbers was trained on ``env_id`` with its
+    contact forces in the observation: False only where leaving them out gives that length, so that
+    a saved policy is played in the observation it learned on.
+    """
+    if env_id not in CONTACT_FORCE_ENVS:
+        return True
+    with SimCore(env_id, contact_forces=False) as core:
+        return core.observation_dim != observation_dim
 
 
 def _check_seed(seed: int | None) -> None:

@@ -21,3 +21,6 @@ SUPPORTED_ENVS: Final[tuple[str, ...]] = (
 FALL_TERMINATED_ENVS: Final[tuple[str, ...]] = ("Ant-v5", "Walker2d-v5")
 #: Environments that never end an episode before the time limit.
 NEVER_TERMINATED_ENVS: Final[tuple[str, ...]] = ("HalfCheetah-v5",)
+#: Environments whose observation ends with the external contact forces of their bodies
+#: (Gymnasium's ``include_cfrc_ext_in_observation``), which ``contact_forces=False`` leaves out.
+CONTACT_FORCE_ENVS: Final[tuple[str, ...]] = ("Ant-v5",)

@@ -87,11 +87,15 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _record(args: argparse.Namespace) -> int:
-    from c4il_sim.env_core import SimCore
+    from c4il_sim.env_core import SimCore, observes_contact_forces
     from c4il_sim.policy import load_policy
 
     say = (lambda _text: None) if args.quiet else (lambda text: print(text, flush=True))
-    with SimCore(args.env, seed=args.seed, max_episode_steps=args.max_steps) as core:
+    # A policy learned without Ant's contact forces is played without them.
+    contact_forces = observes_contact_forces(args.env, load_policy(args.policy).observation_dim)
+    with SimCore(
+        args.env, seed=args.seed, max_episode_steps=args.max_steps, contact_forces=contact_forces
+    ) as core:
         policy = load_policy(
             args.policy, observation_dim=core.observation_dim, action_dim=core.action_dim, deterministic=True
         )

@@ -41,6 +41,8 @@ class SimNodeConfig:
     """False: a body that falls runs on to the time limit (GWIL's fixed-length episodes)."""
     start_speed: float = 0.0
     """Episodes start moving forward at a speed from [0, start_speed] m/s (`SimCore`)."""
+    contact_forces: bool = True
+    """False: the observation leaves out Ant-v5's contact forces (`SimCore`)."""
 
 
 def declare_sim_parameters(node: Node) -> SimNodeConfig:
@@ -107,6 +109,14 @@ def declare_sim_parameters(node: Node) -> SimNodeConfig:
                 floats=(0.0, 100.0),
             ),
         ),
+        (
+            "contact_forces",
+            True,
+            descriptor(
+                "the observation holds the bodies' contact forces (Gymnasium's default); false: Ant-v5's "
+                "27 positions and velocities only, what its published results were learned on"
+            ),
+        ),
     ]
     try:
         for name, default, desc in declared:
@@ -139,4 +149,5 @@ def declare_sim_parameters(node: Node) -> SimNodeConfig:
         auto_reset=bool(get("auto_reset")),
         early_termination=bool(get("early_termination")),
         start_speed=float(get("start_speed")),
+        contact_forces=bool(get("contact_forces")),
     )

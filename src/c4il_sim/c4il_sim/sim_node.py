@@ -66,7 +66,8 @@ from std_msgs.msg import Header, String
 
 from c4il_sim.conventions import episode_tag
 from c4il_sim.env_core import SimCore, StepOutcome
-from c4il_sim.errors import SimError
+from c4il_sim.env_ids import CONTACT_FORCE_ENVS
+from c4il_sim.errors import PolicyError, SimError
 from c4il_sim.node_runtime import LATCHED_QOS, STEP_QOS, retunable_publisher, run_node
 from c4il_sim.policy import Policy, load_policy
 from c4il_sim.sim_config import SimNodeConfig, declare_sim_parameters
@@ -91,6 +92,7 @@ class SimNode(Node):
                 self.config.max_episode_steps,
                 early_termination=self.config.early_termination,
                 start_speed=self.config.start_speed,
+                contact_forces=self.config.contact_forces,
             )
             self.policy: Policy | None = None
             if self.config.policy:
@@ -140,7 +142,17 @@ class SimNode(Node):
     # -- configuration -----------------------------------------------------------------------
 
     def _load_policy(self, path: str) -> Policy:
-        policy = load_policy(path, observation_dim=self.core.observation_dim, action_dim=self.core.action_dim)
+        try:
+            policy = load_policy(
+                path, observation_dim=self.core.observation_dim, action_dim=self.core.action_dim
+            )
+        except PolicyError as exc:
+            if self.core.env_id not in CONTACT_FORCE_ENVS:
+                raise
+            raise PolicyError(
+                f"{exc}; {self.core.env_id}'s observation holds its contact forces with contact_forces:=true "
+                "and leaves them out with false"
+            ) from None
         import torch  # loaded by load_policy already
 
         torch.set_num_threads(1)  # tiny MLPs: more threads only add overhead

@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from c4il_sim.env_core import SUPPORTED_ENVS, SimCore
+from c4il_sim.env_core import SUPPORTED_ENVS, SimCore, observes_contact_forces
 from c4il_sim.errors import PolicyError
 from c4il_sim.policy import load_policy
 
@@ -52,14 +52,18 @@ class Evaluation:
 
 
 def evaluate(
-    policy: Callable[[NDArray[np.float64]], NDArray[np.float64]], env_id: str, seeds: Sequence[int]
+    policy: Callable[[NDArray[np.float64]], NDArray[np.float64]],
+    env_id: str,
+    seeds: Sequence[int],
+    contact_forces: bool = True,
 ) -> Evaluation:
     """Run one episode per seed in a `SimCore` and collect returns and lengths.
 
     :param policy: observation (observation_dim,) -> action (action_dim,), e.g. `load_policy`'s.
+    :param contact_forces: whether the observation holds the contact forces (`SimCore`).
     """
     returns, lengths = [], []
-    with SimCore(env_id) as core:
+    with SimCore(env_id, contact_forces=contact_forces) as core:
         for seed in seeds:
             obs = core.reset(seed=seed)
             total, done = 0.0, False
@@ -129,7 +133,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except PolicyError as exc:
         print(f"train_expert: {exc}", file=sys.stderr)
         return 2
-    result = evaluate(policy, args.env, range(1000, 1000 + args.eval_seeds))
+    # A policy learned without Ant's contact forces is played without them.
+    contact_forces = observes_contact_forces(args.env, policy.observation_dim)
+    result = evaluate(policy, args.env, range(1000, 1000 + args.eval_seeds), contact_forces)
     print(f"{'evaluated' if args.evaluate is not None else 'saved'} {out} ({out.stat().st_size} bytes)")
     print(f"deterministic returns on seeds {list(result.seeds)}: {[round(r, 1) for r in result.returns]}")
     print(f"episode lengths: {list(result.lengths)}; mean return {result.mean_return:.1f}")
