@@ -184,3 +184,24 @@ def test_the_shipped_correspondence_only_walker_walks() -> None:
             obs, done = outcome.observation, outcome.done
         assert core.step_id == 1000
     assert float(np.mean(speeds)) > 0.5 * 4.48
+
+
+SHIPPED_ANT = SHIPPED_WALKER.with_name("cheetah2ant_correspondence.zip")
+
+
+def test_the_shipped_correspondence_only_ant_moves_forward_without_its_contact_forces() -> None:
+    """bags/policies/cheetah2ant_correspondence.zip, trained on the cheetah's motion alone
+    (docs/results/cheetah2ant_without_contact_forces, seed 0) on Ant-v5's 27 positions and
+    velocities: on the first evaluation seed it stays up for all 1,000 steps and moves along +x at
+    more than 0.5 m/s (1.1 there, a quarter of the scaled target 4.34; standing still makes 0)."""
+    policy = load_policy(SHIPPED_ANT, observation_dim=27, action_dim=8)
+    speeds = []
+    with SimCore("Ant-v5", contact_forces=False) as core:
+        obs = core.reset(seed=1000)
+        done = False
+        while not done:
+            outcome = core.step(policy(obs))
+            speeds.append(outcome.info["x_velocity"])
+            obs, done = outcome.observation, outcome.done
+        assert core.step_id == 1000
+    assert float(np.mean(speeds)) > 0.5
