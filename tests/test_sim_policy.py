@@ -10,7 +10,7 @@ import pytest
 
 from c4il_sim.env_core import SimCore
 from c4il_sim.errors import PolicyError, SimError
-from c4il_sim.policy import load_policy
+from c4il_sim.policy import Policy, load_policy
 
 
 @pytest.fixture(scope="module")
@@ -165,6 +165,20 @@ def test_an_ant_policy_is_evaluated_in_the_observation_it_learned_on(
     assert "episode lengths: [" in capsys.readouterr().out
 
 
+def _forward_speed(policy: Policy, core: SimCore) -> tuple[int, float]:
+    """Steps and mean forward velocity (the environment's ``x_velocity``) of one deterministic
+    episode of ``policy`` on evaluation seed 1000."""
+    speeds = []
+    with core:
+        obs = core.reset(seed=1000)
+        done = False
+        while not done:
+            outcome = core.step(policy(obs))
+            speeds.append(outcome.info["x_velocity"])
+            obs, done = outcome.observation, outcome.done
+        return core.step_id, float(np.mean(speeds))
+
+
 SHIPPED_WALKER = Path(__file__).resolve().parents[1] / "bags/policies/cheetah2walker_correspondence.zip"
 
 
@@ -174,16 +188,9 @@ def test_the_shipped_correspondence_only_walker_walks() -> None:
     evaluation seed it stays up for all 1,000 steps at more than half the scaled target speed
     (4.48 m/s); a walker that stands or falls does neither."""
     policy = load_policy(SHIPPED_WALKER, observation_dim=17, action_dim=6)
-    speeds = []
-    with SimCore("Walker2d-v5") as core:
-        obs = core.reset(seed=1000)
-        done = False
-        while not done:
-            outcome = core.step(policy(obs))
-            speeds.append(outcome.info["x_velocity"])
-            obs, done = outcome.observation, outcome.done
-        assert core.step_id == 1000
-    assert float(np.mean(speeds)) > 0.5 * 4.48
+    steps, speed = _forward_speed(policy, SimCore("Walker2d-v5"))
+    assert steps == 1000
+    assert speed > 0.5 * 4.48
 
 
 SHIPPED_ANT = SHIPPED_WALKER.with_name("cheetah2ant_correspondence.zip")
@@ -195,13 +202,6 @@ def test_the_shipped_correspondence_only_ant_moves_forward_without_its_contact_f
     velocities: on the first evaluation seed it stays up for all 1,000 steps and moves along +x at
     more than 0.5 m/s (1.1 there, a quarter of the scaled target 4.34; standing still makes 0)."""
     policy = load_policy(SHIPPED_ANT, observation_dim=27, action_dim=8)
-    speeds = []
-    with SimCore("Ant-v5", contact_forces=False) as core:
-        obs = core.reset(seed=1000)
-        done = False
-        while not done:
-            outcome = core.step(policy(obs))
-            speeds.append(outcome.info["x_velocity"])
-            obs, done = outcome.observation, outcome.done
-        assert core.step_id == 1000
-    assert float(np.mean(speeds)) > 0.5
+    steps, speed = _forward_speed(policy, SimCore("Ant-v5", contact_forces=False))
+    assert steps == 1000
+    assert speed > 0.5
