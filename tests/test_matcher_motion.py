@@ -391,3 +391,45 @@ def test_a_reward_that_does_not_weight_heading_is_the_reward_without_it_to_the_l
     w = np.array([model.params.term_weights[t] for t in MOTION_TERMS[:5]])
     before = (model.term_rewards(learner, expert)[:, :5] @ w) / w.sum()
     assert np.array_equal(model.rewards(learner, expert), before)
+
+
+# ---------------------------------------------------------------- the base velocity's frame
+def test_in_the_worlds_axes_the_base_velocity_counts_travel_whichever_way_the_torso_faces() -> None:
+    """The ant moving at 1 m/s along +x, its torso turned by yaw: in the world's axes the base
+    velocity term is the same at every yaw; in its heading frame a turned torso reads part of that
+    speed as sideways, and the term falls as the turn grows."""
+    world, q, v, expert = _ant_against_cheetah(base_velocity_frame="world")
+    heading, *_ = _ant_against_cheetah()
+    names = list(world.learner.state_names)
+    rz, vx = names.index("root_rz"), names.index("root_x")
+    moving = v.copy()
+    moving[0, vx] = 1.0  # c4il_sim publishes a free joint's linear velocity in world axes
+    term = MOTION_TERMS.index("base_velocity")
+    in_world, in_heading = [], []
+    for yaw in np.linspace(0.0, math.pi / 2, 4):
+        turned = q.copy()
+        turned[0, rz - 2 : rz + 1] = (0.0, 0.0, yaw)
+        in_world.append(world.term_rewards(world.learner_features(turned, moving), expert)[0, term])
+        in_heading.append(heading.term_rewards(heading.learner_features(turned, moving), expert)[0, term])
+    np.testing.assert_allclose(in_world, in_world[0], rtol=0, atol=1e-12)
+    assert in_heading[0] == pytest.approx(in_world[0], abs=1e-12)  # facing +x, the frames agree
+    assert all(a > b for a, b in itertools.pairwise(in_heading))
+
+
+def test_a_planar_base_reads_the_same_velocity_in_both_frames_to_the_last_bit(cheetah_demo: Any) -> None:
+    names, q, v = cheetah_demo
+    rows = {}
+    for frame in ("heading", "world"):
+        model = MotionModel.build(
+            load_robot("walker2d"),
+            load_robot("half_cheetah"),
+            preset_params("motion", base_velocity_frame=frame),
+        )
+        cols = _columns(names, model.expert.state_names)
+        rows[frame] = model.expert_features(q[::50, cols], v[::50, cols])
+    assert np.array_equal(rows["heading"], rows["world"])
+
+
+def test_an_unknown_base_velocity_frame_is_refused_with_the_ones_it_takes() -> None:
+    with pytest.raises(ParameterError, match=r"base_velocity_frame .* \['heading', 'world'\]; got 'body'"):
+        preset_params("motion", base_velocity_frame="body").validate()

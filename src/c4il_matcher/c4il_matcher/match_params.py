@@ -28,6 +28,8 @@ ROTATION_MODES = ("absolute", "relative")
 COMBINE_RULES = ("sum", "product")
 #: The shape of each term's kernel (``MatchParams.kernel``): exp(-e / tau), or max(0, 1 - e / tau).
 KERNELS = ("exp", "linear")
+#: The frame the base's velocity is compared in (``MatchParams.base_velocity_frame``).
+VELOCITY_FRAMES = ("heading", "world")
 _AXES = {"x": 0, "y": 1, "z": 2}
 
 
@@ -93,6 +95,12 @@ class MatchParams:
         weight lies in [0, 1]; with the motion weights at 0, r is the pose reward exactly.
     :param w_base_velocity: weight of the base's velocity in its heading frame (forward, sideways,
         up, yaw rate), in Froude units (velocities over sqrt(g * reach)).
+    :param base_velocity_frame: where that velocity is seen from. ``heading``: the base's own
+        heading frame, which turns with a free base's yaw. ``world``: the world's axes, so a free
+        base pays for travel along the expert's line whichever way its torso faces. A body with no
+        front of its own (the ant: four legs 90 degrees apart) runs diagonally to the x axis its
+        description gives it, and its heading frame reads a third of that speed as sideways; it
+        also turns, at no cost in its own frame. The two frames agree for a planar or fixed base.
     :param w_base_pose: weight of the base's height above its rest height (in units of reach) and
         of its tilt (its up axis in the heading frame).
     :param w_end: weight of the matched end points relative to the base, in the heading frame.
@@ -158,6 +166,7 @@ class MatchParams:
     gravity: float = 9.81
     combine: str = "sum"
     kernel: str = "exp"
+    base_velocity_frame: str = "heading"
 
     @property
     def term_weights(self) -> dict[str, float]:
@@ -247,6 +256,11 @@ class MatchParams:
             raise ParameterError(
                 f"kernel (the shape of each term's reward) must be one of {list(KERNELS)}; "
                 f"got {self.kernel!r}"
+            )
+        if self.base_velocity_frame not in VELOCITY_FRAMES:
+            raise ParameterError(
+                "base_velocity_frame (where the base's velocity is seen from) must be one of "
+                f"{list(VELOCITY_FRAMES)}; got {self.base_velocity_frame!r}"
             )
         if self.kernel == "linear" and self.combine != "sum":
             raise ParameterError(

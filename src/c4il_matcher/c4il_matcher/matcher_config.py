@@ -14,7 +14,14 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from c4il_matcher.errors import MatcherError, ParameterError
-from c4il_matcher.match_params import COMBINE_RULES, GRAPH_RULES, KERNELS, ROTATION_MODES, MatchParams
+from c4il_matcher.match_params import (
+    COMBINE_RULES,
+    GRAPH_RULES,
+    KERNELS,
+    ROTATION_MODES,
+    VELOCITY_FRAMES,
+    MatchParams,
+)
 from c4il_matcher.matching import SOLVERS
 from c4il_matcher.motion_expert import DEFAULT_WINDOW_SECONDS
 from c4il_matcher.presets import DEFAULT_PRESET, PRESETS
@@ -74,6 +81,7 @@ MATCH_PARAMETERS = (
     "gravity",
     "combine",
     "kernel",
+    "base_velocity_frame",
 )
 
 
@@ -218,6 +226,7 @@ _MATCH_FIELDS: dict[str, Callable[[Any], Any]] = {
     "gravity": float,
     "combine": str,
     "kernel": str,
+    "base_velocity_frame": str,
 }
 
 
@@ -355,6 +364,9 @@ def declare_matcher_parameters(node: Node) -> tuple[MatcherNodeConfig, MatchPara
          rw, {"constraints": one_of + ", ".join(COMBINE_RULES)}),
         ("kernel", pre.kernel, "the shape of each term's reward: exp(-e / tau) (exp) or max(0, 1 - e / tau)",
          rw, {"constraints": one_of + ", ".join(KERNELS)}),
+        ("base_velocity_frame", pre.base_velocity_frame,
+         "frame of the base velocity term: the base's heading (heading) or the world's axes (world)", rw,
+         {"constraints": one_of + ", ".join(VELOCITY_FRAMES)}),
         ("markers_topic", "/correspondence/markers",
          "visualization_msgs/MarkerArray of both skeletons and the pairs (RViz2, Foxglove)", ro, {}),
         ("markers_period", 0.2, "seconds between marker arrays (only after new samples); 0 = none", ro,

@@ -15,7 +15,8 @@ locomotion rewards pay forward speed.
 - ``pose``: d over the matched pairs (the correspondence model's distance: positions in units of
   reach from the root, plus ``w_rot`` times the rotation angle), each body seen from its own base;
 - ``base_velocity``: the base's velocity in its heading frame (forward, sideways, up) and its yaw
-  rate, in Froude units: velocities over sqrt(g * reach), rates over sqrt(g / reach);
+  rate, in Froude units: velocities over sqrt(g * reach), rates over sqrt(g / reach). With
+  ``base_velocity_frame="world"`` the velocity is in the world's axes instead;
 - ``base_pose``: the base's height above its standing height (on its lowest point in its
   reference pose), in units of reach, plus its tilt (the distance between the two bases' up axes,
   each in its heading frame);
@@ -126,6 +127,7 @@ class BodyMotion:
     state_names: tuple[str, ...]
     n_limbs: int
     needs_base: bool
+    world_velocity: bool = False  # the base velocity in the world's axes, not the heading frame
 
     @classmethod
     def build(
@@ -172,6 +174,7 @@ class BodyMotion:
             state_names=tuple(names),
             n_limbs=len(graph.joint_names),
             needs_base=needs_base,
+            world_velocity=p.base_velocity_frame == "world",
         )
 
     # ------------------------------------------------------------------ base
@@ -249,7 +252,10 @@ class BodyMotion:
         heading_t[:, 2, 2] = 1.0
         froude_v = math.sqrt(self.gravity * self.reach)
         froude_t = math.sqrt(self.reach / self.gravity)
-        v_h = np.einsum("bij,bj->bi", heading_t, v_lin) / froude_v
+        # in the world's axes, a free base's travel counts along the expert's line whichever way
+        # its torso faces (MatchParams.base_velocity_frame); the yaw rate is the same in both
+        v_frame = v_lin if self.world_velocity else np.einsum("bij,bj->bi", heading_t, v_lin)
+        v_h = v_frame / froude_v
         out["base_velocity"] = np.concatenate([v_h, (v_ang[:, 2] * froude_t)[:, None]], axis=1)
         out["heading"] = np.stack([c, s], axis=1)
         up = np.einsum("bij,bj->bi", heading_t, r_base @ a[2])
