@@ -33,12 +33,11 @@ from c4il_learner.sim_link import (
     reset_links,
     run_step,
 )
-from c4il_sim.env_ids import CONTACT_FORCE_ENVS
+from c4il_sim.env_ids import contact_force_kwargs
 
 
 def _spaces(env_id: str, contact_forces: bool = True) -> tuple[gym.spaces.Box, gym.spaces.Box]:
-    kwargs = {"include_cfrc_ext_in_observation": contact_forces} if env_id in CONTACT_FORCE_ENVS else {}
-    env = gym.make(env_id, **kwargs)
+    env = gym.make(env_id, **contact_force_kwargs(env_id, contact_forces))
     try:
         obs_space, act_space = env.observation_space, env.action_space
     finally:

@@ -46,6 +46,7 @@ from c4il_sim.env_ids import (
     FALL_TERMINATED_ENVS,
     NEVER_TERMINATED_ENVS,
     SUPPORTED_ENVS,
+    contact_force_kwargs,
 )
 from c4il_sim.errors import ActionError, SimError, UnknownEnvError
 
@@ -182,9 +183,8 @@ class SimCore:
                 f"start_speed is for a body that walks ({', '.join(locomotion)}); {env_id} does not"
             )
         self.start_speed: float = float(start_speed)
-        if env_id in CONTACT_FORCE_ENVS:
-            kwargs["include_cfrc_ext_in_observation"] = bool(contact_forces)
-        elif not contact_forces:
+        kwargs.update(contact_force_kwargs(env_id, contact_forces))
+        if env_id not in CONTACT_FORCE_ENVS and not contact_forces:
             raise SimError(
                 f"{env_id}'s observation holds no contact forces to leave out; only "
                 f"{', '.join(CONTACT_FORCE_ENVS)} take contact_forces=False"

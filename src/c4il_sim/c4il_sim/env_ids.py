@@ -24,3 +24,9 @@ NEVER_TERMINATED_ENVS: Final[tuple[str, ...]] = ("HalfCheetah-v5",)
 #: Environments whose observation ends with the external contact forces of their bodies
 #: (Gymnasium's ``include_cfrc_ext_in_observation``), which ``contact_forces=False`` leaves out.
 CONTACT_FORCE_ENVS: Final[tuple[str, ...]] = ("Ant-v5",)
+
+
+def contact_force_kwargs(env_id: str, contact_forces: bool) -> dict[str, bool]:
+    """Gymnasium's ``make`` keyword that keeps or leaves out ``env_id``'s contact forces (none for
+    an environment that observes none: the caller refuses ``contact_forces=False`` there)."""
+    return {"include_cfrc_ext_in_observation": bool(contact_forces)} if env_id in CONTACT_FORCE_ENVS else {}
