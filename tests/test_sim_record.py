@@ -129,3 +129,28 @@ def test_terminated_recording_cleans_up(tmp_path: Path) -> None:
     proc.send_signal(signal.SIGTERM)
     assert proc.wait(timeout=20) != 0
     assert sorted(p.name for p in tmp_path.iterdir()) == ["log.txt"]
+
+
+def test_a_policy_for_another_body_is_refused_before_a_bag_is_written(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The pendulum's policy (4 observations) on the double pendulum (9): the error names both
+    lengths, and nothing is left at --out."""
+    out = tmp_path / "demo"
+    status = cli.main(
+        [
+            "record",
+            "--env",
+            "InvertedDoublePendulum-v5",
+            "--policy",
+            str(POLICY),
+            "--episodes",
+            "1",
+            "--out",
+            str(out),
+        ]
+    )
+    stderr = capsys.readouterr().err
+    assert status != 0
+    assert "takes observations of length 4, the environment gives 9" in stderr
+    assert not out.exists() and not partial_path(out).exists()

@@ -57,6 +57,22 @@ class Policy:
             raise PolicyError(f"policy {self.path.name} produced a non-finite action {out.tolist()}")
         return out
 
+    def check_fits(self, observation_dim: int | None, action_dim: int | None, name: str = "") -> Policy:
+        """Self, if it takes observations of ``observation_dim`` and gives actions of
+        ``action_dim`` numbers (None: any); raises :class:`PolicyError` otherwise."""
+        shown = name or str(self.path)
+        if observation_dim is not None and self.observation_dim != observation_dim:
+            raise PolicyError(
+                f"policy {shown!r} takes observations of length {self.observation_dim}, "
+                f"the environment gives {observation_dim}"
+            )
+        if action_dim is not None and self.action_dim != action_dim:
+            raise PolicyError(
+                f"policy {shown!r} gives actions of length {self.action_dim}, "
+                f"the environment takes {action_dim}"
+            )
+        return self
+
     def __repr__(self) -> str:
         return f"Policy({str(self.path)!r}, obs_dim={self.observation_dim}, action_dim={self.action_dim})"
 
@@ -143,15 +159,6 @@ def load_policy(
         ) from exc
     stats = normaliser_path(p)
     normaliser = _load_normaliser(stats) if stats.is_file() else None
-    policy = Policy(model, p, deterministic=deterministic, normaliser=normaliser)
-    if observation_dim is not None and policy.observation_dim != observation_dim:
-        raise PolicyError(
-            f"policy {str(path)!r} takes observations of length {policy.observation_dim}, "
-            f"the environment gives {observation_dim}"
-        )
-    if action_dim is not None and policy.action_dim != action_dim:
-        raise PolicyError(
-            f"policy {str(path)!r} gives actions of length {policy.action_dim}, "
-            f"the environment takes {action_dim}"
-        )
-    return policy
+    return Policy(model, p, deterministic=deterministic, normaliser=normaliser).check_fits(
+        observation_dim, action_dim, str(path)
+    )

@@ -92,13 +92,12 @@ def _record(args: argparse.Namespace) -> int:
 
     say = (lambda _text: None) if args.quiet else (lambda text: print(text, flush=True))
     # A policy learned without Ant's contact forces is played without them.
-    contact_forces = observes_contact_forces(args.env, load_policy(args.policy).observation_dim)
+    policy = load_policy(args.policy, deterministic=True)
+    contact_forces = observes_contact_forces(args.env, policy.observation_dim)
     with SimCore(
         args.env, seed=args.seed, max_episode_steps=args.max_steps, contact_forces=contact_forces
     ) as core:
-        policy = load_policy(
-            args.policy, observation_dim=core.observation_dim, action_dim=core.action_dim, deterministic=True
-        )
+        policy.check_fits(core.observation_dim, core.action_dim, str(args.policy))
         import torch
 
         torch.set_num_threads(1)  # tiny networks: one thread is faster and leaves the other cores alone
