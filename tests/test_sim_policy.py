@@ -198,10 +198,10 @@ SHIPPED_ANT = SHIPPED_WALKER.with_name("cheetah2ant_correspondence.zip")
 
 def test_the_shipped_correspondence_only_ant_moves_forward_without_its_contact_forces() -> None:
     """bags/policies/cheetah2ant_correspondence.zip, trained on the cheetah's motion alone
-    (docs/results/cheetah2ant_without_contact_forces, seed 0) on Ant-v5's 27 positions and
-    velocities: on the first evaluation seed it stays up for all 1,000 steps and moves along +x at
-    more than 0.5 m/s (1.1 there, a quarter of the scaled target 4.34; standing still makes 0)."""
+    (docs/results/cheetah2ant_world_velocity, seed 1) on Ant-v5's 27 positions and velocities: on
+    the first evaluation seed it stays up for all 1,000 steps and runs along +x at more than half
+    the scaled target 4.34 m/s (3.7 there; standing still makes 0)."""
     policy = load_policy(SHIPPED_ANT, observation_dim=27, action_dim=8)
     steps, speed = _forward_speed(policy, SimCore("Ant-v5", contact_forces=False))
     assert steps == 1000
-    assert speed > 0.5
+    assert speed > 0.5 * 4.34
