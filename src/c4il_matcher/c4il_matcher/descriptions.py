@@ -187,7 +187,9 @@ def _urdf_joints(robot: Any, source: str) -> tuple[list[JointSpec], str]:
                     f"{source}: joint {j.name!r} has a zero or invalid axis {axis.tolist()}"
                 )
             axis = axis / norm
-        specs.append(JointSpec(j.name, jtype, parent, origin, axis, _has_body(links_by_name[j.child])))
+        specs.append(
+            JointSpec(j.name, jtype, parent, origin, axis, _has_body(links_by_name[j.child]), _urdf_limits(j))
+        )
         index = len(specs) - 1
         stack.extend((c, index) for c in reversed(children[j.child]))
     if len(seen) != len(joints):
@@ -207,6 +209,27 @@ def _has_body(link: Any) -> bool:
         or getattr(link, "visuals", None)
         or getattr(link, "collisions", None)
     )
+
+
+def _urdf_limits(joint: Any) -> tuple[float, float] | None:
+    """A revolute or prismatic URDF joint's (lower, upper), None where it has none or they are not
+    a range (a continuous joint, lower >= upper, a value that is not finite)."""
+    limit = getattr(joint, "limit", None)
+    if joint.type not in ("revolute", "prismatic") or limit is None:
+        return None
+    lower, upper = getattr(limit, "lower", None), getattr(limit, "upper", None)
+    if lower is None or upper is None:
+        return None
+    lo, hi = float(lower), float(upper)
+    return (lo, hi) if np.isfinite(lo) and np.isfinite(hi) and lo < hi else None
+
+
+def _mjcf_limits(model: Any, j: int) -> tuple[float, float] | None:
+    """An MJCF hinge or slide joint's range where it is ``limited``, else None."""
+    if not bool(model.jnt_limited[j]):
+        return None
+    lo, hi = (float(v) for v in model.jnt_range[j])
+    return (lo, hi) if lo < hi else None
 
 
 # -------------------------------------------------------------------- MJCF
@@ -268,7 +291,9 @@ def mujoco_joint_specs(model: Any) -> list[JointSpec]:
                     )
                 axis = np.asarray(model.jnt_axis[j], dtype=np.float64)
                 axis = axis / np.linalg.norm(axis)
-                specs.append(JointSpec(jname, kind, parent_node, offset @ anchor, axis))
+                specs.append(
+                    JointSpec(jname, kind, parent_node, offset @ anchor, axis, limits=_mjcf_limits(model, j))
+                )
                 parent_node = len(specs) - 1
                 # MuJoCo rotates about the anchor inside the body frame: step back to the body frame.
                 offset = _translation(-np.asarray(model.jnt_pos[j]))

@@ -61,6 +61,7 @@ body seen from its own torso and base motion is never paired with a limb (the ``
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -172,7 +173,7 @@ class EmbodimentGraph:
             base = unique_name(root_name or "base", names)
             joints = [
                 JointSpec(base, "base", -1, np.eye(4), np.zeros(3)),
-                *(JointSpec(j.name, j.type, j.parent + 1, j.origin, j.axis, j.body) for j in joints),
+                *(dataclasses.replace(j, parent=j.parent + 1) for j in joints),
             ]
         self.chain = KinematicChain(joints)
         frame_poses = self.chain.poses(np.zeros(self.chain.n_joints))
@@ -236,7 +237,7 @@ class EmbodimentGraph:
         if self._without_base is None:
             held = set(self.base.joints)
             joints = [
-                JointSpec(j.name, "fixed", j.parent, j.origin, j.axis, j.body) if j.name in held else j
+                dataclasses.replace(j, type="fixed", limits=None) if j.name in held else j
                 for j in self.joints
             ]
             graph = EmbodimentGraph(self.name, joints, rule=self.rule, root_name=self.root_name)

@@ -49,6 +49,9 @@ class JointSpec:
     :param body: whether the link this joint carries has mass or geometry (False for a bare frame,
         such as a sensor's or an optical frame); only such frames are end points of the ``body``
         node rule.
+    :param limits: (lower, upper) of a revolute or prismatic joint's range where the description
+        gives one, else None (a continuous joint, an MJCF joint without ``limited``). Only the body
+        frame's knee cue reads it (:mod:`c4il_matcher.body_frame`).
     """
 
     name: str
@@ -57,6 +60,7 @@ class JointSpec:
     origin: FloatArray
     axis: FloatArray
     body: bool = True
+    limits: tuple[float, float] | None = None
 
 
 class KinematicChain:
@@ -100,6 +104,9 @@ class KinematicChain:
         self._var_of[self.movable_nodes] = np.arange(nj)
         self._closure_cache: dict[tuple[int, ...], list[int]] = {}
         self.axes: FloatArray = np.stack([np.asarray(j.axis, dtype=np.float64) for j in joints])
+        #: per frame: whether its link has a body, and its joint's range (JointSpec's ``body``, ``limits``)
+        self.bodies: list[bool] = [bool(j.body) for j in joints]
+        self.limits: list[tuple[float, float] | None] = [j.limits for j in joints]
 
         depth = np.zeros(n, dtype=np.intp)
         for k in range(n):
