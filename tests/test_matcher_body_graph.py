@@ -134,11 +134,13 @@ def test_base_axes_turn_a_y_up_robot_into_rep103() -> None:
         for j in go1.joints
     ]
     y_up = EmbodimentGraph("go1_y_up", joints)
-    wrong = CorrespondenceModel.build(y_up, go1)
+    as_the_file_says = CorrespondenceModel.build(y_up, go1, preset_params("body", learner_axes="x,z"))
     right = CorrespondenceModel.build(y_up, go1, preset_params("body", learner_axes="x,y"))
+    found = CorrespondenceModel.build(y_up, go1)  # the default finds the body's own frame
     zeros = (np.zeros(go1.chain.n_joints), np.zeros(go1.chain.n_joints))
     assert right.reward(*zeros) == pytest.approx(1.0)
-    assert wrong.reward(*zeros) < right.reward(*zeros)
+    assert found.reward(*zeros) == pytest.approx(1.0)
+    assert as_the_file_says.reward(*zeros) < right.reward(*zeros)
 
 
 def test_every_matching_field_is_a_matcher_node_parameter() -> None:

@@ -8,6 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from c4il_learner.cli import main
@@ -120,3 +121,22 @@ def test_the_cheetah_to_ant_choices_reach_the_model(capsys: pytest.CaptureFixtur
     )
     assert main(["match", "ant", "half_cheetah", "--expert-held", "tail"]) == 2
     assert "expert_held names joints ['tail']" in capsys.readouterr().err
+
+
+ROBOTS = Path(__file__).resolve().parent / "data" / "robots"
+
+
+def test_the_found_base_frames_are_reported(capsys: pytest.CaptureFixture[str]) -> None:
+    """iCub's base has x backward: the default preset finds its frame turned half a turn about up,
+    from its legs, mirror plane and knees, and says so in --json and in the table."""
+    icub, talos = str(ROBOTS / "icub.urdf"), str(ROBOTS / "talos.urdf")
+    assert main(["match", icub, talos, "--json"]) == 0
+    frames = json.loads(capsys.readouterr().out)["base_frames"]
+    np.testing.assert_allclose(frames["learner"]["rotation"], np.diag([-1.0, -1.0, 1.0]), atol=1e-3)
+    assert frames["learner"]["cues"] == {"up": "legs", "forward": "mirror plane", "front": "knees"}
+    np.testing.assert_allclose(frames["expert"]["rotation"], np.eye(3), atol=1e-3)
+    assert main(["match", icub, talos]) == 0
+    assert "learner iCub base frame: forward -x, left -y, up +z (up from legs" in capsys.readouterr().out
+    assert main(["match", icub, talos, "--learner-axes=-x,z", "--json"]) == 0
+    named = json.loads(capsys.readouterr().out)["base_frames"]["learner"]
+    assert named["cues"] == {"up": "named", "forward": "named", "front": "named"}

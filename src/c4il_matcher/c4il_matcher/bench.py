@@ -48,6 +48,7 @@ def _best(fn: Callable[[], object], number: int, repeat: int) -> float:
 
 def run(args: argparse.Namespace) -> int:
     from c4il_matcher.affinity import FactorisedAffinity
+    from c4il_matcher.body_frame import find_body_frame
     from c4il_matcher.correspond import correspond
     from c4il_matcher.errors import MatcherError
     from c4il_matcher.matching import SolverOptions, power_iteration, power_iteration_dense
@@ -123,9 +124,11 @@ def run(args: argparse.Namespace) -> int:
         n = arrays.n_nodes
         t_solve = _best(functools.partial(correspond, arrays, arrays, default), 5, rep)
         t_build = _best(functools.partial(CorrespondenceModel.build, tree, tree, default), 3, rep)
+        t_frame = _best(functools.partial(find_body_frame, tree.with_rule(default.graph)), 5, rep)
         print(
             f"  {n:3d} x {n:3d} graph nodes  solve {t_solve * 1e3:7.3f} ms   "
-            f"whole model {t_build * 1e3:7.3f} ms (graphs, solve, the MuJoCo model of the reward)"
+            f"body frame {t_frame * 1e3:6.3f} ms a robot   "
+            f"whole model {t_build * 1e3:7.3f} ms (graphs, frames, solve, the MuJoCo model of the reward)"
         )
     print("  target: solve <= 20 ms for 60 x 60 nodes")
     print()

@@ -206,6 +206,11 @@ def run(args: argparse.Namespace) -> int:
             "node_joints": {"learner": learner.node_joints, "expert": expert.node_joints},
             "node_kinds": {"learner": learner.node_kinds, "expert": expert.node_kinds},
             "dropped": {"learner": learner.dropped, "expert": expert.dropped},
+            "base_frames": {
+                side: {"rotation": rotation.round(6).tolist(), "cues": cues}
+                for side in ("learner", "expert")
+                for rotation, cues in [model.base_frame(side)]
+            },
         }
         if args.plot:
             out["plot"] = args.plot
@@ -233,7 +238,28 @@ def run(args: argparse.Namespace) -> int:
         f"solver {corr.solver}, sigma_e {model.sigma_e:.4g}, sigma_v {model.sigma_v:.4g}, "
         f"solved in {corr.solve_seconds * 1e3:.2f} ms"
     )
+    for side, graph in (("learner", learner), ("expert", expert)):
+        rotation, cues = model.base_frame(side)
+        print(f"{side} {graph.name} base frame: {_axes_text(rotation)} ({_cues_text(cues)})")
     print(f"at the reference configurations: distance d_C = {distance:.6g}, reward r = {reward:.6g}")
     if args.plot:
         print(f"plot written to {args.plot}")
     return 0
+
+
+def _axes_text(rotation: Any) -> str:
+    """'forward +x, left +y, up +z' where the axes are the file's, else the vectors in the file's frame."""
+    out = []
+    for name, row in zip(("forward", "left", "up"), rotation, strict=True):
+        k = int(abs(row).argmax())
+        if abs(abs(float(row[k])) - 1.0) < 1e-6:
+            out.append(f"{name} {'+' if row[k] > 0 else '-'}{'xyz'[k]}")
+        else:
+            out.append(f"{name} ({', '.join(f'{v:.3f}' for v in row)})")
+    return ", ".join(out)
+
+
+def _cues_text(cues: dict[str, str]) -> str:
+    if set(cues.values()) == {"named"}:
+        return "the axes named by learner_axes/expert_axes"
+    return ", ".join(f"{axis} from {cue}" for axis, cue in cues.items())

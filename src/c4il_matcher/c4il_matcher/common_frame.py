@@ -1,7 +1,8 @@
 """The common frame in which a learner's and an expert's poses are compared (:class:`MatchParams`).
 
 Each robot's poses are put in it before matching and before every reward: base axes turned to
-x-forward, z-up (REP 103), positions divided by the robot's reach (``scale_by_reach``) and taken
+x-forward, z-up (REP 103; the axes named, or found from the body by :mod:`c4il_matcher.body_frame`),
+positions divided by the robot's reach (``scale_by_reach``) and taken
 from its root node (``from_root``), the expert's shifted by ``base_offset``, and with
 ``rotation="relative"`` each node's rotation taken relative to its reference posture.
 """
@@ -13,8 +14,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from c4il_matcher.body_frame import BodyFrame, find_body_frame
 from c4il_matcher.graph import EmbodimentGraph
-from c4il_matcher.match_params import MatchParams, axes_rotation
+from c4il_matcher.match_params import FOUND_AXES, MatchParams, axes_rotation
 
 FloatArray = NDArray[np.float64]
 
@@ -27,6 +29,7 @@ class Frame:
     offset: FloatArray  # (3,)
     rotation: FloatArray  # A (3, 3)
     corrections: FloatArray | None  # C (n_frames, 3, 3) per frame of the chain, or None
+    found: BodyFrame | None = None  # the body's frame that gave A, where the axes are "found"
 
     def apply(self, poses: FloatArray, frames: NDArray[np.intp]) -> FloatArray:
         """Poses (..., n, 4, 4) of the chain frames ``frames`` (n,) in the common frame."""
@@ -56,7 +59,9 @@ def frame_of(
 
     With ``from_root``, positions are taken from the root node, then ``offset`` added.
     """
-    a = axes_rotation(axes)
+    frames = graph.chain.poses(q_ref)
+    found = find_body_frame(graph, q_ref, frames=frames) if axes == FOUND_AXES else None
+    a = found.rotation if found is not None else axes_rotation(axes)
     poses = graph.poses(q_ref)
     scale = 1.0 / max(graph.reach(poses), 1e-9) if p.scale_by_reach else 1.0
     if p.from_root:
@@ -65,6 +70,6 @@ def frame_of(
     corrections = None
     if p.rotation == "relative":
         # R(q) R_ref^T expressed in the turned frame: A R(q) (R_ref^T A^T), a constant per frame
-        ref = graph.chain.poses(q_ref)[:, :3, :3]
+        ref = frames[:, :3, :3]
         corrections = np.swapaxes(ref, -1, -2) @ a.T
-    return Frame(scale, offset, a, corrections)
+    return Frame(scale, offset, a, corrections, found)

@@ -31,6 +31,8 @@ KERNELS = ("exp", "linear")
 #: The frame the base's velocity is compared in (``MatchParams.base_velocity_frame``).
 VELOCITY_FRAMES = ("heading", "world")
 _AXES = {"x": 0, "y": 1, "z": 2}
+#: The ``*_axes`` value that finds the body's own frame instead of naming the file's axes.
+FOUND_AXES = "found"
 
 
 @dataclass(frozen=True)
@@ -70,8 +72,11 @@ class MatchParams:
     :param from_root: measure positions from each robot's root node (where a description puts its
         base frame, at the feet or at the pelvis, is a convention too); False: from the base frame
         as the description has it (the thesis).
-    :param learner_axes: the learner's forward and up axes in its base frame, as ``"x,z"`` (REP 103,
-        the default), ``"-y,z"``, ``"x,y"`` ...: its poses are turned so that these become x and z.
+    :param learner_axes: ``"found"`` (the default): the body's own forward, left and up, found from
+        its limbs in the reference pose (:mod:`c4il_matcher.body_frame`), whatever axes its
+        description gives its base. Or the learner's forward and up axes in its base frame named by
+        hand, as ``"x,z"`` (REP 103; the thesis preset), ``"-y,z"``, ``"x,y"`` ...: its poses are
+        turned so that these become x and z.
     :param expert_axes: the same for the expert.
     :param learner_reference: reference configuration of the learner (Mapping or array); None = zeros.
     :param expert_reference: reference configuration of the expert; None = zeros.
@@ -141,8 +146,8 @@ class MatchParams:
     base_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
     scale_by_reach: bool = True
     from_root: bool = True
-    learner_axes: str = "x,z"
-    expert_axes: str = "x,z"
+    learner_axes: str = "found"
+    expert_axes: str = "found"
     learner_reference: Configuration | None = None
     expert_reference: Configuration | None = None
     expert_held: tuple[str, ...] = ()
@@ -227,8 +232,9 @@ class MatchParams:
             raise ParameterError(
                 f"base_offset must be three finite numbers (x, y, z); got {self.base_offset!r}"
             )
-        axes_rotation(self.learner_axes, "learner_axes")
-        axes_rotation(self.expert_axes, "expert_axes")
+        for name in ("learner_axes", "expert_axes"):
+            if getattr(self, name) != FOUND_AXES:
+                axes_rotation(getattr(self, name), name)
         if self.solver not in SOLVERS:
             raise ParameterError(f"unknown solver {self.solver!r}; expected one of {sorted(SOLVERS)}")
         if isinstance(self.expert_held, str) or not all(isinstance(n, str) for n in self.expert_held):
@@ -284,7 +290,8 @@ def axes_rotation(spec: str, where: str = "axes") -> FloatArray:
         forward, up = vecs
     except (AttributeError, KeyError, ValueError):
         raise ParameterError(
-            f"{where} must name the forward and the up axis, like 'x,z' or '-y,z'; got {spec!r}"
+            f"{where} must name the forward and the up axis, like 'x,z' or '-y,z', or be "
+            f"{FOUND_AXES!r}; got {spec!r}"
         ) from None
     if abs(float(forward @ up)) > 0.5:
         raise ParameterError(f"{where}: the forward and up axes must differ; got {spec!r}")

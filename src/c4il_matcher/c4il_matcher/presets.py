@@ -6,7 +6,8 @@
 * ``body`` (the default, :data:`DEFAULT_PRESET`): the graph stands for the body (a node per bend
   and end point, helper frames dropped, co-located joints merged), nodes pair with nodes of their
   kind, directed edges in K, positions in units of each robot's reach with base axes turned to
-  x-forward and z-up, rotations relative to each robot's reference posture, d the mean over pairs,
+  each body's own forward, left and up (found from its limbs: :mod:`c4il_matcher.body_frame`),
+  rotations relative to each robot's reference posture, d the mean over pairs,
   tau = 0.5, semi-relaxed fused Gromov-Wasserstein matching. It is what
   ``c4il bench-correspondence`` measures best (docs/correspondence.md).
 * ``motion``: ``body``'s graphs and matching with each base compared base to base
@@ -40,6 +41,8 @@ PRESETS: dict[str, MatchParams] = {
         normalise=False,
         scale_by_reach=False,
         from_root=False,
+        learner_axes="x,z",
+        expert_axes="x,z",
         solver="spectral",
         shape_weight=0.0,
     ),

@@ -189,6 +189,15 @@ class CorrespondenceModel:
         qe = self._hold(self.expert.chain.as_array(q, where="expert configuration"))
         return self._e.frame.apply(self.expert.poses(qe), self.expert.pose_index)
 
+    def base_frame(self, side: str) -> tuple[FloatArray, dict[str, str]]:
+        """How ``side``'s base axes were turned into the common frame: A (3, 3; rows forward, left,
+        up in the description's base frame) and the cue of each axis (``up``, ``forward``,
+        ``front``; :mod:`c4il_matcher.body_frame`). Axes named by hand have the cue ``named``."""
+        frame = self._l.frame if side == "learner" else self._e.frame
+        if frame.found is not None:
+            return frame.rotation.copy(), dict(frame.found.cues)
+        return frame.rotation.copy(), {"up": "named", "forward": "named", "front": "named"}
+
     def _hold(self, qe: FloatArray) -> FloatArray:
         """``qe`` (one or a batch) with the ``expert_held`` joints at their reference values."""
         if not len(self._held):

@@ -368,6 +368,32 @@ def rotate_joint_frames(text: str, angles: Mapping[str, float]) -> str:
     return _write(root)
 
 
+def turn_base(text: str, rotation: FloatArray) -> str:
+    """The same robot with its base frame turned: every position and axis below the root link is
+    ``rotation`` (3, 3, proper) times what it was, as if the file's author had chosen other axes for
+    the base. The joints on the root link (and its own inertial, visual and collision origins) are
+    premultiplied by it; nothing else changes, and no frame is added.
+
+    :raises RobotDescriptionError: ``rotation`` is not a proper rotation (a mirror is not one).
+    """
+    r = np.asarray(rotation, dtype=np.float64)
+    if r.shape != (3, 3) or not np.allclose(r @ r.T, np.eye(3), atol=1e-9) or np.linalg.det(r) < 0:
+        raise RobotDescriptionError(f"turn_base needs a proper 3x3 rotation; got {r.tolist()}")
+    root = _parse(text)
+    joints = _joints(root)
+    children = {_link_of(j, "child") for j in joints}
+    roots = [link for link in root.findall("link") if link.get("name") not in children]
+    if len(roots) != 1:
+        raise RobotDescriptionError(f"expected one root link, found {len(roots)}")
+    base = roots[0].get("name")
+    holders = [j for j in joints if _link_of(j, "parent") == base]
+    holders += [el for tag in ("inertial", "visual", "collision") for el in roots[0].findall(tag)]
+    for holder in holders:
+        p, rot = _origin(holder)
+        _set_origin(holder, r @ p, r @ rot)
+    return _write(root)
+
+
 def movable_joints(text: str) -> list[str]:
     """Names of the joints that turn about or slide along an axis (:data:`AXIS_TYPES`), in file order."""
     return [j.get("name", "") for j in _joints(_parse(text)) if j.get("type") in AXIS_TYPES]

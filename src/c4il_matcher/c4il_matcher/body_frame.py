@@ -1,0 +1,403 @@
+"""The body's own frame: forward, left and up found from the robot in its reference pose, not read
+from the axes its description happens to give its base (``learner_axes: found``).
+
+ROS-free. A description need not follow REP 103 (x forward, y left, z up): iCub's base has x
+backward, ERD's human model is y up, a quadruped may be described y forward. The frame is found
+from the body's limbs (the branches of movable joints that hang from a branching frame), with
+these cues, each a property of the body and so turned with it:
+
+1. **Up: the feet.** The support limbs are the alike limbs whose tips lie farthest from the root
+   (legs, not arms); up points from their tips to the root. Where the tips lie level with the root
+   (an ant with straight legs), the support limbs' first joint axes give the up line if they are
+   parallel, and the file's z its sign.
+2. **Left: the mirror plane.** Two alike limbs (the same joints at the same distances) give a
+   candidate plane; the one whose reflection maps the body's joints onto themselves is the mirror
+   plane, and left lies along its normal. Where two planes do (a quadruped whose front and hind
+   legs are alike), forward is the trunk's long axis: the one along which the support limbs'
+   attachments spread most.
+   A body with no alike limbs (a serial arm): up is the axis of its first joint, forward the way
+   it reaches in the reference pose.
+3. **Front or back: the knees.** A biped's knee (a leg's joint whose range lies on one side of
+   zero) flexes its foot backward. A quadruped's knees point either way (ANYmal's front and hind
+   legs bend opposite ways, Unitree's all backward), so for it, and where no range is given,
+   forward keeps the side of the file's x axis (y where x is the up or left line), and
+   :attr:`BodyFrame.cues` says so.
+
+Where the body gives no cue for a line (a planar base, a body whose limbs are all alike in four
+ways like the ant's), the file's axis is kept and the cue says ``file``. The result is always a
+proper rotation: left is up x forward, never a mirror image.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from c4il_matcher.graph import EmbodimentGraph
+from c4il_matcher.kinematics import MOVABLE_TYPES, Configuration, KinematicChain
+
+FloatArray = NDArray[np.float64]
+
+#: Two limbs are alike when their sorted joint distances differ by less than this, in units of reach.
+ALIKE_TOLERANCE = 0.05
+#: A plane is a mirror plane when reflecting the joints moves each this close to a joint (of reach).
+MIRROR_TOLERANCE = 0.03
+#: The tips must lie this far below the root (of reach) for the feet to say where up is.
+SUPPORT_DROP = 0.1
+#: The long axis must be this much longer than the other for the trunk to say where forward is.
+LONG_AXIS_RATIO = 1.1
+
+
+@dataclass(frozen=True)
+class BodyFrame:
+    """The frame found for one body.
+
+    :param rotation: A (3, 3) with rows forward, left, up in the description's base frame:
+        ``A @ v`` turns a base-frame vector into the body frame (as :func:`axes_rotation` does).
+    :param cues: which cue set each axis: keys ``up``, ``forward`` (the line) and ``front`` (its
+        sign); ``file`` where the body gave none and the description's axis was kept.
+    """
+
+    rotation: FloatArray
+    cues: dict[str, str] = field(default_factory=dict)
+
+    @property
+    def decided(self) -> bool:
+        """Whether every axis was found from the body (no ``file`` cue)."""
+        return "file" not in self.cues.values()
+
+
+@dataclass
+class _Limb:
+    attach: int  # the branching frame it hangs from
+    joints: list[int]  # its movable frames
+    tip: int  # its frame farthest from the attachment
+    signature: FloatArray  # sorted distances of its joints and tip from the attachment
+
+
+def find_body_frame(
+    graph: EmbodimentGraph, q_ref: Configuration | None = None, *, frames: FloatArray | None = None
+) -> BodyFrame:
+    """Forward, left and up of ``graph``'s body in its reference pose ``q_ref`` (module docstring).
+
+    :param frames: the chain's frame poses at ``q_ref`` where the caller has them already.
+    """
+    chain = graph.chain
+    if frames is None:
+        q = np.zeros(chain.n_joints) if q_ref is None else chain.as_array(q_ref, where="reference pose")
+        frames = chain.poses(q)
+    pos = frames[:, :3, 3]
+    if graph.base.kind == "planar":
+        return BodyFrame(np.eye(3), {"up": "file", "forward": "file", "front": "file"})
+    base_joints = set(graph.base.joints)
+    movable = [
+        k
+        for k in range(chain.n_nodes)
+        if chain.types[k] in MOVABLE_TYPES and chain.node_names[k] not in base_joints
+    ]
+    if not movable:
+        return BodyFrame(np.eye(3), {"up": "file", "forward": "file", "front": "file"})
+    root = int(np.flatnonzero(chain.parents < 0)[0])
+    reach = max(float(np.max(np.linalg.norm(pos - pos[root], axis=-1))), 1e-9)
+    limbs = _limbs(chain, movable, pos, reach)
+    skeleton = pos[sorted({*movable, *(limb.tip for limb in limbs)})]
+    # The limbs that can carry the body hang from its trunk (no movable joint above them): a
+    # gripper's alike fingers are not legs.
+    trunk = [
+        g for g in _alike_groups(limbs) if not _has_movable_above(limbs[g[0]].attach, chain.parents, movable)
+    ]
+    if not trunk:
+        if chain.types[movable[0]] == "prismatic":  # a cart or slider: nothing to turn by
+            return BodyFrame(np.eye(3), {"up": "file", "forward": "file", "front": "file"})
+        return _arm_frame(chain, frames, movable, pos, root, skeleton)
+
+    support = max(
+        trunk, key=lambda g: float(np.mean([np.linalg.norm(pos[limbs[i].tip] - pos[root]) for i in g]))
+    )
+    # Up along the legs, from their last joints (ankles) to their first (hips), where they are
+    # long enough: past the ankle a foot points forward and would tilt it. Else from the tips to
+    # the root (an ant whose legs spread from the torso and bend down at the ankle).
+    legs = np.mean([pos[limbs[i].joints[0]] - pos[limbs[i].joints[-1]] for i in support], axis=0)
+    feet = pos[root] - np.mean([pos[limbs[i].tip] for i in support], axis=0)
+    cues: dict[str, str] = {}
+    # Only the support limbs suggest mirror planes: a flat body is mirrored by its own plane too,
+    # and a pair of fingers would suggest that one.
+    candidates = _mirror_normals(limbs, [support], pos, skeleton, reach)
+    far = max(float(np.linalg.norm(pos[limb.tip] - pos[root])) for limb in limbs)
+    legged = float(np.mean([np.linalg.norm(pos[limbs[i].tip] - pos[root]) for i in support])) >= 0.8 * far
+    if not legged:  # the alike limbs are not the body's far ends (a dolphin's flippers): no feet
+        up, cues["up"] = np.array([0.0, 0.0, 1.0]), "file"
+    elif np.linalg.norm(legs) >= SUPPORT_DROP * reach:
+        up = legs / np.linalg.norm(legs)
+        cues["up"] = "legs"
+    elif np.linalg.norm(feet) >= SUPPORT_DROP * reach:
+        up = feet / np.linalg.norm(feet)
+        cues["up"] = "feet"
+    else:
+        up, cues["up"] = _first_axis_up(chain, frames, [limbs[i].joints[0] for i in support])
+    # Mirror planes are vertical: their normals lie across up.
+    candidates = [n for n in candidates if abs(float(n @ up)) < 0.3]
+    forward_line: FloatArray | None = None
+    if len(candidates) == 1:
+        left_line = candidates[0]
+        if cues["up"] in ("legs", "feet"):
+            up = _across(up, left_line)  # up from the legs, turned into the mirror plane
+        forward_line = np.cross(left_line, up)
+        cues["forward"] = "mirror plane"
+    elif len(candidates) > 1:
+        forward_line = _long_axis(candidates, up, pos, support, limbs)
+        if forward_line is not None:
+            cues["forward"] = "trunk long axis"
+    if forward_line is None:
+        forward_line = _file_forward(up)
+        cues["forward"] = "file"
+    forward = _across(forward_line, up)
+    sign = (
+        _knee_sign(chain, frames, [limbs[i] for i in support], forward, up, reach)
+        if len(support) == 2
+        else 0.0
+    )
+    if sign:
+        cues["front"] = "knees"
+    else:
+        sign = _file_sign(forward)
+        cues["front"] = "file"
+    forward = sign * forward
+    return BodyFrame(np.stack([forward, np.cross(up, forward), up]), cues)
+
+
+# -------------------------------------------------------------------- limbs
+def _limbs(chain: KinematicChain, movable: list[int], pos: FloatArray, reach: float) -> list[_Limb]:
+    """Every branch that holds movable joints and hangs from a frame with two or more such branches
+    (or from the root): the legs from a pelvis, the arms from a chest."""
+    parents = chain.parents
+    n = len(parents)
+    children: list[list[int]] = [[] for _ in range(n)]
+    for k in range(n):
+        if parents[k] >= 0:
+            children[int(parents[k])].append(k)
+    moving = set(movable)
+    subtree: list[list[int]] = [[k] for k in range(n)]
+    holds = [k in moving for k in range(n)]  # whether its subtree holds a movable joint
+    for k in range(n - 1, -1, -1):  # parents come first, so children are done before their parent
+        for c in children[k]:
+            subtree[k].extend(subtree[c])
+            holds[k] = holds[k] or holds[c]
+    limbs: list[_Limb] = []
+    for k in range(n):
+        branches = [c for c in children[k] if holds[c]]
+        if len(branches) < 2 and parents[k] >= 0:
+            continue
+        for c in branches:
+            members = subtree[c]
+            joints = [m for m in members if m in moving]
+            bodies = [m for m in members if chain.bodies[m]] or members
+            dist = np.linalg.norm(pos[bodies] - pos[k], axis=-1)
+            tip = bodies[int(np.argmax(dist))]
+            signature = np.sort(np.linalg.norm(pos[[*joints, tip]] - pos[k], axis=-1)) / reach
+            limbs.append(_Limb(k, joints, tip, signature))
+    return limbs
+
+
+def _has_movable_above(k: int, parents: NDArray[np.intp], movable: list[int]) -> bool:
+    """Whether frame k or one of its ancestors is a movable joint."""
+    moving = set(movable)
+    while k >= 0:
+        if k in moving:
+            return True
+        k = int(parents[k])
+    return False
+
+
+def _alike_groups(limbs: list[_Limb]) -> list[list[int]]:
+    """Groups (two or more) of limbs hanging from one frame that are alike: as many joints, at the
+    same distances from where they hang."""
+    groups: list[list[int]] = []
+    taken: set[int] = set()
+    for i, a in enumerate(limbs):
+        if i in taken:
+            continue
+        group = [i]
+        for j in range(i + 1, len(limbs)):
+            b = limbs[j]
+            if (
+                j not in taken
+                and b.attach == a.attach
+                and len(b.signature) == len(a.signature)
+                and float(np.max(np.abs(b.signature - a.signature))) < ALIKE_TOLERANCE
+            ):
+                group.append(j)
+        if len(group) > 1:
+            groups.append(group)
+            taken.update(group)
+    return groups
+
+
+def _mirror_normals(
+    limbs: list[_Limb], groups: list[list[int]], pos: FloatArray, skeleton: FloatArray, reach: float
+) -> list[FloatArray]:
+    """The normals of the planes that alike limbs suggest and whose reflection maps the skeleton
+    onto itself (one per plane, best first)."""
+    centre = skeleton.mean(axis=0)
+    found: list[tuple[float, FloatArray]] = []
+    for group in groups:
+        for a in group:
+            for b in group:
+                if b <= a:
+                    continue
+                d = _limb_centre(limbs[a], pos) - _limb_centre(limbs[b], pos)
+                if np.linalg.norm(d) < 1e-6 * reach:
+                    continue
+                n = d / np.linalg.norm(d)
+                if any(abs(float(n @ m)) > 0.99 for _, m in found):
+                    continue
+                mirrored = skeleton - 2.0 * np.outer((skeleton - centre) @ n, n)
+                gaps = np.linalg.norm(mirrored[:, None, :] - skeleton[None, :, :], axis=-1).min(axis=1)
+                residual = float(gaps.mean()) / reach
+                if residual < MIRROR_TOLERANCE:
+                    found.append((residual, n))
+    return [n for _, n in sorted(found, key=lambda t: t[0])]
+
+
+def _limb_centre(limb: _Limb, pos: FloatArray) -> FloatArray:
+    return np.asarray(pos[[*limb.joints, limb.tip]].mean(axis=0), dtype=np.float64)
+
+
+# -------------------------------------------------------------------- axes
+def _across(v: FloatArray, normal: FloatArray) -> FloatArray:
+    """v with its component along ``normal`` removed, unit length."""
+    n = normal / np.linalg.norm(normal)
+    w = v - (v @ n) * n
+    return np.asarray(w / np.linalg.norm(w), dtype=np.float64)
+
+
+def _first_axis_up(chain: KinematicChain, frames: FloatArray, firsts: list[int]) -> tuple[FloatArray, str]:
+    """Up from the support limbs' first joint axes where they are parallel (the ant's hips), with
+    the sign of the file's z; else the file's z."""
+    axes = np.stack([frames[k, :3, :3] @ chain.axes[k] for k in firsts])
+    ref = axes[0]
+    if all(abs(float(a @ ref)) > 0.95 for a in axes):
+        up = ref if ref[2] >= 0 else -ref
+        return np.asarray(up / np.linalg.norm(up), dtype=np.float64), "first joints"
+    return np.array([0.0, 0.0, 1.0]), "file"
+
+
+def _long_axis(
+    candidates: list[FloatArray],
+    up: FloatArray,
+    pos: FloatArray,
+    support: list[int],
+    limbs: list[_Limb],
+) -> FloatArray | None:
+    """Of the mirror planes' normals, the one along which the support limbs hang farthest apart
+    (a quadruped's trunk is longer than it is wide); None where no normal is clearly the longest."""
+    hips = np.stack([pos[limbs[i].joints[0]] for i in support])
+    spreads = []
+    for n in candidates:
+        line = _across(n, up)
+        along = hips @ line
+        spreads.append(float(along.max() - along.min()))
+    order = np.argsort(spreads)[::-1]
+    if len(order) > 1 and spreads[order[0]] < LONG_AXIS_RATIO * spreads[order[1]]:
+        return None
+    return _across(candidates[int(order[0])], up)
+
+
+def _file_forward(up: FloatArray) -> FloatArray:
+    """The file's x axis across up (its y where x is nearly up)."""
+    for axis in (np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0])):
+        if abs(float(axis @ up)) < 0.9:
+            return _across(axis, up)
+    return _across(np.array([0.0, 0.0, 1.0]), up)
+
+
+def _file_sign(forward: FloatArray) -> float:
+    """+1 where ``forward`` points to the file's +x side (+y where it lies across x)."""
+    for c in (0, 1, 2):
+        if abs(float(forward[c])) > 0.3:
+            return 1.0 if forward[c] > 0 else -1.0
+    return 1.0
+
+
+def _knee_sign(
+    chain: KinematicChain,
+    frames: FloatArray,
+    legs: list[_Limb],
+    forward: FloatArray,
+    up: FloatArray,
+    reach: float,
+) -> float:
+    """+1 or -1: the side of ``forward`` that a biped's knees flex away from (0: no knee decides).
+
+    A leg's knee is its middle pitch joint: of the revolute joints that turn about the left line
+    (forward x up), the one farthest from both the hip and the foot. Flexed to the middle of its
+    range, it moves the foot backward. A knee with no range, or one whose middle is straight, says
+    nothing."""
+    left = np.cross(up, forward)
+    moved = 0.0
+    for leg in legs:
+        hip, foot = frames[leg.joints[0], :3, 3], frames[leg.tip, :3, 3]
+        best, knee = -1.0, -1
+        for k in leg.joints:
+            axis = frames[k, :3, :3] @ chain.axes[k]
+            if chain.types[k] != "revolute" or abs(float(axis @ left)) < 0.9:
+                continue  # not a pitch joint (one that turns about the left line)
+            here = frames[k, :3, 3]
+            middle = min(float(np.linalg.norm(here - hip)), float(np.linalg.norm(here - foot)))
+            if middle > best:
+                best, knee = middle, k
+        if knee < 0 or chain.limits[knee] is None or best < 0.05 * reach:
+            continue
+        lo, hi = chain.limits[knee]  # type: ignore[misc]
+        axis = frames[knee, :3, :3] @ chain.axes[knee]
+        lever = foot - frames[knee, :3, 3]
+        moved += float(_rotate(lever, axis, 0.5 * (lo + hi)) @ forward - lever @ forward)
+    if abs(moved) < 0.05 * reach:
+        return 0.0
+    return -1.0 if moved > 0 else 1.0
+
+
+def _rotate(v: FloatArray, axis: FloatArray, angle: float) -> FloatArray:
+    """v turned by ``angle`` about the unit ``axis`` (Rodrigues)."""
+    a = axis / np.linalg.norm(axis)
+    return np.asarray(
+        v * np.cos(angle) + np.cross(a, v) * np.sin(angle) + a * (a @ v) * (1 - np.cos(angle)),
+        dtype=np.float64,
+    )
+
+
+def _arm_frame(
+    chain: KinematicChain,
+    frames: FloatArray,
+    movable: list[int],
+    pos: FloatArray,
+    root: int,
+    skeleton: FloatArray,
+) -> BodyFrame:
+    """A body with no alike limbs on its trunk (a serial arm): up along its first joint's axis, away
+    from its mount (the root) or else towards the rest of the arm; forward the way the arm reaches
+    farthest across up."""
+    first = movable[0]
+    axis = frames[first, :3, :3] @ chain.axes[first]
+    up = axis / np.linalg.norm(axis)
+    rise = pos[first] - pos[root]
+    if abs(float(rise @ up)) < 1e-6:
+        rise = skeleton.mean(axis=0) - pos[first]
+    cues = {"up": "first joint"}
+    if abs(float(rise @ up)) > 1e-6:
+        up = up if rise @ up > 0 else -up
+    else:
+        up = up if up[2] >= 0 else -up
+        cues["up"] = "file"
+    reach_out = skeleton - pos[first]
+    across = reach_out - np.outer(reach_out @ up, up)
+    far = across[int(np.argmax(np.linalg.norm(across, axis=-1)))]
+    if np.linalg.norm(far) > 1e-6:
+        forward = far / np.linalg.norm(far)
+        cues["forward"] = cues["front"] = "reach"
+    else:
+        forward = _file_forward(up)
+        cues["forward"] = cues["front"] = "file"
+    return BodyFrame(np.stack([forward, np.cross(up, forward), up]), cues)
