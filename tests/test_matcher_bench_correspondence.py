@@ -14,7 +14,9 @@ from typing import Any
 import pytest
 
 from c4il_learner.cli import main
+from c4il_matcher import bench_correspondence as bench
 from c4il_matcher import bench_truth as bc
+from c4il_matcher.presets import preset_params
 from c4il_matcher.robots import load_robot
 
 ROBOTS_DIR = Path(__file__).parent / "data" / "robots"
@@ -104,6 +106,9 @@ def test_every_humanoid_joint_has_a_limb(robot: str) -> None:
         ("human", "left_hand_tip", "left_arm"),
         ("human", "right_toe_tip", "right_leg"),
         ("human", "spine", "torso_head"),
+        ("icub", "l_knee", "left_leg"),
+        ("icub", "r_wrist_prosup", "right_arm"),
+        ("icub", "neck_yaw", "torso_head"),
     ],
 )
 def test_limb_rules(robot: str, name: str, label: str) -> None:
@@ -113,10 +118,16 @@ def test_limb_rules(robot: str, name: str, label: str) -> None:
 def test_quadruped_rename_table_names_real_joints() -> None:
     for robot in bc.QUADRUPED_LEGS:
         joints = set(load_robot(ROBOTS_DIR / f"{robot}.urdf").joint_names)
-        assert set(bc.quadruped_names(robot)) == joints
+        assert set(bc.quadruped_names(robot)) - {None} == joints
     truth = bc.quadruped_truth("solo12", "go1")
     assert truth["HL_HAA"] == "RL_hip_joint" and truth["FR_KFE"] == "FR_calf_joint"
     assert bc.quadruped_truth("anymal_c", "solo12")["RH_HFE"] == "HR_HFE"
+    # example-robot-data's quadruped has no hip abduction: only the joints both have are scored
+    assert bc.quadruped_truth("solo12", "quadruped") == {
+        f"{a}_{part}": f"{b}_{part}"
+        for a, b in zip(("FL", "FR", "HL", "HR"), ("FL", "FR", "BL", "BR"), strict=True)
+        for part in ("HFE", "KFE")
+    }
 
 
 def test_same_family_truth_is_the_shared_movable_joints() -> None:
@@ -127,13 +138,23 @@ def test_same_family_truth_is_the_shared_movable_joints() -> None:
     assert len(bc.same_family_truth(robots, "b1", "go1")) == 12
 
 
-def test_erd_human_is_y_up_with_its_left_at_minus_z() -> None:
-    """The one base-axes entry: erd_human's head is up +y and its left hip at -z (ISB convention)."""
-    graph = load_robot(ROBOTS_DIR / "erd_human.urdf")
-    pos = {n: graph.reference_poses[k, :3, 3] for k, n in enumerate(graph.node_names)}
-    assert pos["middle_cervical_Z"][1] > 0.3 and pos["left_ankle_X"][1] < -0.8
-    assert pos["left_hip_Z"][2] < 0 < pos["right_hip_Z"][2]
-    assert bc.ROBOT_AXES == {"erd_human": "x,y"}
+def _positions(robot: str) -> dict[str, Any]:
+    graph = load_robot(ROBOTS_DIR / f"{robot}.urdf")
+    return {n: graph.reference_poses[k, :3, 3] for k, n in enumerate(graph.node_names)}
+
+
+def test_the_base_axes_entries_are_facts_of_the_descriptions() -> None:
+    """`--axes given` hands these as a user would; each is read off the file here, not off the matcher.
+    erd_human (ISB): head up +y, left hip at -z. iCub: knee below the hip (z up) and left hip at -y,
+    so forward is -x. quadruped: front legs at +y, its left legs at -x."""
+    erd = _positions("erd_human")
+    assert erd["middle_cervical_Z"][1] > 0.3 and erd["left_ankle_X"][1] < -0.8
+    assert erd["left_hip_Z"][2] < 0 < erd["right_hip_Z"][2]
+    icub = _positions("icub")
+    assert icub["l_hip_pitch"][1] < 0 < icub["r_hip_pitch"][1] and icub["l_knee"][2] < icub["l_hip_pitch"][2]
+    quad = _positions("quadruped")
+    assert quad["FL_HFE"][1] > 0 > quad["BL_HFE"][1] and quad["FL_HFE"][0] < 0 < quad["FR_HFE"][0]
+    assert bc.ROBOT_AXES == {"erd_human": "x,y", "icub": "-x,z", "quadruped": "y,z"}
 
 
 def test_vendored_files_are_the_listed_ones() -> None:
@@ -216,3 +237,21 @@ def test_table_output_and_bad_names() -> None:
     assert "identity" not in out.split("pairs of the thesis")[0]
     assert _run(["--preset", "no-such-preset"])[0] == 2
     assert _run(["--solver", "no-such-solver"])[0] == 2
+
+
+def test_real_descriptions_that_break_rep_103_pair_as_with_their_axes_given_by_hand() -> None:
+    """The frames set's real pairs (iCub: x backward; the y-forward quadruped): with each body's
+    frame found (the preset's), they pair exactly as with the axes handed by hand (``--axes given``),
+    iCub limb for limb with talos and the quadruped joint for joint; with x forward and z up assumed
+    for every file, they do not (iCub pairs its left limbs with the right ones)."""
+    robots = bc.Robots(ROBOTS_DIR)
+    params = preset_params("body")
+    jobs = bench.frame_jobs(robots, [])
+    assert {(j.learner, j.expert) for j in jobs} >= {("icub", "talos"), ("quadruped", "solo12")}
+    for job in jobs:
+        found, given, rep103 = (bench.run_job(job, params, axes) for axes in ("preset", "given", "rep103"))
+        assert found.error is None and found.score.total > 0
+        assert found.score.correct == given.score.correct, (job.learner, job.expert)
+        assert rep103.score.correct < found.score.correct, (job.learner, job.expert)
+        if "g1" not in (job.learner, job.expert):  # g1 holds its forearms forward: a matching miss
+            assert found.score.correct == found.score.total, (job.learner, job.expert)

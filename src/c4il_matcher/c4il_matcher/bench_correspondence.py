@@ -25,11 +25,14 @@ import numpy as np
 from c4il_matcher.bench_report import PairResult, Row, failure_lines, print_table
 from c4il_matcher.bench_truth import (
     DATA_ROBOTS,
+    FRAME_TURNS,
     HUMAN_DOLPHIN,
     LIMB_PAIRS,
     PENDULUMS,
     QUADRUPED_FAMILIES,
     QUICK_IDENTITY,
+    REAL_FRAME_LIMB_PAIRS,
+    REAL_FRAME_QUADRUPED_PAIRS,
     ROBOT_AXES,
     SAME_FAMILY,
     SETS,
@@ -45,13 +48,16 @@ from c4il_matcher.bench_truth import (
     score_limbs,
 )
 
+#: How ``--axes`` sets each side's base axes (:meth:`Job.params`).
+AXES_MODES = ("preset", "given", "rep103")
+
 
 def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print one JSON object (a rows list) instead")
     parser.add_argument(
         "--quick",
         action="store_true",
-        help=f"only the default preset and its solver, identity on {', '.join(QUICK_IDENTITY)}",
+        help=f"only the default preset and its solver, identity on {', '.join(QUICK_IDENTITY)}, no frames",
     )
     parser.add_argument(
         "--preset", action="append", metavar="NAME", help="preset to run (repeatable; default: all)"
@@ -64,6 +70,14 @@ def configure(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--set", action="append", choices=SETS, dest="sets", help="pair set to run (repeatable; default all)"
+    )
+    parser.add_argument(
+        "--axes",
+        choices=AXES_MODES,
+        default="preset",
+        help="base axes: the preset's (default; body and motion find each body's frame), 'given': REP 103 "
+        "with the axes the benchmark knows a description breaks it with, as a user would hand them, "
+        "'rep103': x forward and z up for every description",
     )
     parser.add_argument("--seed", type=int, default=0, help="seed of the identity variants (default 0)")
     parser.add_argument(
@@ -108,26 +122,28 @@ class Job:
     #: the robots behind the pair (for :data:`ROBOT_AXES`) where the labels are not their names
     robots: tuple[str, str] | None = None
 
-    def params(self, params: Any) -> Any:
-        """``params`` with the pair's base axes (where the matcher takes them)."""
-        fields = {f.name for f in dataclasses.fields(params)}
-        axes = {
-            f"{side}_axes": ROBOT_AXES[robot]
-            for side, robot in zip(
-                ("learner", "expert"), self.robots or (self.learner, self.expert), strict=True
-            )
-            if robot in ROBOT_AXES and f"{side}_axes" in fields
-        }
-        return dataclasses.replace(params, **axes) if axes else params
+    def params(self, params: Any, axes: str = "preset") -> Any:
+        """``params`` with the pair's base axes (where the matcher takes them), by ``axes`` (one of
+        :data:`AXES_MODES`): the preset's; REP 103 with :data:`ROBOT_AXES`; REP 103 alone."""
+        if axes == "preset" or "learner_axes" not in {f.name for f in dataclasses.fields(params)}:
+            return params
+        robots = self.robots or (self.learner, self.expert)
+        return dataclasses.replace(
+            params,
+            **{
+                f"{side}_axes": ROBOT_AXES.get(robot, "x,z") if axes == "given" else "x,z"
+                for side, robot in zip(("learner", "expert"), robots, strict=True)
+            },
+        )
 
 
-def run_job(job: Job, params: Any) -> PairResult:
+def run_job(job: Job, params: Any, axes: str = "preset") -> PairResult:
     """Build the model of one pair and score it; any error becomes the result's error text."""
     from c4il_matcher.reward import CorrespondenceModel
 
     try:
         learner, expert = job.make()
-        model = CorrespondenceModel.build(learner, expert, job.params(params))
+        model = CorrespondenceModel.build(learner, expert, job.params(params, axes))
         score = job.score(model)
         ql = np.zeros(len(model.learner.joint_names))
         qe = np.zeros(len(model.expert.joint_names))
@@ -203,6 +219,42 @@ def limb_jobs(robots: Robots) -> list[Job]:
     return [_pair_job(robots, a, b, functools.partial(_limb_score, robots, a, b)) for a, b in LIMB_PAIRS]
 
 
+def frame_jobs(robots: Robots, pair_jobs: Sequence[Job]) -> list[Job]:
+    """``pair_jobs`` again with the learner's base turned by each of :data:`FRAME_TURNS` (the turned
+    learner gets no hand-given axes: :data:`ROBOT_AXES` describe the file as it was), then the real
+    descriptions that break REP 103 against ones that follow it."""
+    jobs = [
+        *(
+            _pair_job(robots, a, b, functools.partial(_limb_score, robots, a, b))
+            for a, b in REAL_FRAME_LIMB_PAIRS
+        ),
+        *_named_jobs(robots, REAL_FRAME_QUADRUPED_PAIRS, quadruped_truth),
+    ]
+    for job in pair_jobs:
+        for turn in FRAME_TURNS:
+            make = functools.partial(_turned, robots, job.learner, job.expert, turn)
+            label = f"{job.learner} ({turn})"
+            jobs.append(Job(label, job.expert, make, job.score, robots=(label, job.expert)))
+    return jobs
+
+
+def frame_turn(turn: str) -> Any:
+    """The rotation matrix of one of :data:`FRAME_TURNS`."""
+    from c4il_matcher.robot_variants import axis_angle_matrix
+
+    axis, degrees = FRAME_TURNS[turn]
+    vector = [1.0 if c in axis else 0.0 for c in "xyz"]
+    return axis_angle_matrix(vector, np.radians(degrees))
+
+
+def _turned(robots: Robots, learner: str, expert: str, turn: str) -> tuple[Any, Any]:
+    from c4il_matcher.robot_variants import turn_base
+    from c4il_matcher.robots import load_robot_from_urdf_string
+
+    text = turn_base(robots.text(learner), frame_turn(turn))
+    return load_robot_from_urdf_string(text, source=f"{learner} ({turn})"), robots.graph(expert)
+
+
 def _tip_score(tip_l: str, tip_e: str, model: Any) -> Score:
     score = score_by_name(model, {tip_l: tip_e})
     score.extra["tips_paired"] = score.correct == 1
@@ -265,12 +317,17 @@ def run(args: argparse.Namespace) -> int:
     from c4il_matcher.robots import BUILTIN_ROBOTS
 
     identity = QUICK_IDENTITY if args.quick else (*DATA_ROBOTS, *BUILTIN_ROBOTS)
-    sets = [s for s in SETS if s in (args.sets or SETS)]
+    # --quick leaves out the turned copies (frames: some 180 pairs) unless asked for them by --set.
+    default_sets = [s for s in SETS if s != "frames"] if args.quick else SETS
+    sets = [s for s in SETS if s in (args.sets or default_sets)]
     jobs: dict[str, list[Job]] = {
         "identity": identity_jobs(robots, identity, args.seed),
         "same-family": _named_jobs(robots, SAME_FAMILY, lambda a, b: same_family_truth(robots, a, b)),
         "quadruped-families": _named_jobs(robots, QUADRUPED_FAMILIES, quadruped_truth),
         "limbs": limb_jobs(robots),
+    }
+    jobs["frames"] = frame_jobs(robots, [*jobs["same-family"], *jobs["quadruped-families"], *jobs["limbs"]])
+    jobs |= {
         "pendulums": pendulum_jobs(robots),
         "human-dolphin": human_dolphin_jobs(robots),
     }
@@ -293,7 +350,7 @@ def run(args: argparse.Namespace) -> int:
                     f"[{done}/{n_jobs}] {set_name} {preset}/{solver}: {job.learner} -> {job.expert}",
                     file=sys.stderr,
                 )
-            results.append(run_job(job, params))
+            results.append(run_job(job, params, args.axes))
         rows.append(Row(set_name, preset, solver, results).as_dict())
     if "loads" in sets:
         rows.append(Row("loads", "-", "-", load_results(robots)).as_dict())
@@ -301,6 +358,7 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         out = {
             "presets": presets,
+            "axes": args.axes,
             "default_preset": default_preset,
             "solvers": solver_names,
             "quick": bool(args.quick),
@@ -313,6 +371,6 @@ def run(args: argparse.Namespace) -> int:
     print_table(
         rows,
         f"c4il bench-correspondence  (presets {', '.join(presets)}; default {default_preset}; "
-        f"seed {args.seed}{'; quick' if args.quick else ''})",
+        f"axes {args.axes}; seed {args.seed}{'; quick' if args.quick else ''})",
     )
     return 0

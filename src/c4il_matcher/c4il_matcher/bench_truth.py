@@ -16,6 +16,11 @@ from the matcher's view of the robots:
 * ``limbs``: humanoids (talos, g1, erd_human, the built-in human): each joint is labelled
   left_arm/right_arm/left_leg/right_leg/torso_head by name rules; a learner joint is right when all
   partners of its node carry its label.
+* ``frames``: the same-family, quadruped-families and limbs pairs with the learner's base frame
+  turned (:data:`FRAME_TURNS`, by :func:`c4il_matcher.robot_variants.turn_base`), scored by their
+  own rules: a description's choice of base axes is not a property of the body. With them, real
+  descriptions that break REP 103 (iCub, x backward; example-robot-data's y-forward quadruped)
+  against REP 103 ones, scored as limbs and as quadruped families.
 * ``pendulums``: the thesis' pendulum pairs: are the tips paired?
 * ``human-dolphin``: the thesis' figure 4.4 pair: the pairs and the reward, no ground truth.
 * ``loads``: every description loads into an embodiment graph (failures are rows, not crashes).
@@ -35,7 +40,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-SETS = ("identity", "same-family", "quadruped-families", "limbs", "pendulums", "human-dolphin", "loads")
+SETS = (
+    "identity",
+    "same-family",
+    "quadruped-families",
+    "limbs",
+    "frames",
+    "pendulums",
+    "human-dolphin",
+    "loads",
+)
 
 #: The vendored example-robot-data URDFs (file stems in the robots directory).
 DATA_ROBOTS = (
@@ -54,6 +68,8 @@ DATA_ROBOTS = (
     "g1",
     "erd_human",
     "panda",
+    "icub",
+    "quadruped",
 )
 #: The identity set of ``--quick``: a pendulum, an arm, two quadrupeds and a humanoid.
 QUICK_IDENTITY = ("inverted_double_pendulum", "ur5", "solo12", "go1", "g1")
@@ -76,14 +92,22 @@ QUADRUPED_LEGS = {
     "solo12": ("FL", "FR", "HL", "HR"),
     "anymal_c": ("LF", "RF", "LH", "RH"),
     "go1": ("FL", "FR", "RL", "RR"),
+    "quadruped": ("FL", "FR", "BL", "BR"),
 }
-QUADRUPED_PARTS = {
+#: None: the robot has no such joint (example-robot-data's ``quadruped`` has no hip abduction).
+QUADRUPED_PARTS: dict[str, tuple[str | None, ...]] = {
     "solo12": ("HAA", "HFE", "KFE"),
     "anymal_c": ("HAA", "HFE", "KFE"),
     "go1": ("hip", "thigh", "calf"),
+    "quadruped": (None, "HFE", "KFE"),
 }
-QUADRUPED_FORMAT = {"solo12": "{leg}_{part}", "anymal_c": "{leg}_{part}", "go1": "{leg}_{part}_joint"}
-QUADRUPED_FAMILIES = _ordered_pairs(tuple(QUADRUPED_LEGS))
+QUADRUPED_FORMAT = {
+    "solo12": "{leg}_{part}",
+    "anymal_c": "{leg}_{part}",
+    "go1": "{leg}_{part}_joint",
+    "quadruped": "{leg}_{part}",
+}
+QUADRUPED_FAMILIES = _ordered_pairs(("solo12", "anymal_c", "go1"))
 
 LIMB_LABELS = ("left_arm", "right_arm", "left_leg", "right_leg", "torso_head")
 #: Per humanoid: (regex searched in a joint or link name, label), first match wins. Grippers, hands
@@ -110,6 +134,13 @@ LIMB_RULES: dict[str, list[tuple[str, str]]] = {
         (r"^right_(hip|upperleg|knee|lowerleg|ankle|foot)", "right_leg"),
         (r"^middle_", "torso_head"),
     ],
+    "icub": [
+        (r"^l_(shoulder|elbow|wrist|gripper|hand|forearm|upper_arm|arm)", "left_arm"),
+        (r"^r_(shoulder|elbow|wrist|gripper|hand|forearm|upper_arm|arm)", "right_arm"),
+        (r"^l_(hip|knee|ankle|leg|foot|sole|upper_leg|lower_leg)", "left_leg"),
+        (r"^r_(hip|knee|ankle|leg|foot|sole|upper_leg|lower_leg)", "right_leg"),
+        (r"^(torso|neck|head|chest|imu|base|root|codyco)", "torso_head"),
+    ],
     "human": [
         (r"^left_(shoulder|elbow|wrist|hand)", "left_arm"),
         (r"^right_(shoulder|elbow|wrist|hand)", "right_arm"),
@@ -118,12 +149,27 @@ LIMB_RULES: dict[str, list[tuple[str, str]]] = {
         (r"^(spine|neck|head|pelvis|base)", "torso_head"),
     ],
 }
-LIMB_PAIRS = _ordered_pairs(tuple(LIMB_RULES))
+LIMB_PAIRS = _ordered_pairs(("talos", "g1", "erd_human", "human"))
+
+#: Real descriptions whose base frames break REP 103 (the ``frames`` set, with the turned pairs):
+#: iCub's base has x backward and y to the right; example-robot-data's ``quadruped`` is y forward.
+REAL_FRAME_LIMB_PAIRS = [*_ordered_pairs(("icub", "talos")), *_ordered_pairs(("icub", "g1"))]
+REAL_FRAME_QUADRUPED_PAIRS = [*_ordered_pairs(("quadruped", "solo12")), *_ordered_pairs(("quadruped", "go1"))]
 
 #: Forward and up axes of a robot's base frame where its description does not follow REP 103 (x
 #: forward, z up): erd_human is an ISB model, y up with z to the right (its left hip sits at -z).
+#: iCub's base has x backward; example-robot-data's quadruped walks along +y.
 #: These are facts about the descriptions, handed to the matcher as a user would (``*_axes``).
-ROBOT_AXES = {"erd_human": "x,y"}
+ROBOT_AXES = {"erd_human": "x,y", "icub": "-x,z", "quadruped": "y,z"}
+
+#: The turns of the ``frames`` set: name -> (axis, degrees), about the base's own axes.
+FRAME_TURNS: dict[str, tuple[str, float]] = {
+    "yaw 90": ("z", 90.0),
+    "yaw 180": ("z", 180.0),
+    "pitch 90": ("y", 90.0),
+    "roll -90": ("x", -90.0),
+    "tilt 37": ("xyz", 37.0),  # about the diagonal: no axis maps onto an axis
+}
 
 #: (learner, expert, learner tip frame, expert tip frame)
 PENDULUMS = (
@@ -298,13 +344,18 @@ def same_family_truth(robots: Robots, learner: str, expert: str) -> dict[str, st
     return {j: j for j in robots.graph(learner).joint_names if j in theirs}
 
 
-def quadruped_names(robot: str) -> list[str]:
-    """The 12 leg joints of a quadruped in the canonical order (leg FL FR HL HR, then hip thigh calf)."""
+def quadruped_names(robot: str) -> list[str | None]:
+    """The 12 leg joints of a quadruped in the canonical order (leg FL FR HL HR, then hip thigh
+    calf); None where the robot has no such joint."""
     fmt = QUADRUPED_FORMAT[robot]
     return [
-        fmt.format(leg=leg, part=part) for leg in QUADRUPED_LEGS[robot] for part in QUADRUPED_PARTS[robot]
+        None if part is None else fmt.format(leg=leg, part=part)
+        for leg in QUADRUPED_LEGS[robot]
+        for part in QUADRUPED_PARTS[robot]
     ]
 
 
 def quadruped_truth(learner: str, expert: str) -> dict[str, str]:
-    return dict(zip(quadruped_names(learner), quadruped_names(expert), strict=True))
+    """Learner joint -> expert joint, over the joints both robots have."""
+    pairs = zip(quadruped_names(learner), quadruped_names(expert), strict=True)
+    return {a: b for a, b in pairs if a is not None and b is not None}
