@@ -57,7 +57,8 @@ def sample(message_type: type, k: int = 1) -> Any:
 def assert_fields_equal(got: Any, expected: Any, path: str = "") -> None:
     """Compare two messages field by field; the assertion names the first differing field."""
     if not hasattr(expected, "get_fields_and_field_types"):
-        if isinstance(expected, list | tuple) or hasattr(expected, "tolist"):
+        # Sequences and fixed arrays (numpy arrays in rclpy); a numpy scalar is a value.
+        if isinstance(expected, list | tuple) or getattr(expected, "ndim", 0) > 0:
             got_list, exp_list = list(got), list(expected)
             assert len(got_list) == len(exp_list), f"{path}: {len(got_list)} items, expected {len(exp_list)}"
             for i, (g, e) in enumerate(zip(got_list, exp_list, strict=True)):

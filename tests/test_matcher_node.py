@@ -425,6 +425,11 @@ def test_correspondence_reaches_a_late_subscriber_and_parameters_are_checked(
         assert {p.expert_index for p in first.pairs} == set(range(len(corr.expert_nodes)))
         assert len(first.scores) == len(corr.learner_nodes) * len(corr.expert_nodes)
         assert first.solver == "spectral" and first.solve_seconds > 0.0
+        # Each body's frame as the correspondence saw it: A row-major and each axis's cue.
+        for side in ("learner", "expert"):
+            rotation, cues = model.base_frame(side)
+            assert list(getattr(first, f"{side}_frame")) == pytest.approx(rotation.reshape(-1).tolist())
+            assert getattr(first, f"{side}_frame_cues") == " ".join(f"{a}={c}" for a, c in cues.items())
 
         # Rejected, with a reason: out of range (rclpy's range check), invalid for the method,
         # read-only; the node keeps running.

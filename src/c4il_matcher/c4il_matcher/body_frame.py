@@ -69,6 +69,26 @@ class BodyFrame:
         return "file" not in self.cues.values()
 
 
+def axes_text(rotation: FloatArray) -> str:
+    """``A``'s rows in the description's base frame: 'forward -x, left -y, up +z' where each is an
+    axis of the file, else the vector."""
+    out = []
+    for name, row in zip(("forward", "left", "up"), np.asarray(rotation), strict=True):
+        k = int(np.abs(row).argmax())
+        if abs(abs(float(row[k])) - 1.0) < 1e-3:
+            out.append(f"{name} {'+' if row[k] > 0 else '-'}{'xyz'[k]}")
+        else:
+            out.append(f"{name} ({', '.join(f'{v:.3f}' for v in row)})")
+    return ", ".join(out)
+
+
+def cues_text(cues: dict[str, str]) -> str:
+    """'up from legs, forward from mirror plane, front from knees' (or that the axes were named)."""
+    if set(cues.values()) == {"named"}:
+        return "the axes named by learner_axes/expert_axes"
+    return ", ".join(f"{axis} from {cue}" for axis, cue in cues.items())
+
+
 @dataclass
 class _Limb:
     attach: int  # the branching frame it hangs from

@@ -154,6 +154,7 @@ def parse_configuration(text: str | None, where: str) -> dict[str, float] | list
 
 
 def run(args: argparse.Namespace) -> int:
+    from c4il_matcher.body_frame import axes_text, cues_text
     from c4il_matcher.errors import MatcherError
     from c4il_matcher.presets import preset_params
     from c4il_matcher.reward import CorrespondenceModel
@@ -240,26 +241,8 @@ def run(args: argparse.Namespace) -> int:
     )
     for side, graph in (("learner", learner), ("expert", expert)):
         rotation, cues = model.base_frame(side)
-        print(f"{side} {graph.name} base frame: {_axes_text(rotation)} ({_cues_text(cues)})")
+        print(f"{side} {graph.name} base frame: {axes_text(rotation)} ({cues_text(cues)})")
     print(f"at the reference configurations: distance d_C = {distance:.6g}, reward r = {reward:.6g}")
     if args.plot:
         print(f"plot written to {args.plot}")
     return 0
-
-
-def _axes_text(rotation: Any) -> str:
-    """'forward +x, left +y, up +z' where the axes are the file's, else the vectors in the file's frame."""
-    out = []
-    for name, row in zip(("forward", "left", "up"), rotation, strict=True):
-        k = int(abs(row).argmax())
-        if abs(abs(float(row[k])) - 1.0) < 1e-6:
-            out.append(f"{name} {'+' if row[k] > 0 else '-'}{'xyz'[k]}")
-        else:
-            out.append(f"{name} ({', '.join(f'{v:.3f}' for v in row)})")
-    return ", ".join(out)
-
-
-def _cues_text(cues: dict[str, str]) -> str:
-    if set(cues.values()) == {"named"}:
-        return "the axes named by learner_axes/expert_axes"
-    return ", ".join(f"{axis} from {cue}" for axis, cue in cues.items())

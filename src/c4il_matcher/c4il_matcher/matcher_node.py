@@ -320,6 +320,10 @@ class MatcherNode(Node):
         msg.scores = [float(v) for v in corr.scores.reshape(-1)]
         msg.solver = corr.solver
         msg.solve_seconds = float(corr.solve_seconds)
+        for side in ("learner", "expert"):
+            rotation, cues = model.base_frame(side)
+            setattr(msg, f"{side}_frame", [float(v) for v in rotation.reshape(-1)])
+            setattr(msg, f"{side}_frame_cues", " ".join(f"{axis}={cue}" for axis, cue in cues.items()))
         self._matching_pub.publish(msg)
         if self._markers is not None:
             self._markers.reset()

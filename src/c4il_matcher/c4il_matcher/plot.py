@@ -2,8 +2,9 @@
 
 As in the thesis' figures 3.2, 4.3 and 4.4. Each skeleton is drawn in the frame in which the
 reward compares it (:meth:`CorrespondenceModel.common_poses`: from its root, base axes turned to
-REP 103, in units of its reach under ``scale_by_reach``), so two robots of different size or base
-height are drawn alike. matplotlib with the Agg backend (no display needed).
+the body's frame, in units of its reach under ``scale_by_reach``), so two robots of different size
+or base height are drawn alike; each body's axes are drawn at its root, and what its file called
+them is written below. matplotlib with the Agg backend (no display needed).
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
+from c4il_matcher.body_frame import axes_text, cues_text
 from c4il_matcher.kinematics import Configuration
 
 if TYPE_CHECKING:
@@ -83,6 +85,28 @@ def draw_correspondence(
         ax.scatter(xs, ys, s=40, color=colour, edgecolor="black", zorder=3, label=graph.name)
         for k, name in enumerate(graph.node_names):
             ax.annotate(_label(name), (xs[k], ys[k]), textcoords="offset points", xytext=(4, 4), fontsize=7)
+    # Each body's found frame: its axes in the drawing's plane at its root, and what its file said.
+    names = {0: "forward", 1: "left", 2: "up"}
+    arrow = 0.15 * width
+    notes = []
+    for side, graph, xs, ys, colour in (
+        ("learner", model.learner, xl, yl, "tab:blue"),
+        ("expert", model.expert, xe, ye, "tab:orange"),
+    ):
+        root = int(np.flatnonzero(graph.node_parents < 0)[0])
+        for axis, (dx, dy) in ((h, (arrow, 0.0)), (v, (0.0, arrow))):
+            ax.annotate(
+                names[axis],
+                xy=(xs[root] + dx, ys[root] + dy),
+                xytext=(xs[root], ys[root]),
+                arrowprops={"arrowstyle": "->", "color": colour, "lw": 1.5},
+                fontsize=7,
+                color=colour,
+                zorder=4,
+            )
+        rotation, cues = model.base_frame(side)
+        notes.append(f"{graph.name}: {axes_text(rotation)} of its file ({cues_text(cues)})")
+    fig.text(0.01, 0.01, "\n".join(notes), fontsize=7, va="bottom")
     axes = "xyz"
     unit = "reach" if p.scale_by_reach else "m"
     ax.set_xlabel(f"{axes[h]} ({unit}; expert shifted by {shift:.2f})")
@@ -96,6 +120,6 @@ def draw_correspondence(
     ax.set_title(
         title or f"{model.learner.name} vs {model.expert.name}: {len(corr.pairs)} pairs, r = {reward:.3f}"
     )
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.06, 1, 1))
     fig.savefig(os.fspath(path), format="png")
     plt.close(fig)

@@ -17,3 +17,12 @@ float64[] scores
 # The solver used (for example "spectral") and the time it took to solve, in seconds.
 string solver
 float64 solve_seconds
+
+# Each body's frame as the correspondence saw it: A, row-major 3 x 3, whose rows are the body's
+# forward, left and up in its description's base frame; and the cue of each axis, as
+# "up=legs forward=mirror plane front=knees" ("file" where the description's axis was kept,
+# "named" where learner_axes / expert_axes named the axes).
+float64[9] learner_frame
+string learner_frame_cues
+float64[9] expert_frame
+string expert_frame_cues
