@@ -198,7 +198,7 @@ SHIPPED_ANT = SHIPPED_WALKER.with_name("cheetah2ant_correspondence.zip")
 
 def test_the_shipped_correspondence_only_ant_moves_forward_without_its_contact_forces() -> None:
     """bags/policies/cheetah2ant_correspondence.zip, trained on the cheetah's motion alone
-    (docs/results/cheetah2ant_world_velocity, seed 1) on Ant-v5's 27 positions and velocities: on
+    (docs/results/cheetah2ant_low_std, seed 2) on Ant-v5's 27 positions and velocities: on
     the first evaluation seed it stays up for all 1,000 steps and runs along +x at more than half
     the scaled target 4.34 m/s (3.7 there; standing still makes 0)."""
     policy = load_policy(SHIPPED_ANT, observation_dim=27, action_dim=8)
