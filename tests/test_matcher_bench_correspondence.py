@@ -187,9 +187,10 @@ def _row(report: dict[str, Any], set_name: str) -> dict[str, Any]:
 
 
 @pytest.mark.slow
-def test_quick_run_covers_every_set_with_the_default_preset(quick: dict[str, Any]) -> None:
+def test_quick_run_covers_every_set_but_frames_with_the_default_preset(quick: dict[str, Any]) -> None:
     assert quick["presets"] == [quick["default_preset"]]
-    assert {r["set"] for r in quick["rows"]} == set(bc.SETS)
+    # every set but the turned copies of frames (some 180 pairs), which --quick leaves to --set frames
+    assert {r["set"] for r in quick["rows"]} == set(bc.SETS) - {"frames"}
     for r in quick["rows"]:
         if r["set"] != "loads":
             assert r["preset"] == quick["default_preset"]
