@@ -89,6 +89,16 @@ def cues_text(cues: dict[str, str]) -> str:
     return ", ".join(f"{axis} from {cue}" for axis, cue in cues.items())
 
 
+def _norm(v: FloatArray) -> FloatArray:
+    """Euclidean length along the last axis (np.linalg.norm's checks cost more than the sum here)."""
+    return np.asarray(np.sqrt((v * v).sum(axis=-1)), dtype=np.float64)
+
+
+def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
+    """a x b for two 3-vectors (np.cross's broadcasting costs more than the product here)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
 @dataclass
 class _Limb:
     attach: int  # the branching frame it hangs from
@@ -120,22 +130,22 @@ def find_body_frame(
     if not movable:
         return BodyFrame(np.eye(3), {"up": "file", "forward": "file", "front": "file"})
     root = int(np.flatnonzero(chain.parents < 0)[0])
-    reach = max(float(np.max(np.linalg.norm(pos - pos[root], axis=-1))), 1e-9)
+    reach = max(float(np.max(_norm(pos - pos[root]))), 1e-9)
     limbs = _limbs(chain, movable, pos, reach)
     skeleton = pos[sorted({*movable, *(limb.tip for limb in limbs)})]
     # The limbs that can carry the body hang from its trunk (no movable joint above them): a
     # gripper's alike fingers are not legs.
+    moving = set(movable)
     trunk = [
-        g for g in _alike_groups(limbs) if not _has_movable_above(limbs[g[0]].attach, chain.parents, movable)
+        g for g in _alike_groups(limbs) if not _has_movable_above(limbs[g[0]].attach, chain.parents, moving)
     ]
     if not trunk:
         if chain.types[movable[0]] == "prismatic":  # a cart or slider: nothing to turn by
             return BodyFrame(np.eye(3), {"up": "file", "forward": "file", "front": "file"})
         return _arm_frame(chain, frames, movable, pos, root, skeleton)
 
-    support = max(
-        trunk, key=lambda g: float(np.mean([np.linalg.norm(pos[limbs[i].tip] - pos[root]) for i in g]))
-    )
+    from_root = _norm(pos - pos[root])
+    support = max(trunk, key=lambda g: float(from_root[[limbs[i].tip for i in g]].mean()))
     # Up along the legs, from their last joints (ankles) to their first (hips), where they are
     # long enough: past the ankle a foot points forward and would tilt it. Else from the tips to
     # the root (an ant whose legs spread from the torso and bend down at the ankle).
@@ -145,15 +155,15 @@ def find_body_frame(
     # Only the support limbs suggest mirror planes: a flat body is mirrored by its own plane too,
     # and a pair of fingers would suggest that one.
     candidates = _mirror_normals(limbs, [support], pos, skeleton, reach)
-    far = max(float(np.linalg.norm(pos[limb.tip] - pos[root])) for limb in limbs)
-    legged = float(np.mean([np.linalg.norm(pos[limbs[i].tip] - pos[root]) for i in support])) >= 0.8 * far
+    far = float(from_root[[limb.tip for limb in limbs]].max())
+    legged = float(from_root[[limbs[i].tip for i in support]].mean()) >= 0.8 * far
     if not legged:  # the alike limbs are not the body's far ends (a dolphin's flippers): no feet
         up, cues["up"] = np.array([0.0, 0.0, 1.0]), "file"
-    elif np.linalg.norm(legs) >= SUPPORT_DROP * reach:
-        up = legs / np.linalg.norm(legs)
+    elif _norm(legs) >= SUPPORT_DROP * reach:
+        up = legs / _norm(legs)
         cues["up"] = "legs"
-    elif np.linalg.norm(feet) >= SUPPORT_DROP * reach:
-        up = feet / np.linalg.norm(feet)
+    elif _norm(feet) >= SUPPORT_DROP * reach:
+        up = feet / _norm(feet)
         cues["up"] = "feet"
     else:
         up, cues["up"] = _first_axis_up(chain, frames, [limbs[i].joints[0] for i in support])
@@ -164,7 +174,7 @@ def find_body_frame(
         left_line = candidates[0]
         if cues["up"] in ("legs", "feet"):
             up = _across(up, left_line)  # up from the legs, turned into the mirror plane
-        forward_line = np.cross(left_line, up)
+        forward_line = _cross(left_line, up)
         cues["forward"] = "mirror plane"
     elif len(candidates) > 1:
         forward_line = _long_axis(candidates, up, pos, support, limbs)
@@ -185,7 +195,7 @@ def find_body_frame(
         sign = _file_sign(forward)
         cues["front"] = "file"
     forward = sign * forward
-    return BodyFrame(np.stack([forward, np.cross(up, forward), up]), cues)
+    return BodyFrame(np.stack([forward, _cross(up, forward), up]), cues)
 
 
 # -------------------------------------------------------------------- limbs
@@ -214,16 +224,15 @@ def _limbs(chain: KinematicChain, movable: list[int], pos: FloatArray, reach: fl
             members = subtree[c]
             joints = [m for m in members if m in moving]
             bodies = [m for m in members if chain.bodies[m]] or members
-            dist = np.linalg.norm(pos[bodies] - pos[k], axis=-1)
+            dist = _norm(pos[bodies] - pos[k])
             tip = bodies[int(np.argmax(dist))]
-            signature = np.sort(np.linalg.norm(pos[[*joints, tip]] - pos[k], axis=-1)) / reach
+            signature = np.sort(_norm(pos[[*joints, tip]] - pos[k])) / reach
             limbs.append(_Limb(k, joints, tip, signature))
     return limbs
 
 
-def _has_movable_above(k: int, parents: NDArray[np.intp], movable: list[int]) -> bool:
+def _has_movable_above(k: int, parents: NDArray[np.intp], moving: set[int]) -> bool:
     """Whether frame k or one of its ancestors is a movable joint."""
-    moving = set(movable)
     while k >= 0:
         if k in moving:
             return True
@@ -268,13 +277,13 @@ def _mirror_normals(
                 if b <= a:
                     continue
                 d = _limb_centre(limbs[a], pos) - _limb_centre(limbs[b], pos)
-                if np.linalg.norm(d) < 1e-6 * reach:
+                if _norm(d) < 1e-6 * reach:
                     continue
-                n = d / np.linalg.norm(d)
+                n = d / _norm(d)
                 if any(abs(float(n @ m)) > 0.99 for _, m in found):
                     continue
                 mirrored = skeleton - 2.0 * np.outer((skeleton - centre) @ n, n)
-                gaps = np.linalg.norm(mirrored[:, None, :] - skeleton[None, :, :], axis=-1).min(axis=1)
+                gaps = _norm(mirrored[:, None, :] - skeleton[None, :, :]).min(axis=1)
                 residual = float(gaps.mean()) / reach
                 if residual < MIRROR_TOLERANCE:
                     found.append((residual, n))
@@ -288,9 +297,9 @@ def _limb_centre(limb: _Limb, pos: FloatArray) -> FloatArray:
 # -------------------------------------------------------------------- axes
 def _across(v: FloatArray, normal: FloatArray) -> FloatArray:
     """v with its component along ``normal`` removed, unit length."""
-    n = normal / np.linalg.norm(normal)
+    n = normal / _norm(normal)
     w = v - (v @ n) * n
-    return np.asarray(w / np.linalg.norm(w), dtype=np.float64)
+    return np.asarray(w / _norm(w), dtype=np.float64)
 
 
 def _first_axis_up(chain: KinematicChain, frames: FloatArray, firsts: list[int]) -> tuple[FloatArray, str]:
@@ -300,7 +309,7 @@ def _first_axis_up(chain: KinematicChain, frames: FloatArray, firsts: list[int])
     ref = axes[0]
     if all(abs(float(a @ ref)) > 0.95 for a in axes):
         up = ref if ref[2] >= 0 else -ref
-        return np.asarray(up / np.linalg.norm(up), dtype=np.float64), "first joints"
+        return np.asarray(up / _norm(up), dtype=np.float64), "first joints"
     return np.array([0.0, 0.0, 1.0]), "file"
 
 
@@ -355,7 +364,7 @@ def _knee_sign(
     (forward x up), the one farthest from both the hip and the foot. Flexed to the middle of its
     range, it moves the foot backward. A knee with no range, or one whose middle is straight, says
     nothing."""
-    left = np.cross(up, forward)
+    left = _cross(up, forward)
     moved = 0.0
     for leg in legs:
         hip, foot = frames[leg.joints[0], :3, 3], frames[leg.tip, :3, 3]
@@ -365,7 +374,7 @@ def _knee_sign(
             if chain.types[k] != "revolute" or abs(float(axis @ left)) < 0.9:
                 continue  # not a pitch joint (one that turns about the left line)
             here = frames[k, :3, 3]
-            middle = min(float(np.linalg.norm(here - hip)), float(np.linalg.norm(here - foot)))
+            middle = min(float(_norm(here - hip)), float(_norm(here - foot)))
             if middle > best:
                 best, knee = middle, k
         if knee < 0 or chain.limits[knee] is None or best < 0.05 * reach:
@@ -381,9 +390,9 @@ def _knee_sign(
 
 def _rotate(v: FloatArray, axis: FloatArray, angle: float) -> FloatArray:
     """v turned by ``angle`` about the unit ``axis`` (Rodrigues)."""
-    a = axis / np.linalg.norm(axis)
+    a = axis / _norm(axis)
     return np.asarray(
-        v * np.cos(angle) + np.cross(a, v) * np.sin(angle) + a * (a @ v) * (1 - np.cos(angle)),
+        v * np.cos(angle) + _cross(a, v) * np.sin(angle) + a * (a @ v) * (1 - np.cos(angle)),
         dtype=np.float64,
     )
 
@@ -401,7 +410,7 @@ def _arm_frame(
     farthest across up."""
     first = movable[0]
     axis = frames[first, :3, :3] @ chain.axes[first]
-    up = axis / np.linalg.norm(axis)
+    up = axis / _norm(axis)
     rise = pos[first] - pos[root]
     if abs(float(rise @ up)) < 1e-6:
         rise = skeleton.mean(axis=0) - pos[first]
@@ -413,11 +422,11 @@ def _arm_frame(
         cues["up"] = "file"
     reach_out = skeleton - pos[first]
     across = reach_out - np.outer(reach_out @ up, up)
-    far = across[int(np.argmax(np.linalg.norm(across, axis=-1)))]
-    if np.linalg.norm(far) > 1e-6:
-        forward = far / np.linalg.norm(far)
+    far = across[int(np.argmax(_norm(across)))]
+    if _norm(far) > 1e-6:
+        forward = far / _norm(far)
         cues["forward"] = cues["front"] = "reach"
     else:
         forward = _file_forward(up)
         cues["forward"] = cues["front"] = "file"
-    return BodyFrame(np.stack([forward, np.cross(up, forward), up]), cues)
+    return BodyFrame(np.stack([forward, _cross(up, forward), up]), cues)
