@@ -208,26 +208,41 @@ def _limbs(chain: KinematicChain, movable: list[int], pos: FloatArray, reach: fl
     for k in range(n):
         if parents[k] >= 0:
             children[int(parents[k])].append(k)
-    moving = set(movable)
-    subtree: list[list[int]] = [[k] for k in range(n)]
-    holds = [k in moving for k in range(n)]  # whether its subtree holds a movable joint
+    is_movable = np.zeros(n, dtype=bool)
+    is_movable[movable] = True
+    holds = is_movable.tolist()  # whether its subtree holds a movable joint
     for k in range(n - 1, -1, -1):  # parents come first, so children are done before their parent
-        for c in children[k]:
-            subtree[k].extend(subtree[c])
-            holds[k] = holds[k] or holds[c]
+        if holds[k] and parents[k] >= 0:
+            holds[int(parents[k])] = True
+    # Preorder: each subtree is one slice of it, from the frame to the end of its descendants.
+    order: list[int] = []
+    start, end = [0] * n, [0] * n
+    stack = [int(r) for r in np.flatnonzero(parents < 0)][::-1]
+    while stack:
+        k = stack.pop()
+        if k < 0:
+            end[~k] = len(order)
+            continue
+        start[k] = len(order)
+        order.append(k)
+        stack.append(~k)
+        stack.extend(reversed(children[k]))
+    preorder = np.asarray(order, dtype=np.intp)
+    bodies_mask = np.asarray(chain.bodies, dtype=bool)
     limbs: list[_Limb] = []
     for k in range(n):
         branches = [c for c in children[k] if holds[c]]
         if len(branches) < 2 and parents[k] >= 0:
             continue
         for c in branches:
-            members = subtree[c]
-            joints = [m for m in members if m in moving]
-            bodies = [m for m in members if chain.bodies[m]] or members
-            dist = _norm(pos[bodies] - pos[k])
-            tip = bodies[int(np.argmax(dist))]
-            signature = np.sort(_norm(pos[[*joints, tip]] - pos[k])) / reach
-            limbs.append(_Limb(k, joints, tip, signature))
+            members = preorder[start[c] : end[c]]
+            joints = members[is_movable[members]]
+            bodies = members[bodies_mask[members]]
+            if not len(bodies):
+                bodies = members
+            tip = int(bodies[int(np.argmax(_norm(pos[bodies] - pos[k])))])
+            signature = np.sort(_norm(pos[np.append(joints, tip)] - pos[k])) / reach
+            limbs.append(_Limb(k, [int(m) for m in joints], tip, signature))
     return limbs
 
 
