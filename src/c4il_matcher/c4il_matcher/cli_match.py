@@ -85,10 +85,12 @@ def configure(parser: argparse.ArgumentParser) -> None:
         help="expert base position in the learner's base frame",
     )
     parser.add_argument(
-        "--learner-axes", default=argparse.SUPPRESS, help="learner base forward,up axes (default x,z)"
+        "--learner-axes",
+        default=argparse.SUPPRESS,
+        help="learner base forward,up axes, like x,z or -y,z (default: the preset's; body and motion find them from the body)",
     )
     parser.add_argument(
-        "--expert-axes", default=argparse.SUPPRESS, help="expert base forward,up axes (default x,z)"
+        "--expert-axes", default=argparse.SUPPRESS, help="expert base forward,up axes (as --learner-axes)"
     )
     parser.add_argument(
         "--solver", choices=sorted(SOLVERS), default=argparse.SUPPRESS, help="matching solver"
