@@ -87,7 +87,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--learner-axes",
         default=argparse.SUPPRESS,
-        help="learner base forward,up axes, like x,z or -y,z (default: the preset's; body and motion find them from the body)",
+        help="learner base forward,up axes, like x,z or -y,z (default: the preset's; "
+        "body and motion find them from the body)",
     )
     parser.add_argument(
         "--expert-axes", default=argparse.SUPPRESS, help="expert base forward,up axes (as --learner-axes)"
