@@ -1,31 +1,29 @@
 """The body's own frame: forward, left and up found from the robot in its reference pose, not read
-from the axes its description happens to give its base (``learner_axes: found``).
+from the axes its description happens to give its base (``learner_axes: found``, the default).
 
 ROS-free. A description need not follow REP 103 (x forward, y left, z up): iCub's base has x
 backward, ERD's human model is y up, a quadruped may be described y forward. The frame is found
 from the body's limbs (the branches of movable joints that hang from a branching frame), with
 these cues, each a property of the body and so turned with it:
 
-1. **Up: the feet.** The support limbs are the alike limbs whose tips lie farthest from the root
-   (legs, not arms); up points from their tips to the root. Where the tips lie level with the root
-   (an ant with straight legs), the support limbs' first joint axes give the up line if they are
-   parallel, and the file's z its sign.
-2. **Left: the mirror plane.** Two alike limbs (the same joints at the same distances) give a
-   candidate plane; the one whose reflection maps the body's joints onto themselves is the mirror
-   plane, and left lies along its normal. Where two planes do (a quadruped whose front and hind
-   legs are alike), forward is the trunk's long axis: the one along which the support limbs'
-   attachments spread most.
-   A body with no alike limbs (a serial arm): up is the axis of its first joint, forward the way
-   it reaches in the reference pose.
-3. **Front or back: the knees.** A biped's knee (a leg's joint whose range lies on one side of
-   zero) flexes its foot backward. A quadruped's knees point either way (ANYmal's front and hind
-   legs bend opposite ways, Unitree's all backward), so for it, and where no range is given,
-   forward keeps the side of the file's x axis (y where x is the up or left line), and
-   :attr:`BodyFrame.cues` says so.
+1. **Up: the legs.** The support limbs are the alike limbs (as many joints at the same distances)
+   that hang from the trunk and end farthest from the root (legs, not arms or fingers). Up runs
+   from their last joints (ankles) to their first (hips). Where the legs are too short for that,
+   from their tips to the root (an ant bending its legs down at the ankles); where the tips lie
+   level with the root, along the legs' first joint axes if they are parallel (the ant's hips).
+2. **Left: the mirror plane.** Each pair of support limbs suggests a plane between them; one whose
+   reflection maps every joint onto a joint is a mirror plane, and left lies along its normal.
+   Where two planes do (a quadruped whose front and hind legs are alike), forward is the trunk's
+   long axis: the one along which the hips spread most.
+3. **Front or back: the knees.** A leg's knee is its middle pitch joint; a biped's, flexed to the
+   middle of its range, moves the foot backward. A quadruped's knees bend either way by design
+   (ANYmal's front and hind legs opposite ways, Unitree's all backward), so for it, and where no
+   range is given, forward keeps the side of the file's x axis (y where x is not across up).
 
-Where the body gives no cue for a line (a planar base, a body whose limbs are all alike in four
-ways like the ant's), the file's axis is kept and the cue says ``file``. The result is always a
-proper rotation: left is up x forward, never a mirror image.
+A body with no alike limbs on its trunk (a serial arm): up along its first joint's axis, away from
+its mount; forward the way it reaches farthest. Where the body gives no cue (a planar base, a cart,
+the ant's four legs at right angles), the file's axis is kept and :attr:`BodyFrame.cues` says
+``file``. The result is always a proper rotation: left is up x forward, never a mirror image.
 """
 
 from __future__ import annotations
