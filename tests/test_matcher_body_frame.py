@@ -52,7 +52,9 @@ def test_there_are_24_axis_rotations() -> None:
     assert len({tuple(m.ravel()) for m in _axis_rotations()}) == 24
 
 
-@pytest.mark.parametrize("robot", ["g1", "talos_reduced", "erd_human", "ur5", "panda"])
+@pytest.mark.parametrize(
+    "robot", ["g1", "talos_reduced", "erd_human", "ur5", "panda", "xarm7", "kinova", "z1"]
+)
 def test_the_frame_turns_with_the_body(robot: str) -> None:
     """Turn the base frame by each axis rotation and by random ones: the found frame of the turned
     description, seen from the original, is the original's found frame (A' R = A)."""

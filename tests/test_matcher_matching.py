@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import dataclasses
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -78,3 +81,48 @@ def test_bidirectional_rule_covers_both_graphs() -> None:
 def test_unknown_solver_is_named() -> None:
     with pytest.raises(ParameterError, match="unknown solver 'magic'"):
         get_solver("magic")
+
+
+# -------------------------------------------------------------------- chain order of two arms
+ROBOTS_DIR = Path(__file__).parent / "data" / "robots"
+
+
+def _arm_pairs(learner: str, expert: str, chain_order_weight: float | None = None) -> dict[str, set[str]]:
+    from c4il_matcher.reward import model_for
+
+    model = model_for(str(ROBOTS_DIR / f"{learner}.urdf"), str(ROBOTS_DIR / f"{expert}.urdf"))
+    if chain_order_weight is not None:
+        params = dataclasses.replace(model.params, chain_order_weight=chain_order_weight)
+        model = model_for(model.learner, model.expert, params)
+    corr = model.correspondence
+    out: dict[str, set[str]] = {}
+    for i, a in corr.pairs:
+        out.setdefault(corr.learner_nodes[i], set()).add(corr.expert_nodes[a])
+    return out
+
+
+def test_two_arms_pair_joint_i_with_joint_i_by_chain_order() -> None:
+    """xArm7's zero pose folds its forearm down, Panda's stands straight up: by pose and tree
+    distances alone joint 7 pairs with Panda's fingers and joints 5-6 with joint 7."""
+    ordered = _arm_pairs("xarm7", "panda")
+    assert "panda_joint7" in ordered["joint7"]
+    assert ordered["joint5+joint6"] == {"panda_joint5+panda_joint6"}
+    assert ordered["joint4"] == {"panda_joint4"}
+    unordered = _arm_pairs("xarm7", "panda", chain_order_weight=0.0)
+    assert "panda_joint7" not in unordered["joint7"]
+
+
+def test_chain_order_counts_only_between_two_arms() -> None:
+    from c4il_matcher.correspond import _chain_order_cost
+
+    arm = load_robot(ROBOTS_DIR / "ur5.urdf").with_rule("body")
+    dog = load_robot(ROBOTS_DIR / "go1.urdf").with_rule("body")
+    assert arm.is_serial_arm and not dog.is_serial_arm
+    # a fan of fingers at the tip is still an arm
+    assert load_robot(ROBOTS_DIR / "panda.urdf").with_rule("body").is_serial_arm
+    assert not load_robot("walker2d").with_rule("body").is_serial_arm  # a planar base
+    same = _chain_order_cost(arm.arrays(), arm.arrays())
+    assert np.all(np.diag(same) == 0) and same[0, -1] == 1.0
+    assert not np.any(_chain_order_cost(arm.arrays(), dog.arrays()))
+    with pytest.raises(ParameterError, match="chain_order_weight"):
+        MatchParams(chain_order_weight=-1.0).validate()

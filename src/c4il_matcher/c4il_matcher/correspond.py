@@ -61,7 +61,8 @@ def correspond(
     problem = MatchingProblem(
         affinity=affinity,
         node_cost=pairwise_d_r(learner.poses, expert.poses, p.w_rot) / size
-        + p.shape_weight * _shape_cost(learner, expert),
+        + p.shape_weight * _shape_cost(learner, expert)
+        + p.chain_order_weight * _chain_order_cost(learner, expert),
         structure1=g1 / max(float(g1.max(initial=0.0)), 1e-12),
         structure2=g2 / max(float(g2.max(initial=0.0)), 1e-12),
         allowed=allowed,
@@ -89,6 +90,19 @@ def _shape_cost(g1: GraphArrays, g2: GraphArrays) -> FloatArray:
 
     a, b = shape(g1), shape(g2)
     return np.abs(a[:, None, :] - b[None, :, :]).sum(axis=-1)
+
+
+def _chain_order_cost(g1: GraphArrays, g2: GraphArrays) -> FloatArray:
+    """How far apart two nodes sit in chain order, counted in joints from the base, as a fraction
+    of the longer chain: for two arms only (both :attr:`GraphArrays.serial_arm`), zero otherwise.
+
+    Counted from the base, not scaled to each chain's length: joint i pairs with joint i whether or
+    not a description carries a gripper at its tip."""
+    if not (g1.serial_arm and g2.serial_arm):
+        return np.zeros((g1.n_nodes, g2.n_nodes))
+    d1, d2 = g1.features[:, 1], g2.features[:, 1]
+    longer = max(float(d1.max(initial=0.0)), float(d2.max(initial=0.0)), 1.0)
+    return np.abs(d1[:, None] - d2[None, :]) / longer
 
 
 def _kind_mask(kinds1: list[str], kinds2: list[str]) -> NDArray[np.bool_]:

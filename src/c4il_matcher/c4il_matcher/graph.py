@@ -281,7 +281,24 @@ class EmbodimentGraph:
             edges=self.edges,
             features=self.features,
             kinds=list(self.node_kinds),
+            serial_arm=self.is_serial_arm,
         )
+
+    @property
+    def is_serial_arm(self) -> bool:
+        """A fixed base and one chain of nodes from it, of which only the last may branch, and then
+        into end points only (a gripper's fingers): an arm, whose joints the chain order orders."""
+        if self.base.kind != "fixed":
+            return False
+        parents = self.node_parents[self.node_parents >= 0]
+        children = np.bincount(parents, minlength=self.n_nodes)
+        branching = np.flatnonzero(children > 1)
+        if len(branching) > 1:
+            return False
+        if len(branching) == 0:
+            return True
+        fan = np.flatnonzero(self.node_parents == branching[0])
+        return bool(np.all(children[fan] == 0))
 
     def poses(self, q: Configuration | None = None) -> FloatArray:
         """l_v: node poses, (n, 4, 4) for one configuration or (B, n, 4, 4) for q of shape (B, n_joints).

@@ -24,6 +24,8 @@ class GraphArrays:
     :param edges: (m, 2) node indices of the edges.
     :param features: (n, f) structural features l_s (columns :data:`c4il_matcher.graph.FEATURE_NAMES`).
     :param kinds: node kinds (:data:`c4il_matcher.graph.NODE_KINDS`), or None where unknown.
+    :param serial_arm: the robot is a fixed-base serial chain
+        (:attr:`EmbodimentGraph.is_serial_arm <c4il_matcher.graph.EmbodimentGraph.is_serial_arm>`).
     """
 
     names: list[str]
@@ -31,6 +33,7 @@ class GraphArrays:
     edges: IntArray
     features: FloatArray
     kinds: list[str] | None = None
+    serial_arm: bool = False
 
     @property
     def n_nodes(self) -> int:
@@ -63,4 +66,5 @@ class GraphArrays:
             edges=inverse[self.edges] if len(self.edges) else self.edges,
             features=self.features[order],
             kinds=None if self.kinds is None else [self.kinds[k] for k in order],
+            serial_arm=self.serial_arm,
         )

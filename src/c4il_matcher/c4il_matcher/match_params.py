@@ -89,6 +89,10 @@ class MatchParams:
     :param shape_weight: weight, in the fgw node cost, of how differently two nodes sit in their
         trees (subtree size and height below, as fractions of the graph's): a head (a short
         branch) then does not take the place of a shoulder (the root of an arm) beside it.
+    :param chain_order_weight: weight, in the fgw node cost, of chain order where both robots are
+        fixed-base serial chains (arms): how many joints from the base two nodes sit, the difference
+        as a fraction of the longer chain. A path's tree distances read the same from either end and
+        a zero pose may be folded, so without it a wrist can take an elbow's place.
     :param max_iter: most solver iterations.
     :param tol: solver convergence tolerance.
     :param separate_base: compare the base base to base: a planar base's slides and hinge are held
@@ -154,6 +158,7 @@ class MatchParams:
     solver: str = "srfgw"
     fgw_alpha: float = 0.85
     shape_weight: float = 0.3
+    chain_order_weight: float = 5.0
     max_iter: int = 1000
     tol: float = 1e-8
     separate_base: bool = False
@@ -222,6 +227,9 @@ class MatchParams:
             raise ParameterError(f"fgw_alpha must be a number in [0, 1]; got {self.fgw_alpha!r}")
         if not isinstance(self.shape_weight, int | float) or not 0.0 <= self.shape_weight < math.inf:
             raise ParameterError(f"shape_weight must be a finite number >= 0; got {self.shape_weight!r}")
+        weight = self.chain_order_weight
+        if not isinstance(weight, int | float) or not 0.0 <= weight < math.inf:
+            raise ParameterError(f"chain_order_weight must be a finite number >= 0; got {weight!r}")
         try:
             offset = [float(v) for v in self.base_offset]
         except (TypeError, ValueError):

@@ -72,9 +72,9 @@ Matching parameters start from the read-only ``preset`` (``body``, the default, 
 ``c4il_matcher.presets``); each of them (``graph``, ``w_rot``, ``rotation``, ``type_mask``,
 ``directed_edges``, ``sigma_e``, ``sigma_v``, ``sigma_s``, ``tau``, ``normalise``,
 ``base_offset``, ``scale_by_reach``, ``from_root``, ``learner_axes``, ``expert_axes``, ``learner_reference``,
-``expert_reference``, ``solver``, ``fgw_alpha``, ``shape_weight``) can be set on top. They are
-validated at start and on every change; a change that is accepted re-solves the correspondence
-and republishes it.
+``expert_reference``, ``solver``, ``fgw_alpha``, ``shape_weight``, ``chain_order_weight``, ...) can be set
+on top. They are validated at start and on every change; a change that is accepted re-solves the
+correspondence and republishes it.
 """
 
 from __future__ import annotations

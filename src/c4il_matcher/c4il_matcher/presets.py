@@ -45,6 +45,7 @@ PRESETS: dict[str, MatchParams] = {
         expert_axes="x,z",
         solver="spectral",
         shape_weight=0.0,
+        chain_order_weight=0.0,
     ),
     "body": MatchParams(),
     "motion": MatchParams(
