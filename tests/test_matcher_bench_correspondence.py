@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import itertools
 import json
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -130,6 +131,22 @@ def test_quadruped_rename_table_names_real_joints() -> None:
     }
 
 
+def test_arm_truth_names_each_arms_joints_in_chain_order() -> None:
+    """Every arm's listed joints are movable joints of its file, each the parent of the next."""
+    for robot, joints in bc.ARM_JOINTS.items():
+        graph = load_robot(ROBOTS_DIR / f"{robot}.urdf")
+        chain = graph.chain
+        index = {n: k for k, n in enumerate(chain.node_names)}
+        assert set(joints) <= set(graph.joint_names), robot
+        for upper, lower in itertools.pairwise(joints):
+            k = index[lower]
+            while chain.parents[k] >= 0 and chain.node_names[chain.parents[k]] != upper:
+                k = chain.parents[k]
+            assert chain.parents[k] >= 0, f"{robot}: {upper} is not above {lower}"
+    assert bc.arm_truth("xarm7", "panda")["joint7"] == "panda_joint7"
+    assert all(len(bc.ARM_JOINTS[a]) == len(bc.ARM_JOINTS[b]) for a, b in bc.SERIAL_ARMS)
+
+
 def test_same_family_truth_is_the_shared_movable_joints() -> None:
     robots = bc.Robots(ROBOTS_DIR)
     reduced = bc.same_family_truth(robots, "talos", "talos_reduced")
@@ -208,7 +225,7 @@ def test_every_description_loads(quick: dict[str, Any]) -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("set_name", ["identity", "same-family", "quadruped-families"])
+@pytest.mark.parametrize("set_name", ["identity", "same-family", "quadruped-families", "serial-arms"])
 def test_default_preset_gets_every_joint_right(quick: dict[str, Any], set_name: str) -> None:
     row = _row(quick, set_name)
     assert row["accuracy"] == 100.0, [m for p in row["results"] for m in p["mistakes"]]

@@ -35,9 +35,11 @@ from c4il_matcher.bench_truth import (
     REAL_FRAME_QUADRUPED_PAIRS,
     ROBOT_AXES,
     SAME_FAMILY,
+    SERIAL_ARMS,
     SETS,
     Robots,
     Score,
+    arm_truth,
     default_robots_dir,
     gymnasium_models,
     limb_label,
@@ -325,8 +327,10 @@ def run(args: argparse.Namespace) -> int:
         "same-family": _named_jobs(robots, SAME_FAMILY, lambda a, b: same_family_truth(robots, a, b)),
         "quadruped-families": _named_jobs(robots, QUADRUPED_FAMILIES, quadruped_truth),
         "limbs": limb_jobs(robots),
+        "serial-arms": _named_jobs(robots, SERIAL_ARMS, arm_truth),
     }
-    jobs["frames"] = frame_jobs(robots, [*jobs["same-family"], *jobs["quadruped-families"], *jobs["limbs"]])
+    turned = ("same-family", "quadruped-families", "limbs", "serial-arms")
+    jobs["frames"] = frame_jobs(robots, [job for s in turned for job in jobs[s]])
     jobs |= {
         "pendulums": pendulum_jobs(robots),
         "human-dolphin": human_dolphin_jobs(robots),

@@ -46,6 +46,7 @@ SETS = (
     "quadruped-families",
     "limbs",
     "frames",
+    "serial-arms",
     "pendulums",
     "human-dolphin",
     "loads",
@@ -70,6 +71,9 @@ DATA_ROBOTS = (
     "panda",
     "icub",
     "quadruped",
+    "xarm7",
+    "kinova",
+    "z1",
 )
 #: The identity set of ``--quick``: a pendulum, an arm, two quadrupeds and a humanoid.
 QUICK_IDENTITY = ("inverted_double_pendulum", "ur5", "solo12", "go1", "g1")
@@ -150,6 +154,36 @@ LIMB_RULES: dict[str, list[tuple[str, str]]] = {
     ],
 }
 LIMB_PAIRS = _ordered_pairs(("talos", "g1", "erd_human", "human"))
+
+#: Arms of the same joint count from different makers, and their joints in chain order from the
+#: base (a gripper's joints are not the arm's: they are left out of the truth).
+ARM_JOINTS = {
+    **{
+        ur: (
+            "shoulder_pan_joint",
+            "shoulder_lift_joint",
+            "elbow_joint",
+            "wrist_1_joint",
+            "wrist_2_joint",
+            "wrist_3_joint",
+        )
+        for ur in ("ur3", "ur5", "ur10")
+    },
+    "kinova": tuple(f"j2s6s200_joint_{k}" for k in range(1, 7)),
+    "z1": tuple(f"joint{k}" for k in range(1, 7)),
+    "xarm7": tuple(f"joint{k}" for k in range(1, 8)),
+    "panda": tuple(f"panda_joint{k}" for k in range(1, 8)),
+}
+SERIAL_ARMS = [
+    *(
+        (a, b)
+        for ur in ("ur3", "ur5", "ur10")
+        for other in ("kinova", "z1")
+        for a, b in ((ur, other), (other, ur))
+    ),
+    *_ordered_pairs(("kinova", "z1")),
+    *_ordered_pairs(("xarm7", "panda")),
+]
 
 #: Real descriptions whose base frames break REP 103 (the ``frames`` set, with the turned pairs):
 #: iCub's base has x backward and y to the right; example-robot-data's ``quadruped`` is y forward.
@@ -342,6 +376,11 @@ def same_family_truth(robots: Robots, learner: str, expert: str) -> dict[str, st
     """Each learner movable joint that the expert also has as a movable joint -> itself."""
     theirs = set(robots.graph(expert).joint_names)
     return {j: j for j in robots.graph(learner).joint_names if j in theirs}
+
+
+def arm_truth(learner: str, expert: str) -> dict[str, str]:
+    """Joint i of the learner's arm -> joint i of the expert's, in chain order from the base."""
+    return dict(zip(ARM_JOINTS[learner], ARM_JOINTS[expert], strict=True))
 
 
 def quadruped_names(robot: str) -> list[str | None]:
