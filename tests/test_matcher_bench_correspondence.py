@@ -273,3 +273,22 @@ def test_real_descriptions_that_break_rep_103_pair_as_with_their_axes_given_by_h
         assert rep103.score.correct < found.score.correct, (job.learner, job.expert)
         if "g1" not in (job.learner, job.expert):  # g1 holds its forearms forward: a matching miss
             assert found.score.correct == found.score.total, (job.learner, job.expert)
+
+
+def test_unitree_quadrupeds_keep_every_pair_under_every_turn_anymal_half_a_turn_does_not() -> None:
+    """The frames set on quadrupeds: Unitree's knees, which all point backward, say where its front
+    is, so a turned go1 or a1 pairs every leg joint with its own leg. ANYmal looks the same from
+    either end: turned half a turn, its front legs take the other's hind legs, as the docs say."""
+    robots = bc.Robots(ROBOTS_DIR)
+    params = preset_params("body")
+    unitree = bench._named_jobs(
+        robots, [("go1", "a1"), ("a1", "go2")], lambda a, b: bc.same_family_truth(robots, a, b)
+    )
+    anymal = bench._named_jobs(robots, [("anymal_c", "go1")], bc.quadruped_truth)
+    jobs = [job for job in bench.frame_jobs(robots, [*unitree, *anymal]) if "(" in job.learner]
+    scores = {job.learner: bench.run_job(job, params, "preset").score for job in jobs}
+    assert len(scores) == 3 * len(bc.FRAME_TURNS)
+    for label, score in scores.items():
+        whole = score.total == 12 and score.correct == 12
+        half_turned_anymal = label in ("anymal_c (yaw 180)", "anymal_c (pitch 90)")
+        assert whole != half_turned_anymal, (label, score)

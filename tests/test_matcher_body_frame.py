@@ -53,7 +53,7 @@ def test_there_are_24_axis_rotations() -> None:
 
 
 @pytest.mark.parametrize(
-    "robot", ["g1", "talos_reduced", "erd_human", "ur5", "panda", "xarm7", "kinova", "z1"]
+    "robot", ["g1", "talos_reduced", "erd_human", "ur5", "panda", "xarm7", "kinova", "z1", "go1", "b1"]
 )
 def test_the_frame_turns_with_the_body(robot: str) -> None:
     """Turn the base frame by each axis rotation and by random ones: the found frame of the turned
@@ -64,10 +64,20 @@ def test_the_frame_turns_with_the_body(robot: str) -> None:
         np.testing.assert_allclose(turned @ m, a, atol=1e-6, err_msg=f"{robot} turned by {m.tolist()}")
 
 
-@pytest.mark.parametrize("robot", ["go1", "solo12"])
+@pytest.mark.parametrize("robot", ["go1", "a1", "go2", "b1"])
+def test_a_quadruped_whose_knees_all_point_back_has_its_front_found(robot: str) -> None:
+    """Unitree's knees all point backward: flexed to the middle of their range, they move the feet
+    forward, and that side is the front."""
+    graph = EmbodimentGraph.from_urdf_string(_text(robot))
+    assert find_body_frame(graph).cues == {"up": "legs", "forward": "trunk long axis", "front": "knees"}
+    assert find_body_frame(graph).decided
+
+
+@pytest.mark.parametrize("robot", ["anymal_c", "anymal_b", "solo12"])
 def test_a_quadrupeds_up_and_long_axis_turn_with_it_its_front_is_the_files(robot: str) -> None:
-    """A quadruped whose legs are all alike: up and the forward line are found under every turn;
-    front or back is not decided by the body (its knees bend either way), and the cue says so."""
+    """ANYmal's front and hind knees point at each other, solo12's have no range: the legs look the
+    same from either end. Up and the forward line are found under every turn; front or back is not
+    decided by the body, and the cue says so."""
     a = _found(_text(robot))
     graph = EmbodimentGraph.from_urdf_string(_text(robot))
     assert find_body_frame(graph).cues == {"up": "legs", "forward": "trunk long axis", "front": "file"}

@@ -16,9 +16,11 @@ these cues, each a property of the body and so turned with it:
    Where two planes do (a quadruped whose front and hind legs are alike), forward is the trunk's
    long axis: the one along which the hips spread most.
 3. **Front or back: the knees.** A leg's knee is its middle pitch joint; a biped's, flexed to the
-   middle of its range, moves the foot backward. A quadruped's knees bend either way by design
-   (ANYmal's front and hind legs opposite ways, Unitree's all backward), so for it, and where no
-   range is given, forward keeps the side of the file's x axis (y where x is not across up).
+   middle of its range, moves the foot backward. A quadruped's knees, where all of them bend the
+   same way, point backward (Spot, Unitree's, the Mini Cheetah): flexed, they move the feet
+   forward. Where they bend opposite ways (ANYmal's), or where no range is given, the body is the
+   same seen from either end, and forward keeps the side of the file's x axis (y where x is not
+   across up).
 
 A body with no alike limbs on its trunk (a serial arm): up along its first joint's axis, away from
 its mount; forward the way it reaches farthest. Where the body gives no cue (a planar base, a cart,
@@ -182,11 +184,7 @@ def find_body_frame(
         forward_line = _file_forward(up)
         cues["forward"] = "file"
     forward = _across(forward_line, up)
-    sign = (
-        _knee_sign(chain, frames, [limbs[i] for i in support], forward, up, reach)
-        if len(support) == 2
-        else 0.0
-    )
+    sign = _knee_sign(chain, frames, [limbs[i] for i in support], forward, up, reach)
     if sign:
         cues["front"] = "knees"
     else:
@@ -371,34 +369,60 @@ def _knee_sign(
     up: FloatArray,
     reach: float,
 ) -> float:
-    """+1 or -1: the side of ``forward`` that a biped's knees flex away from (0: no knee decides).
+    """+1 or -1: the side of ``forward`` that is the front, by the knees (0: they do not decide).
 
     A leg's knee is its middle pitch joint: of the revolute joints that turn about the left line
     (forward x up), the one farthest from both the hip and the foot. Flexed to the middle of its
-    range, it moves the foot backward. A knee with no range, or one whose middle is straight, says
-    nothing."""
-    left = _cross(up, forward)
-    moved = 0.0
-    for leg in legs:
-        hip, foot = frames[leg.joints[0], :3, 3], frames[leg.tip, :3, 3]
-        best, knee = -1.0, -1
-        for k in leg.joints:
-            axis = frames[k, :3, :3] @ chain.axes[k]
-            if chain.types[k] != "revolute" or abs(float(axis @ left)) < 0.9:
-                continue  # not a pitch joint (one that turns about the left line)
-            here = frames[k, :3, 3]
-            middle = min(float(_norm(here - hip)), float(_norm(here - foot)))
-            if middle > best:
-                best, knee = middle, k
-        if knee < 0 or chain.limits[knee] is None or best < 0.05 * reach:
-            continue
-        lo, hi = chain.limits[knee]  # type: ignore[misc]
-        axis = frames[knee, :3, :3] @ chain.axes[knee]
-        lever = foot - frames[knee, :3, 3]
-        moved += float(_rotate(lever, axis, 0.5 * (lo + hi)) @ forward - lever @ forward)
-    if abs(moved) < 0.05 * reach:
+    range, it moves the foot:
+
+    - two legs (a biped): backward, as a person's knees do;
+    - four or more: forward, where every leg's knee moves its foot the same way (all the knees
+      point backward, as on Spot, Unitree's and the MIT Mini Cheetah). Where they bend opposite
+      ways (ANYmal's front and hind legs point their knees at each other), the legs are the same
+      seen from either end, and nothing is decided.
+
+    A knee with no range, or one whose middle is straight, says nothing."""
+    moves = [_knee_move(chain, frames, leg, forward, up, reach) for leg in legs]
+    if len(legs) == 2:
+        moved = sum(m for m in moves if m is not None)
+        if abs(moved) < 0.05 * reach:
+            return 0.0
+        return -1.0 if moved > 0 else 1.0
+    if len(legs) < 4 or any(m is None or abs(m) < 0.05 * reach for m in moves):
         return 0.0
-    return -1.0 if moved > 0 else 1.0
+    signs = {m > 0 for m in moves if m is not None}
+    if len(signs) > 1:
+        return 0.0
+    return 1.0 if signs == {True} else -1.0
+
+
+def _knee_move(
+    chain: KinematicChain,
+    frames: FloatArray,
+    leg: _Limb,
+    forward: FloatArray,
+    up: FloatArray,
+    reach: float,
+) -> float | None:
+    """How far along ``forward`` the leg's knee, flexed to the middle of its range, moves the foot
+    (None: no knee, or one with no range)."""
+    left = _cross(up, forward)
+    hip, foot = frames[leg.joints[0], :3, 3], frames[leg.tip, :3, 3]
+    best, knee = -1.0, -1
+    for k in leg.joints:
+        axis = frames[k, :3, :3] @ chain.axes[k]
+        if chain.types[k] != "revolute" or abs(float(axis @ left)) < 0.9:
+            continue  # not a pitch joint (one that turns about the left line)
+        here = frames[k, :3, 3]
+        middle = min(float(_norm(here - hip)), float(_norm(here - foot)))
+        if middle > best:
+            best, knee = middle, k
+    if knee < 0 or chain.limits[knee] is None or best < 0.05 * reach:
+        return None
+    lo, hi = chain.limits[knee]  # type: ignore[misc]
+    axis = frames[knee, :3, :3] @ chain.axes[knee]
+    lever = foot - frames[knee, :3, 3]
+    return float(_rotate(lever, axis, 0.5 * (lo + hi)) @ forward - lever @ forward)
 
 
 def _rotate(v: FloatArray, axis: FloatArray, angle: float) -> FloatArray:
