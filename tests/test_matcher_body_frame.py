@@ -53,7 +53,8 @@ def test_there_are_24_axis_rotations() -> None:
 
 
 @pytest.mark.parametrize(
-    "robot", ["g1", "talos_reduced", "erd_human", "ur5", "panda", "xarm7", "kinova", "z1", "go1", "b1"]
+    "robot",
+    ["g1", "talos_reduced", "erd_human", "ur5", "panda", "xarm7", "kinova", "z1", "go1", "b1", "baxter"],
 )
 def test_the_frame_turns_with_the_body(robot: str) -> None:
     """Turn the base frame by each axis rotation and by random ones: the found frame of the turned
@@ -88,7 +89,7 @@ def test_a_quadrupeds_up_and_long_axis_turn_with_it_its_front_is_the_files(robot
         assert abs(float(turned[0] @ a[0])) == pytest.approx(1.0, abs=1e-6)  # the forward line
 
 
-@pytest.mark.parametrize("robot", ["a1", "go1", "anymal_c", "solo12", "talos", "g1"])
+@pytest.mark.parametrize("robot", ["a1", "go1", "anymal_c", "solo12", "talos", "g1", "baxter"])
 def test_rep_103_descriptions_are_found_as_they_are(robot: str) -> None:
     np.testing.assert_allclose(_found(_text(robot)), np.eye(3), atol=0.03)
 
@@ -100,6 +101,50 @@ def test_a_y_up_description_is_found_as_its_axes_say() -> None:
     np.testing.assert_allclose(frame.rotation, axes_rotation("x,y"), atol=0.03)
     assert frame.cues == {"up": "legs", "forward": "mirror plane", "front": "knees"}
     assert frame.decided
+
+
+def test_two_arms_on_a_mount_are_arms_not_legs() -> None:
+    """Baxter's arms are its far ends and alike, as legs are, but no joint of theirs hinges about
+    the left line: up comes from their first joints (both upright), away from the pedestal, not
+    along the arms; forward is where they reach."""
+    frame = find_body_frame(EmbodimentGraph.from_urdf_string(_text("baxter")))
+    assert frame.cues == {"up": "first joints", "forward": "mirror plane", "front": "reach"}
+    np.testing.assert_allclose(frame.rotation, np.eye(3), atol=0.03)
+
+
+def _upper_body(fingers: int) -> str:
+    """An upper body on a waist joint at its root: a neck and two arms that hang down, each hand
+    with ``fingers`` one-joint fingers below it."""
+    links, joints = ['<link name="pelvis"/>'], []
+
+    def joint(name: str, parent: str, xyz: str, axis: str) -> None:
+        links.append(f'<link name="{name}_link"/>')
+        joints.append(
+            f'<joint name="{name}" type="revolute"><parent link="{parent}"/><child link="{name}_link"/>'
+            f'<origin xyz="{xyz}"/><axis xyz="{axis}"/>'
+            '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint>'
+        )
+
+    joint("waist", "pelvis", "0 0 0", "0 0 1")
+    joint("neck", "waist_link", "0 0 0.5", "0 0 1")
+    for side, y in (("left", 0.2), ("right", -0.2)):
+        joint(f"{side}_shoulder", "waist_link", f"0 {y} 0.4", "0 1 0")
+        joint(f"{side}_elbow", f"{side}_shoulder_link", "0 0 -0.3", "0 1 0")
+        joint(f"{side}_wrist", f"{side}_elbow_link", "0 0 -0.3", "1 0 0")
+        for f in range(fingers):
+            joint(f"{side}_finger{f}", f"{side}_wrist_link", f"{0.01 * f} 0 -0.1", "0 1 0")
+    return f'<robot name="upper_body">{"".join(links)}{"".join(joints)}</robot>'
+
+
+def test_an_upper_body_on_a_waist_keeps_up_whatever_its_hands_hold() -> None:
+    """A waist joint on the root gives up its axis but not its sign; the joints next down the
+    chain (neck and shoulders, above it) give the sign, so many finger joints at hands that hang
+    below do not turn the body upside down. Forward lies across the arms' mirror plane."""
+    for fingers in (1, 12):
+        frame = find_body_frame(EmbodimentGraph.from_urdf_string(_upper_body(fingers)))
+        np.testing.assert_allclose(frame.rotation[2], [0.0, 0.0, 1.0], atol=1e-9, err_msg=f"{fingers}")
+        assert abs(frame.rotation[1][1]) == pytest.approx(1.0), fingers  # left along the shoulders
+        assert frame.cues["forward"] == "mirror plane"
 
 
 def test_bodies_with_no_cue_keep_the_files_axes_and_say_so() -> None:

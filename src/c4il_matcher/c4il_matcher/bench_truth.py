@@ -74,6 +74,7 @@ DATA_ROBOTS = (
     "xarm7",
     "kinova",
     "z1",
+    "baxter",
 )
 #: The identity set of ``--quick``: a pendulum, an arm, two quadrupeds and a humanoid.
 QUICK_IDENTITY = ("inverted_double_pendulum", "ur5", "solo12", "go1", "g1")

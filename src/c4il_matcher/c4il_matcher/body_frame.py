@@ -22,8 +22,12 @@ these cues, each a property of the body and so turned with it:
    same seen from either end, and forward keeps the side of the file's x axis (y where x is not
    across up).
 
-A body with no alike limbs on its trunk (a serial arm): up along its first joint's axis, away from
-its mount; forward the way it reaches farthest. Where the body gives no cue (a planar base, a cart,
+Alike far limbs that hinge about no left line are arms on a mount, not legs (Baxter): up along
+their first joints' axes, away from the mount; left from their mirror plane; front the way they
+reach. A body with no alike limbs on its trunk (a serial arm): up along its first joint's axis, away
+from its mount (or, where that joint sits on the mount, towards the joints next down the chain);
+forward the way it reaches farthest, or across the mirror plane of two alike arms further out (an
+upper body on a waist). Where the body gives no cue (a planar base, a cart,
 the ant's four legs at right angles), the file's axis is kept and :attr:`BodyFrame.cues` says
 ``file``. The result is always a proper rotation: left is up x forward, never a mirror image.
 """
@@ -142,7 +146,7 @@ def find_body_frame(
     if not trunk:
         if chain.types[movable[0]] == "prismatic":  # a cart or slider: nothing to turn by
             return BodyFrame(np.eye(3), {"up": "file", "forward": "file", "front": "file"})
-        return _arm_frame(chain, frames, movable, pos, root, skeleton)
+        return _arm_frame(chain, frames, movable, pos, root, skeleton, limbs, reach)
 
     from_root = _norm(pos - pos[root])
     support = max(trunk, key=lambda g: float(from_root[[limbs[i].tip for i in g]].mean()))
@@ -157,6 +161,10 @@ def find_body_frame(
     candidates = _mirror_normals(limbs, [support], pos, skeleton, reach)
     far = float(from_root[[limb.tip for limb in limbs]].max())
     legged = float(from_root[[limbs[i].tip for i in support]].mean()) >= 0.8 * far
+    long_enough = _norm(legs) >= SUPPORT_DROP * reach or _norm(feet) >= SUPPORT_DROP * reach
+    if legged and long_enough and not _has_knees(chain, frames, [limbs[i] for i in support], candidates):
+        # Alike far limbs that hinge about no left line are arms on a mount (Baxter), not legs.
+        return _arms_on_trunk_frame(chain, frames, [limbs[i] for i in support], candidates, pos, root, reach)
     if not legged:  # the alike limbs are not the body's far ends (a dolphin's flippers): no feet
         up, cues["up"] = np.array([0.0, 0.0, 1.0]), "file"
     elif _norm(legs) >= SUPPORT_DROP * reach:
@@ -434,6 +442,63 @@ def _rotate(v: FloatArray, axis: FloatArray, angle: float) -> FloatArray:
     )
 
 
+def _has_knees(
+    chain: KinematicChain, frames: FloatArray, legs: list[_Limb], normals: list[FloatArray]
+) -> bool:
+    """Whether every leg has a hinge about the left line of one of the mirror planes (a knee, a hip
+    or ankle pitch): legs do, an arm held out from a mount need not. True where no plane says."""
+    if not normals:
+        return True
+    for leg in legs:
+        axes = [frames[k, :3, :3] @ chain.axes[k] for k in leg.joints if chain.types[k] == "revolute"]
+        if not any(abs(float(a @ n)) > 0.9 * _norm(a) for a in axes for n in normals):
+            return False
+    return True
+
+
+def _arms_on_trunk_frame(
+    chain: KinematicChain,
+    frames: FloatArray,
+    arms: list[_Limb],
+    normals: list[FloatArray],
+    pos: FloatArray,
+    root: int,
+    reach: float,
+) -> BodyFrame:
+    """Alike arms on a mount (Baxter): up along their first joints' axes where those are parallel,
+    away from the mount; left from their mirror plane; front the way they reach."""
+    firsts = [arm.joints[0] for arm in arms]
+    axes = np.stack([frames[k, :3, :3] @ chain.axes[k] for k in firsts])
+    rise = pos[firsts].mean(axis=0) - pos[root]
+    cues: dict[str, str] = {}
+    if all(abs(float(a @ axes[0])) > 0.95 * _norm(a) * _norm(axes[0]) for a in axes) and abs(
+        float(rise @ axes[0])
+    ) > 1e-6 * reach * _norm(axes[0]):
+        up = axes[0] / _norm(axes[0])
+        up = up if rise @ up > 0 else -up
+        cues["up"] = "first joints"
+    else:
+        up, cues["up"] = np.array([0.0, 0.0, 1.0]), "file"
+    forward, cues["forward"], cues["front"] = _mirrored_forward(arms, normals, pos, up, reach)
+    return BodyFrame(np.stack([forward, _cross(up, forward), up]), cues)
+
+
+def _mirrored_forward(
+    arms: list[_Limb], normals: list[FloatArray], pos: FloatArray, up: FloatArray, reach: float
+) -> tuple[FloatArray, str, str]:
+    """Forward across the mirror plane of alike arms (the first plane across up), towards where
+    they reach; the file's where no plane is across up or the arms reach neither way."""
+    across = [n for n in normals if abs(float(n @ up)) < 0.3]
+    if not across:
+        forward = _file_forward(up)
+        return _file_sign(forward) * forward, "file", "file"
+    forward = _across(_cross(across[0], up), up)
+    out = float(np.mean([(pos[arm.tip] - pos[arm.attach]) @ forward for arm in arms]))
+    if abs(out) >= 0.05 * reach:
+        return (1.0 if out > 0 else -1.0) * forward, "mirror plane", "reach"
+    return _file_sign(forward) * forward, "mirror plane", "file"
+
+
 def _arm_frame(
     chain: KinematicChain,
     frames: FloatArray,
@@ -441,22 +506,32 @@ def _arm_frame(
     pos: FloatArray,
     root: int,
     skeleton: FloatArray,
+    limbs: list[_Limb],
+    reach: float,
 ) -> BodyFrame:
     """A body with no alike limbs on its trunk (a serial arm): up along its first joint's axis, away
     from its mount (the root) or else towards the rest of the arm; forward the way the arm reaches
-    farthest across up."""
+    farthest across up. Two alike long limbs further out (the arms of an upper body on a waist)
+    give forward by their mirror plane instead, as on a trunk."""
     first = movable[0]
     axis = frames[first, :3, :3] @ chain.axes[first]
     up = axis / _norm(axis)
     rise = pos[first] - pos[root]
     if abs(float(rise @ up)) < 1e-6:
-        rise = skeleton.mean(axis=0) - pos[first]
+        rise = _next_joints_rise(chain, movable, pos, first, up)
     cues = {"up": "first joint"}
     if abs(float(rise @ up)) > 1e-6:
         up = up if rise @ up > 0 else -up
     else:
         up = up if up[2] >= 0 else -up
         cues["up"] = "file"
+    arms = _long_alike_pair(limbs, reach)
+    if arms and cues["up"] == "first joint":
+        normals = _mirror_normals(limbs, [arms], pos, skeleton, reach)
+        forward, forward_cue, front_cue = _mirrored_forward([limbs[i] for i in arms], normals, pos, up, reach)
+        if forward_cue != "file":
+            cues["forward"], cues["front"] = forward_cue, front_cue
+            return BodyFrame(np.stack([forward, _cross(up, forward), up]), cues)
     reach_out = skeleton - pos[first]
     across = reach_out - np.outer(reach_out @ up, up)
     far = across[int(np.argmax(_norm(across)))]
@@ -467,3 +542,34 @@ def _arm_frame(
         forward = _file_forward(up)
         cues["forward"] = cues["front"] = "file"
     return BodyFrame(np.stack([forward, _cross(up, forward), up]), cues)
+
+
+def _next_joints_rise(
+    chain: KinematicChain, movable: list[int], pos: FloatArray, first: int, up: FloatArray
+) -> FloatArray:
+    """Where the joints below ``first`` lie from it, for a first joint that sits on its mount: the
+    mean offset of the nearest of them (in joints down the chain) that leave its plane. Nearest, so
+    that many finger joints at the hands do not outvote the neck and shoulders above a waist."""
+    hops: dict[int, list[int]] = {}
+    moving = set(movable)
+    for k in movable:
+        n, j = 0, k
+        while j >= 0 and j != first:
+            j = int(chain.parents[j])
+            n += j in moving
+        if j == first and k != first:
+            hops.setdefault(n, []).append(k)
+    for n in sorted(hops):
+        offset = pos[hops[n]].mean(axis=0) - pos[first]
+        if abs(float(offset @ up)) > 1e-6:
+            return np.asarray(offset, dtype=np.float64)
+    return np.zeros(3)
+
+
+def _long_alike_pair(limbs: list[_Limb], reach: float) -> list[int]:
+    """The first two alike limbs that are each at least a quarter of the body's reach long: arms,
+    not a gripper's fingers. Empty where there are none."""
+    for group in _alike_groups(limbs):
+        if len(group) == 2 and all(float(limbs[i].signature.max()) >= 0.25 for i in group):
+            return group
+    return []
