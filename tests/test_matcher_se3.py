@@ -74,3 +74,20 @@ def test_batched_shapes_and_pairwise_matrix() -> None:
     m = pairwise_d_r(a[0], b[1])
     assert m.shape == (3, 3)
     assert m[1, 2] == pytest.approx(float(d_r(a[0, 1], b[1, 2])))
+
+
+@pytest.mark.parametrize("w_rot", [0.0, 1.0, 0.3])
+def test_pairwise_d_r_is_d_r_of_every_pair_near_zero_and_pi_too(w_rot: float) -> None:
+    rng = np.random.default_rng(4)
+    a = _random_poses(rng, 7)
+    b = np.concatenate([_random_poses(rng, 5), a[:2], a[2:4]])
+    b[7:, :3, :3] = a[2:4, :3, :3] @ exp_so3([[np.pi - 1e-7, 0.0, 0.0], [0.0, 1e-9, 0.0]])  # near pi, near 0
+    m = pairwise_d_r(a, b, w_rot)
+    assert m.shape == (7, 9)
+    assert np.allclose(m, d_r(a[:, None], b[None, :], w_rot), rtol=0.0, atol=1e-12)
+    assert np.all(m[[0, 1], [5, 6]] == 0.0)  # a pose against itself: exactly zero
+    if w_rot:
+        assert m[2, 7] == pytest.approx(
+            w_rot * (np.pi - 1e-7) + float(np.linalg.norm(a[2, :3, 3] - b[7, :3, 3]))
+        )
+    assert pairwise_d_r(a[:0], b, w_rot).shape == (0, 9)

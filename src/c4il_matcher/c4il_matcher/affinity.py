@@ -35,9 +35,13 @@ def node_affinity(
     features1: FloatArray | None = None,
     features2: FloatArray | None = None,
     sigma_s: float | None = None,
+    distances: FloatArray | None = None,
 ) -> FloatArray:
-    """K^v (n1, n2) from node poses (n, 4, 4) and optional structural features (n, f)."""
-    d = pairwise_d_r(poses1, poses2, w_rot)
+    """K^v (n1, n2) from node poses (n, 4, 4) and optional structural features (n, f).
+
+    :param distances: ``pairwise_d_r(poses1, poses2, w_rot)`` where the caller has it already.
+    """
+    d = pairwise_d_r(poses1, poses2, w_rot) if distances is None else distances
     kv = np.exp(-(d**2) / sigma_v)
     if sigma_s is not None and features1 is not None and features2 is not None:
         fd = np.sum((features1[:, None, :] - features2[None, :, :]) ** 2, axis=-1)

@@ -124,7 +124,10 @@ def run(args: argparse.Namespace) -> int:
         n = arrays.n_nodes
         t_solve = _best(functools.partial(correspond, arrays, arrays, default), 5, rep)
         t_build = _best(functools.partial(CorrespondenceModel.build, tree, tree, default), 3, rep)
-        t_frame = _best(functools.partial(find_body_frame, tree.with_rule(default.graph)), 5, rep)
+        # The model finds the frame from the reference pose's frames, which it computes anyway.
+        body = tree.with_rule(default.graph)
+        frames = body.chain.poses(np.zeros(body.chain.n_joints))
+        t_frame = _best(functools.partial(find_body_frame, body, frames=frames), 5, rep)
         print(
             f"  {n:3d} x {n:3d} graph nodes  solve {t_solve * 1e3:7.3f} ms   "
             f"body frame {t_frame * 1e3:6.3f} ms a robot   "

@@ -206,22 +206,22 @@ def find_body_frame(
 def _limbs(chain: KinematicChain, movable: list[int], pos: FloatArray, reach: float) -> list[_Limb]:
     """Every branch that holds movable joints and hangs from a frame with two or more such branches
     (or from the root): the legs from a pelvis, the arms from a chest."""
-    parents = chain.parents
+    parents = chain.parents.tolist()  # Python ints: this walks every frame, numpy scalars are slow
     n = len(parents)
     children: list[list[int]] = [[] for _ in range(n)]
-    for k in range(n):
-        if parents[k] >= 0:
-            children[int(parents[k])].append(k)
+    for k, p in enumerate(parents):
+        if p >= 0:
+            children[p].append(k)
     is_movable = np.zeros(n, dtype=bool)
     is_movable[movable] = True
     holds = is_movable.tolist()  # whether its subtree holds a movable joint
     for k in range(n - 1, -1, -1):  # parents come first, so children are done before their parent
         if holds[k] and parents[k] >= 0:
-            holds[int(parents[k])] = True
+            holds[parents[k]] = True
     # Preorder: each subtree is one slice of it, from the frame to the end of its descendants.
     order: list[int] = []
     start, end = [0] * n, [0] * n
-    stack = [int(r) for r in np.flatnonzero(parents < 0)][::-1]
+    stack = [k for k in range(n) if parents[k] < 0][::-1]
     while stack:
         k = stack.pop()
         if k < 0:
@@ -232,22 +232,37 @@ def _limbs(chain: KinematicChain, movable: list[int], pos: FloatArray, reach: fl
         stack.append(~k)
         stack.extend(reversed(children[k]))
     preorder = np.asarray(order, dtype=np.intp)
-    bodies_mask = np.asarray(chain.bodies, dtype=bool)
-    limbs: list[_Limb] = []
-    for k in range(n):
-        branches = [c for c in children[k] if holds[c]]
-        if len(branches) < 2 and parents[k] >= 0:
-            continue
-        for c in branches:
-            members = preorder[start[c] : end[c]]
-            joints = members[is_movable[members]]
-            bodies = members[bodies_mask[members]]
-            if not len(bodies):
-                bodies = members
-            tip = int(bodies[int(np.argmax(_norm(pos[bodies] - pos[k])))])
-            signature = np.sort(_norm(pos[np.append(joints, tip)] - pos[k])) / reach
-            limbs.append(_Limb(k, [int(m) for m in joints], tip, signature))
-    return limbs
+    hanging = [
+        (k, c)
+        for k in range(n)
+        if len(branches := [c for c in children[k] if holds[c]]) >= 2 or parents[k] < 0
+        for c in branches
+    ]
+    if not hanging:
+        return []
+    # All limbs at once, in preorder columns: row l is limb l's distances from where it hangs,
+    # masked to its subtree's slice (its members), its movable joints and its bodies.
+    attach = np.array([k for k, _ in hanging], dtype=np.intp)
+    column = np.arange(n)
+    first = np.array([start[c] for _, c in hanging])[:, None]
+    last = np.array([end[c] for _, c in hanging])[:, None]
+    members = (column >= first) & (column < last)
+    joints = members & is_movable[preorder]
+    bodies = members & np.asarray(chain.bodies, dtype=bool)[preorder]
+    bodiless = ~bodies.any(axis=1)
+    bodies[bodiless] = members[bodiless]  # no body: any member can be the tip
+    dist = _norm(pos[preorder][None, :, :] - pos[attach][:, None, :])
+    tip_column = np.argmax(np.where(bodies, dist, -np.inf), axis=1)  # the first farthest
+    rows = np.arange(len(hanging))
+    # Each signature: its joints' distances and its tip's, sorted (the unused places sort last).
+    places = np.concatenate([np.where(joints, dist, np.inf), dist[rows, tip_column][:, None]], axis=1)
+    signatures = np.sort(places, axis=1) / reach
+    counts = (joints.sum(axis=1) + 1).tolist()
+    tips = preorder[tip_column].tolist()
+    return [
+        _Limb(int(attach[r]), preorder[joints[r]].tolist(), tips[r], signatures[r, : counts[r]])
+        for r in range(len(hanging))
+    ]
 
 
 def _has_movable_above(k: int, parents: NDArray[np.intp], moving: set[int]) -> bool:

@@ -8,6 +8,7 @@ calls it once, at the reference configurations.
 
 from __future__ import annotations
 
+import functools
 import time
 
 import numpy as np
@@ -41,6 +42,7 @@ def correspond(
     if p.type_mask and learner.kinds is not None and expert.kinds is not None:
         allowed = _kind_mask(learner.kinds, expert.kinds)
     ke = edge_affinity(len_l, len_e, sigma_e)
+    pose_distances = pairwise_d_r(learner.poses, expert.poses, p.w_rot)
     kv = node_affinity(
         learner.poses,
         expert.poses,
@@ -49,6 +51,7 @@ def correspond(
         learner.features[:, :2],
         expert.features[:, :2],
         p.sigma_s,
+        distances=pose_distances,
     )
     mask = None if allowed is None else allowed.astype(np.float64)
     affinity: FactorisedAffinity | DirectedAffinity
@@ -60,7 +63,7 @@ def correspond(
     size = max(float(g1.max(initial=0.0)), float(g2.max(initial=0.0)), 1e-12)
     problem = MatchingProblem(
         affinity=affinity,
-        node_cost=pairwise_d_r(learner.poses, expert.poses, p.w_rot) / size
+        node_cost=pose_distances / size
         + p.shape_weight * _shape_cost(learner, expert)
         + p.chain_order_weight * _chain_order_cost(learner, expert),
         structure1=g1 / max(float(g1.max(initial=0.0)), 1e-12),
@@ -115,16 +118,62 @@ def _kind_mask(kinds1: list[str], kinds2: list[str]) -> NDArray[np.bool_]:
 
 
 def _tree_distances(graph: GraphArrays, lengths: FloatArray) -> FloatArray:
-    """(n, n) path lengths along the graph's edges (geodesic distances on the tree)."""
-    from scipy.sparse import csr_matrix
-    from scipy.sparse.csgraph import shortest_path
+    """(n, n) path lengths along the graph's edges (geodesic distances on the tree).
 
+    On a tree, d(i, j) = D(i) + D(j) - 2 D(lca(i, j)), with D the path length from the first node
+    and lca the lowest common ancestor, whose table depends on the edges alone and is cached: a
+    tenth of a general shortest-path search. A graph that is not one tree (a forest, a loop) takes
+    that search."""
     n = graph.n_nodes
     if not len(graph.edges):
         return np.zeros((n, n))
     w = np.maximum(lengths, 1e-12)  # a zero-length edge still connects
-    adj = csr_matrix((w, (graph.edges[:, 0], graph.edges[:, 1])), shape=(n, n))
-    return np.asarray(shortest_path(adj, directed=False))
+    tree = _tree_structure(n, graph.edges.tobytes(), graph.edges.dtype.str)
+    if tree is None:
+        from scipy.sparse import csr_matrix
+        from scipy.sparse.csgraph import shortest_path
+
+        adj = csr_matrix((w, (graph.edges[:, 0], graph.edges[:, 1])), shape=(n, n))
+        return np.asarray(shortest_path(adj, directed=False))
+    order, parent, parent_edge, lca = tree
+    depth = np.zeros(n)
+    for k in order[1:]:  # parents come first
+        depth[k] = depth[parent[k]] + w[parent_edge[k]]
+    return np.maximum(depth[:, None] + depth[None, :] - 2.0 * depth[lca], 0.0)
+
+
+@functools.lru_cache(maxsize=64)
+def _tree_structure(
+    n: int, edges_bytes: bytes, dtype: str
+) -> tuple[list[int], list[int], list[int], NDArray[np.intp]] | None:
+    """Breadth-first order from node 0, each node's parent and the edge to it, and the (n, n) table
+    of lowest common ancestors; None where the edges do not make one tree over the n nodes."""
+    edges = np.frombuffer(edges_bytes, dtype=np.dtype(dtype)).reshape(-1, 2)
+    if len(edges) != n - 1:
+        return None
+    neighbours: list[list[tuple[int, int]]] = [[] for _ in range(n)]
+    for e, (i, j) in enumerate(edges.tolist()):
+        neighbours[i].append((j, e))
+        neighbours[j].append((i, e))
+    parent, parent_edge = [-1] * n, [-1] * n
+    seen = [False] * n
+    seen[0] = True
+    order = [0]
+    for u in order:  # grows while it is walked: breadth first
+        for v, e in neighbours[u]:
+            if not seen[v]:
+                seen[v], parent[v], parent_edge[v] = True, u, e
+                order.append(v)
+    if len(order) != n:
+        return None
+    # below[k]: the nodes of k's subtree; lca[k] = k on them, else the parent's row.
+    below = np.eye(n, dtype=bool)
+    for k in reversed(order[1:]):
+        below[parent[k]] |= below[k]
+    lca = np.zeros((n, n), dtype=np.intp)
+    for k in order[1:]:
+        lca[k] = np.where(below[k], k, lca[parent[k]])
+    return order, parent, parent_edge, lca
 
 
 def _default_sigmas(p: MatchParams, len_l: FloatArray, len_e: FloatArray) -> tuple[float, float]:

@@ -113,7 +113,25 @@ def d_r(t1: ArrayLike, t2: ArrayLike, w_rot: float = 1.0) -> FloatArray:
 
 
 def pairwise_d_r(t1: ArrayLike, t2: ArrayLike, w_rot: float = 1.0) -> FloatArray:
-    """All-pairs distance matrix: poses (n1, 4, 4) and (n2, 4, 4) -> (n1, n2)."""
+    """All-pairs distance matrix: poses (n1, 4, 4) and (n2, 4, 4) -> (n1, n2).
+
+    :func:`d_r` for every pair, with the rotation angle of R1^T R2 read from its trace and its skew
+    part written out as sums of products of (n1, n2) outer products: n1 n2 stacked 3 x 3 matrix
+    products cost twice as much, and elementwise arithmetic rounds the same on every CPU.
+    """
     t1 = np.asarray(t1, dtype=np.float64)
     t2 = np.asarray(t2, dtype=np.float64)
-    return d_r(t1[:, None], t2[None, :], w_rot)
+    diff = t1[:, None, :3, 3] - t2[None, :, :3, 3]
+    dist = np.sqrt((diff * diff).sum(axis=-1))
+    if w_rot == 0.0:
+        return dist
+    r1 = [[t1[:, k, j][:, None] for j in range(3)] for k in range(3)]  # R1[k][j]: (n1, 1)
+    r2 = [[t2[:, k, j][None, :] for j in range(3)] for k in range(3)]  # R2[k][j]: (1, n2)
+    # (R1^T R2)_jl = sum_k R1_kj R2_kl: its trace and the three components of its skew part.
+    trace = sum(r1[k][j] * r2[k][j] for k in range(3) for j in range(3))
+    sx = sum(r1[k][2] * r2[k][1] - r1[k][1] * r2[k][2] for k in range(3))
+    sy = sum(r1[k][0] * r2[k][2] - r1[k][2] * r2[k][0] for k in range(3))
+    sz = sum(r1[k][1] * r2[k][0] - r1[k][0] * r2[k][1] for k in range(3))
+    cos = 0.5 * (np.asarray(trace) - 1.0)
+    sin = 0.5 * np.sqrt(sx * sx + sy * sy + sz * sz)
+    return np.asarray(dist + w_rot * np.arctan2(sin, cos), dtype=np.float64)
