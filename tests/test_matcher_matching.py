@@ -126,3 +126,36 @@ def test_chain_order_counts_only_between_two_arms() -> None:
     assert not np.any(_chain_order_cost(arm.arrays(), dog.arrays()))
     with pytest.raises(ParameterError, match="chain_order_weight"):
         MatchParams(chain_order_weight=-1.0).validate()
+
+
+def _graph_search_distances(graph: GraphArrays, lengths: np.ndarray) -> np.ndarray:
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import shortest_path
+
+    n = graph.n_nodes
+    adj = csr_matrix((np.maximum(lengths, 1e-12), (graph.edges[:, 0], graph.edges[:, 1])), shape=(n, n))
+    return np.asarray(shortest_path(adj, directed=False))
+
+
+@pytest.mark.parametrize("frames", [3, 17, 60])
+def test_tree_distances_are_the_shortest_paths_however_the_nodes_are_numbered(frames: int) -> None:
+    from c4il_matcher.correspond import _tree_distances
+
+    graph = random_robot(frames, seed=frames).arrays()
+    for seed in range(3):
+        g = graph.permuted(np.random.default_rng(seed).permutation(graph.n_nodes))
+        lengths = g.edge_lengths()
+        d = _tree_distances(g, lengths)
+        assert np.allclose(d, _graph_search_distances(g, lengths), rtol=0.0, atol=1e-12)
+        assert np.array_equal(d, d.T) and np.all(np.diag(d) == 0.0)
+
+
+def test_tree_distances_of_a_forest_or_a_loop_fall_back_to_the_graph_search() -> None:
+    from c4il_matcher.correspond import _tree_distances
+
+    poses = np.tile(np.eye(4), (4, 1, 1))
+    for edges, lengths in (([[0, 1], [2, 3]], [1.0, 2.0]), ([[0, 1], [1, 2], [2, 0]], [1.0, 2.0, 4.0])):
+        g = GraphArrays(names=list("abcd"), poses=poses, edges=np.array(edges), features=np.zeros((4, 4)))
+        d = _tree_distances(g, np.array(lengths))
+        assert np.array_equal(d, _graph_search_distances(g, np.array(lengths)))
+    assert np.isinf(d[3, 0])  # the loop leaves node d unreached
