@@ -339,12 +339,20 @@ def _across(v: FloatArray, normal: FloatArray) -> FloatArray:
 def _first_axis_up(chain: KinematicChain, frames: FloatArray, firsts: list[int]) -> tuple[FloatArray, str]:
     """Up from the support limbs' first joint axes where they are parallel (the ant's hips), with
     the sign of the file's z; else the file's z."""
-    axes = np.stack([frames[k, :3, :3] @ chain.axes[k] for k in firsts])
-    ref = axes[0]
-    if all(abs(float(a @ ref)) > 0.95 for a in axes):
-        up = ref if ref[2] >= 0 else -ref
-        return np.asarray(up / _norm(up), dtype=np.float64), "first joints"
+    axis = _parallel_axis(chain, frames, firsts)
+    if axis is not None:
+        return (axis if axis[2] >= 0 else -axis), "first joints"
     return np.array([0.0, 0.0, 1.0]), "file"
+
+
+def _parallel_axis(chain: KinematicChain, frames: FloatArray, joints: list[int]) -> FloatArray | None:
+    """The joints' common axis line (unit, the first joint's sign) where all of them are parallel
+    to within about 18 degrees; None where they are not."""
+    axes = np.stack([frames[k, :3, :3] @ chain.axes[k] for k in joints])
+    ref = axes[0] / _norm(axes[0])
+    if all(abs(float(a @ ref)) > 0.95 * _norm(a) for a in axes):
+        return np.asarray(ref, dtype=np.float64)
+    return None
 
 
 def _long_axis(
@@ -483,14 +491,11 @@ def _arms_on_trunk_frame(
     """Alike arms on a mount (Baxter): up along their first joints' axes where those are parallel,
     away from the mount; left from their mirror plane; front the way they reach."""
     firsts = [arm.joints[0] for arm in arms]
-    axes = np.stack([frames[k, :3, :3] @ chain.axes[k] for k in firsts])
+    axis = _parallel_axis(chain, frames, firsts)
     rise = pos[firsts].mean(axis=0) - pos[root]
     cues: dict[str, str] = {}
-    if all(abs(float(a @ axes[0])) > 0.95 * _norm(a) * _norm(axes[0]) for a in axes) and abs(
-        float(rise @ axes[0])
-    ) > 1e-6 * reach * _norm(axes[0]):
-        up = axes[0] / _norm(axes[0])
-        up = up if rise @ up > 0 else -up
+    if axis is not None and abs(float(rise @ axis)) > 1e-6 * reach:
+        up = axis if rise @ axis > 0 else -axis
         cues["up"] = "first joints"
     else:
         up, cues["up"] = np.array([0.0, 0.0, 1.0]), "file"
