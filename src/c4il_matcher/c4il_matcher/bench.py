@@ -131,9 +131,10 @@ def run(args: argparse.Namespace) -> int:
         print(
             f"  {n:3d} x {n:3d} graph nodes  solve {t_solve * 1e3:7.3f} ms   "
             f"body frame {t_frame * 1e3:6.3f} ms a robot   "
+            f"solve with both frames {(t_solve + 2 * t_frame) * 1e3:7.3f} ms   "
             f"whole model {t_build * 1e3:7.3f} ms (graphs, frames, solve, the MuJoCo model of the reward)"
         )
-    print("  target: solve <= 20 ms for 60 x 60 nodes")
+    print("  targets: solve <= 20 ms for 60 x 60 nodes; the solve with both robots' frames < 5 ms at 61")
     print()
 
     # The matching solve: a 30-node robot against a noisy, permuted copy of itself (the job the
