@@ -121,9 +121,9 @@ def _tree_distances(graph: GraphArrays, lengths: FloatArray) -> FloatArray:
     """(n, n) path lengths along the graph's edges (geodesic distances on the tree).
 
     On a tree, d(i, j) = D(i) + D(j) - 2 D(lca(i, j)), with D the path length from the first node
-    and lca the lowest common ancestor, whose table depends on the edges alone and is cached: a
-    tenth of a general shortest-path search. A graph that is not one tree (a forest, a loop) takes
-    that search."""
+    and lca the lowest common ancestor, whose table depends on the edges alone and is cached: at 61
+    nodes about a fourteenth of the time of a general shortest-path search. A graph that is not
+    one tree (a forest, a loop) takes that search."""
     n = graph.n_nodes
     if not len(graph.edges):
         return np.zeros((n, n))
@@ -173,6 +173,7 @@ def _tree_structure(
     lca = np.zeros((n, n), dtype=np.intp)
     for k in order[1:]:
         lca[k] = np.where(below[k], k, lca[parent[k]])
+    lca.setflags(write=False)  # cached: shared by every caller
     return order, parent, parent_edge, lca
 
 
