@@ -117,7 +117,7 @@ def pairwise_d_r(t1: ArrayLike, t2: ArrayLike, w_rot: float = 1.0) -> FloatArray
 
     :func:`d_r` for every pair, with the rotation angle of R1^T R2 read from its trace and its skew
     part written out as sums of products of (n1, n2) outer products: n1 n2 stacked 3 x 3 matrix
-    products cost twice as much, and elementwise arithmetic rounds the same on every CPU.
+    products take about 1.5 times as long, and elementwise arithmetic rounds the same on every CPU.
     """
     t1 = np.asarray(t1, dtype=np.float64)
     t2 = np.asarray(t2, dtype=np.float64)
