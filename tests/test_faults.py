@@ -82,51 +82,83 @@ def _q_of(obs: np.ndarray) -> np.ndarray:
     return np.array([obs[0], np.arctan2(obs[1], obs[3]), np.arctan2(obs[2], obs[4])])
 
 
-def test_every_reward_is_its_own_steps_across_a_killed_matcher_and_simulator() -> None:
+StepLog = list[tuple[tuple[int, int, int], np.ndarray, float]]
+FAULT_LINK = LinkConfig(step_timeout=1.0, service_timeout=30.0, auto_reset=True, outage_timeout=120.0)
+
+
+def _run(env: RosVecEnv, rng: np.random.Generator, n: int, steps: StepLog) -> None:
+    """``n`` random steps, each logged as (ids, observation it ended in, r_corr)."""
+    for _ in range(n):
+        obs, _r, _done, infos = env.step(rng.uniform(-0.3, 0.3, size=(1, 1)))
+        terminal = infos[0].get("terminal_observation")
+        steps.append((infos[0][INFO_STEP], obs[0] if terminal is None else terminal, infos[0][INFO_R_CORR]))
+
+
+def _assert_own_steps(steps: StepLog) -> None:
+    """Each reward is the one of its own step: the learner's state (from its observation) against
+    the expert sample the time alignment gives for its (episode_index, step). Steps follow on inside
+    each episode: a restarted simulator continued the learner's episode."""
     model = CorrespondenceModel.build(
         load_robot("inverted_double_pendulum"), load_robot("inverted_pendulum"), PRESETS["body"]
     )
     demo = read_demonstration(BAG)
     lengths = [len(e) for e in demo.episodes]
-    rng = np.random.default_rng(0)
-    steps: list[tuple[tuple[int, int, int], np.ndarray, float]] = []
-    link = LinkConfig(step_timeout=1.0, service_timeout=30.0, auto_reset=True, outage_timeout=120.0)
-    with graph() as (sim, matcher), ros_client("t_faults") as client:
-        env = RosVecEnv(
-            client.node, IDP, RewardMix("correspondence"), [link], seed=0, executor=client.executor
-        )
-        env.reset()
-
-        def run(n: int) -> None:
-            for _ in range(n):
-                obs, _r, _done, infos = env.step(rng.uniform(-0.3, 0.3, size=(1, 1)))
-                terminal = infos[0].get("terminal_observation")
-                steps.append(
-                    (infos[0][INFO_STEP], obs[0] if terminal is None else terminal, infos[0][INFO_R_CORR])
-                )
-
-        run(60)
-        timers = [matcher.restart_later(2.0)]
-        run(60)
-        timers.append(sim.restart_later(2.0))
-        run(60)
-        for timer in timers:
-            timer.join()
-        env.close()
-    assert len(steps) == 180
-    assert env.links[0].restores >= 1, sim.output()
-    # Each reward is the one of its own step: the learner's state (from its observation) against
-    # the expert sample the time alignment gives for its (episode_index, step).
     for (episode_id, step_id, episode_index), obs, r_corr in steps:
         position, index = lockstep_sample(lengths, episode_index, step_id)
         expected = model.reward(
             _q_of(np.asarray(obs, dtype=np.float64)), demo.episodes[position].positions[index]
         )
         assert r_corr == pytest.approx(expected, rel=1e-5, abs=1e-7), (episode_id, step_id)
-    # Steps follow on inside each episode: the restarted simulator continued the learner's episode.
     for (a, _o, _r), (b, _o2, _r2) in itertools.pairwise(steps):
         assert b[:2] == (a[0], a[1] + 1) or (b[0] > a[0] and b[1] == 1), (a, b)
+
+
+def test_every_reward_is_its_own_steps_across_a_killed_matcher_and_simulator() -> None:
+    rng = np.random.default_rng(0)
+    steps: StepLog = []
+    with graph() as (sim, matcher), ros_client("t_faults") as client:
+        env = RosVecEnv(
+            client.node, IDP, RewardMix("correspondence"), [FAULT_LINK], seed=0, executor=client.executor
+        )
+        env.reset()
+        _run(env, rng, 60, steps)
+        timers = [matcher.restart_later(2.0)]
+        _run(env, rng, 60, steps)
+        timers.append(sim.restart_later(2.0))
+        _run(env, rng, 60, steps)
+        for timer in timers:
+            timer.join()
+        env.close()
+    assert len(steps) == 180
+    assert env.links[0].restores >= 1, sim.output()
+    _assert_own_steps(steps)
     assert "restored episode" in sim.output()
+
+
+def test_a_simulator_replaced_while_its_step_waits_for_the_matcher_is_restored() -> None:
+    """The matcher is down, so the learner holds the step's StepResult and waits for its reward;
+    meanwhile the simulator is killed and started again (it lost the episode: re-sent actions are
+    stale to it). The learner must restore it, though no StepResult is missing."""
+    rng = np.random.default_rng(1)
+    steps: StepLog = []
+    with graph() as (sim, matcher), ros_client("t_faults_replaced") as client:
+        env = RosVecEnv(
+            client.node, IDP, RewardMix("correspondence"), [FAULT_LINK], seed=0, executor=client.executor
+        )
+        env.reset()
+        _run(env, rng, 5, steps)
+        matcher.kill()
+        sim_restart = threading.Timer(2.0, lambda: sim.restart_later(1.0).join())
+        matcher_back = threading.Timer(6.0, matcher.start)
+        sim_restart.start()
+        matcher_back.start()
+        _run(env, rng, 15, steps)
+        sim_restart.join()
+        matcher_back.join()
+        env.close()
+    assert len(steps) == 20
+    assert env.links[0].restores >= 1, sim.output()
+    _assert_own_steps(steps)
 
 
 def test_learner_node_trains_through_killed_nodes(tmp_path: Path) -> None:

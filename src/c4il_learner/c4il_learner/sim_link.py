@@ -17,9 +17,10 @@ the topic, and rides it out (`_ride_out`):
   (never steps twice), so a restarted matcher or expert source gets the step's joint state again
   and scores it;
 - a simulator that went away and came back (or that stays silent to re-sent actions) has lost the
-  episode: the learner restores it (c4il_msgs/srv/Reset with the state of the step it is at, which
-  every StepResult carries), then re-sends the action; the episode goes on exactly where it was,
-  with the same ids.
+  episode, even when the step's StepResult came before it was killed (the matcher had not scored
+  it yet): DDS announces the new simulator to the action publisher. The learner restores it
+  (c4il_msgs/srv/Reset with the state of the step it is at, which every StepResult carries), then
+  re-sends the action; the episode goes on exactly where it was, with the same ids.
 
 Rewards are keyed by (episode, step), and restoring drops whatever was buffered beyond the
 current step, so the learner never takes one step's reward for another's. It gives up (an error
@@ -42,6 +43,7 @@ import numpy as np
 from c4il_msgs.msg import Action, CorrespondenceReward, StepResult
 from c4il_msgs.srv import Reset
 from numpy.typing import NDArray
+from rclpy.event_handler import PublisherEventCallbacks, QoSPublisherMatchedInfo
 from rclpy.executors import Executor, ExternalShutdownException
 from rclpy.node import Node
 
@@ -115,8 +117,17 @@ class SimLink:
         self._anchor: StepResult | None = None
         self._resends = 0  # re-sent actions of this step that got no result
         self._sim_gone = False  # nobody subscribed to the actions during this outage
+        # A simulator came (or went) after the first: it may have lost the episode, even when the
+        # current step's result is already here (killed before the matcher scored it).
+        self._sim_replaced = False
+        self._sim_matched = False
         self.restores = 0
-        self._action_pub = node.create_publisher(Action, config.topic("action"), STEP_QOS)
+        self._action_pub = node.create_publisher(
+            Action,
+            config.topic("action"),
+            STEP_QOS,
+            event_callbacks=PublisherEventCallbacks(matched=self._on_action_matched),
+        )
         self._subs = [
             node.create_subscription(StepResult, config.topic("step_result"), self._on_result, STEP_QOS)
         ]
@@ -125,6 +136,12 @@ class SimLink:
                 node.create_subscription(CorrespondenceReward, config.reward_topic, self._on_reward, STEP_QOS)
             )
         self._reset_client = node.create_client(Reset, config.topic("reset"))
+
+    def _on_action_matched(self, info: QoSPublisherMatchedInfo) -> None:
+        # DDS sees a new simulator at once, a killed one only when its lease runs out (seconds).
+        if info.current_count_change < 0 or (info.total_count_change > 0 and self._sim_matched):
+            self._sim_replaced = True
+        self._sim_matched = self._sim_matched or info.current_count > 0
 
     def _on_result(self, msg: StepResult) -> None:
         self._results[(int(msg.episode_id), int(msg.step_id))] = msg
@@ -186,6 +203,7 @@ class SimLink:
         self.episode_id = int(response.episode_id)
         self.step_id = 0
         self._last_action = None
+        self._sim_replaced = False  # the simulator that answered holds this episode
         self._anchor = None  # step 0's StepResult arrives on the topic (see `_current_result`)
         self._forget_old()
         return np.asarray(response.observation, dtype=np.float64)
@@ -278,7 +296,8 @@ class SimLink:
         if self._action_pub.get_subscription_count() == 0:
             self._sim_gone = True  # nobody to send to; wait for the simulator to come back
             return
-        if self._awaited() not in self._results and (self._sim_gone or self._resends >= 2):
+        result_lost = self._awaited() not in self._results and (self._sim_gone or self._resends >= 2)
+        if self._sim_replaced or result_lost:
             self.restore(graph)
         self.resend()
         self._resends += 1
@@ -316,6 +335,7 @@ class SimLink:
                 del buffer[key]
         self.restores += 1
         self._sim_gone = False
+        self._sim_replaced = False
         self._resends = 0
         log.warning(
             f"{self.config.namespace}: simulator restored at episode {self.episode_id} step "
