@@ -13,7 +13,9 @@ HalfCheetah's (`c4il_learner.experiment_kinds`). A finished run's small files ar
 ``--out``'s ``finished/`` (commit them): the same command on a fresh clone skips those runs.
 Each (mode, seed) run is its own process (`c4il train`), up to ``--workers`` at a time; a run
 already finished is skipped and an interrupted one resumes from its checkpoint, so the same command
-finishes an interrupted experiment (`c4il_learner.experiment`). Every run is evaluated on the
+finishes an interrupted experiment (`c4il_learner.experiment`). ``--backend ray`` runs each as a Ray
+task instead, on a local Ray or the cluster at ``--ray-address``, and a task whose worker died
+starts again from its checkpoint (`c4il_learner.experiment_ray`). Every run is evaluated on the
 environment's own return and the time balanced, in deterministic episodes (see
 `c4il_learner.training`), the one yardstick for all modes.
 
@@ -35,7 +37,7 @@ from typing import Any
 
 from c4il_learner.config import TrainConfig, read_config_file
 from c4il_learner.errors import ConfigError, ExperimentError, LearnerError
-from c4il_learner.experiment import ExperimentSettings, run_experiment
+from c4il_learner.experiment import ExperimentSettings, RunFn, run_experiment
 from c4il_learner.experiment_kinds import KINDS, ExperimentKind
 from c4il_learner.experiment_report import compare_runs, write_report
 from c4il_learner.rewards import REWARD_MODES
@@ -124,6 +126,22 @@ def _configure_kind(ip: argparse.ArgumentParser, kind: ExperimentKind) -> None:
         default=None,
         help="train every run through the ROS node graph: separate processes (default) or composed in one",
     )
+    ip.add_argument(
+        "--backend",
+        choices=["processes", "ray"],
+        default="processes",
+        help="where runs execute: a pool of --workers processes here (default), or Ray tasks "
+        "(a local Ray, or the cluster at --ray-address), --workers at a time",
+    )
+    ip.add_argument(
+        "--ray-address", default=None, help="join this Ray cluster (with --backend ray), e.g. 10.0.0.1:6379"
+    )
+    ip.add_argument(
+        "--ray-retries",
+        type=int,
+        default=3,
+        help="times Ray starts a run again after its worker died; it resumes from its checkpoint (default 3)",
+    )
     ip.add_argument("--progress-interval", type=float, default=30.0, help="seconds between progress lines")
 
 
@@ -161,6 +179,25 @@ def _settings_from_args(args: argparse.Namespace) -> ExperimentSettings:
     )
 
 
+def _runner(args: argparse.Namespace) -> RunFn | None:
+    """The runner ``--backend`` and ``--graph`` ask for (None: run_experiment's process pool)."""
+    if args.backend != "ray" and args.ray_address is not None:
+        raise ConfigError("--ray-address needs --backend ray")
+    if args.backend == "ray":
+        if args.graph:
+            raise ConfigError(
+                "--backend ray runs in-process training only; --graph runs on this machine's process pool"
+            )
+        from c4il_learner.experiment_ray import RayRunner
+
+        return RayRunner(args.ray_address, max_retries=args.ray_retries)
+    if args.graph:
+        from c4il_learner.graph_runner import GraphRunner
+
+        return GraphRunner(args.graph)
+    return None
+
+
 def _interrupt(signum: int, _frame: object) -> None:
     # SIGTERM stops an experiment like Ctrl-C: its runs are stopped too, never left orphaned.
     raise KeyboardInterrupt
@@ -176,13 +213,14 @@ def run(args: argparse.Namespace) -> int:
         if args.experiment in KINDS:
             settings = _settings_from_args(args)
             previous = signal.signal(signal.SIGTERM, _interrupt)
-            runner = None
-            if args.graph:
-                from c4il_learner.graph_runner import GraphRunner
-
-                runner = GraphRunner(args.graph)
             try:
-                run_experiment(settings, runner=runner, log=log)
+                runner = _runner(args)
+                try:
+                    run_experiment(settings, runner=runner, log=log)
+                finally:
+                    closer = getattr(runner, "close", None)
+                    if callable(closer):
+                        closer()
             finally:
                 signal.signal(signal.SIGTERM, previous)
         elif args.experiment == "report":
