@@ -175,8 +175,9 @@ def test_sigusr1_prints_where_a_node_is_and_lets_it_go_on() -> None:
     with start_node("sim_node", params=params) as proc:
         wait_for(lambda: ready in proc.output(), 60.0, "sim_node to start", proc=proc)
         proc.popen.send_signal(signal.SIGUSR1)
-        wait_for(lambda: "most recent call first" in proc.output(), 30.0, "the stack dump", proc=proc)
-        assert proc.alive(), proc.output()
+        # The dump is written frame by frame: read it once its outermost frame (the script) is out.
+        wait_for(lambda: "in <module>" in proc.output(), 30.0, "the whole stack dump", proc=proc)
+        assert "most recent call first" in proc.output() and proc.alive(), proc.output()
         assert "node_runtime.py" in proc.output(), proc.output()  # the dump is of its spin loop
         proc.popen.send_signal(signal.SIGINT)
         assert proc.popen.wait(timeout=60.0) == 0, proc.output()
