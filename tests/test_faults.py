@@ -86,6 +86,15 @@ StepLog = list[tuple[tuple[int, int, int], np.ndarray, float]]
 FAULT_LINK = LinkConfig(step_timeout=1.0, service_timeout=30.0, auto_reset=True, outage_timeout=120.0)
 
 
+def _reset_env(client: Any) -> RosVecEnv:
+    """The learner's side over the graph's one simulator, reset: correspondence reward only."""
+    env = RosVecEnv(
+        client.node, IDP, RewardMix("correspondence"), [FAULT_LINK], seed=0, executor=client.executor
+    )
+    env.reset()
+    return env
+
+
 def _run(env: RosVecEnv, rng: np.random.Generator, n: int, steps: StepLog) -> None:
     """``n`` random steps, each logged as (ids, observation it ended in, r_corr)."""
     for _ in range(n):
@@ -117,10 +126,7 @@ def test_every_reward_is_its_own_steps_across_a_killed_matcher_and_simulator() -
     rng = np.random.default_rng(0)
     steps: StepLog = []
     with graph() as (sim, matcher), ros_client("t_faults") as client:
-        env = RosVecEnv(
-            client.node, IDP, RewardMix("correspondence"), [FAULT_LINK], seed=0, executor=client.executor
-        )
-        env.reset()
+        env = _reset_env(client)
         _run(env, rng, 60, steps)
         timers = [matcher.restart_later(2.0)]
         _run(env, rng, 60, steps)
@@ -142,10 +148,7 @@ def test_a_simulator_replaced_while_its_step_waits_for_the_matcher_is_restored()
     rng = np.random.default_rng(1)
     steps: StepLog = []
     with graph() as (sim, matcher), ros_client("t_faults_replaced") as client:
-        env = RosVecEnv(
-            client.node, IDP, RewardMix("correspondence"), [FAULT_LINK], seed=0, executor=client.executor
-        )
-        env.reset()
+        env = _reset_env(client)
         _run(env, rng, 5, steps)
         matcher.kill()
         sim_restart = threading.Timer(2.0, lambda: sim.restart_later(1.0).join())
