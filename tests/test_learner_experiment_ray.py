@@ -122,3 +122,53 @@ def test_bad_backend_flags_are_refused_before_any_run(tmp_path: Path, flags: lis
     )
     assert proc.returncode == 2 and message in proc.stderr, proc.stderr
     assert not (tmp_path / "runs").exists()
+
+
+def _processes_of_session(sid: int) -> dict[int, str]:
+    """pid -> command of the live processes in session ``sid`` (from /proc)."""
+    found = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            text = stat.read_text()
+            cmdline = (stat.parent / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+        except OSError:
+            continue  # gone meanwhile
+        # The fields after the command's ")": state, ppid, pgrp, session, ...
+        fields = text.rpartition(")")[2].split()
+        if int(fields[3]) == sid and fields[0] != "Z":
+            found[int(stat.parent.name)] = cmdline
+    return found
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_an_interrupt_while_ray_starts_stops_the_experiment_and_all_of_ray(
+    tmp_path: Path, signum: signal.Signals
+) -> None:
+    # The signal lands inside ray.init: once its raylet runs, Ray still starts its agents and connects.
+    command = ["experiment", "ip2idp", "--backend", "ray", "--workers", "2", "--out", str(tmp_path / "exp")]
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "c4il_learner.cli", *command, "--expert-bag", str(BAG)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        start_new_session=True,  # Ray's processes are in the session: any left after is an orphan
+    )
+    try:
+        deadline = time.monotonic() + 120
+        while not any("raylet/raylet" in cmd for cmd in _processes_of_session(proc.pid).values()):
+            assert proc.poll() is None and time.monotonic() < deadline, "Ray never started"
+            time.sleep(0.05)
+        proc.send_signal(signum)
+        out, _ = proc.communicate(timeout=90)
+        assert proc.returncode == 130 and "c4il: interrupted" in out, (proc.returncode, out)
+        assert "Traceback" not in out and "SIGTERM received" not in out, out
+        deadline = time.monotonic() + 20
+        while (left := _processes_of_session(proc.pid)) and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert not left, f"Ray processes left running: {left}"
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+        for pid in _processes_of_session(proc.pid):
+            os.kill(pid, signal.SIGKILL)

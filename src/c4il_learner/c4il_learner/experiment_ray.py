@@ -19,13 +19,16 @@ its own worker process (``max_calls=1``: a fresh process per run, as ``c4il trai
 
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 import os
+import signal
 import socket
 import sys
 import threading
 import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -85,6 +88,42 @@ def _check_reachable(address: str, timeout_s: float = 5.0) -> None:
         ) from exc
 
 
+@contextlib.contextmanager
+def _interrupts_held(ray: Any) -> Iterator[None]:
+    """Hold Ctrl-C and SIGTERM while Ray starts or stops, and raise KeyboardInterrupt after.
+
+    Measured here, without this: Ctrl-C inside ``ray.init`` left Ray's agent processes running,
+    or crashed the interpreter at exit (SIGSEGV); SIGTERM met the handler ``ray.init`` installs
+    (``sys.exit(15)``), with the same orphans. So meanwhile a signal only sets a flag, Ray's handler
+    is kept out (``ray.init`` looks ``set_sigterm_handler`` up at the call), the caller's handlers
+    are put back, and the interrupt comes once Ray can be shut down whole.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield  # signal handlers belong to the main thread; another thread gets no signals
+        return
+    received: list[int] = []
+
+    def hold(signum: int, _frame: object) -> None:
+        received.append(signum)
+
+    held = (signal.SIGINT, signal.SIGTERM)
+    previous = {signum: signal.signal(signum, hold) for signum in held}
+    utils: Any = getattr(getattr(ray, "_private", None), "utils", None)
+    rays_setter = getattr(utils, "set_sigterm_handler", None)
+    if rays_setter is not None:
+        utils.set_sigterm_handler = lambda _handler: None
+    try:
+        yield
+    finally:
+        if rays_setter is not None:
+            utils.set_sigterm_handler = rays_setter
+        # Also takes SIGTERM back from the handler Ray's core installs in C++.
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+    if received:
+        raise KeyboardInterrupt
+
+
 class RayRunner:
     """Runs each `RunSpec` as a Ray task (see the module doc); `stop` cancels the tasks running.
 
@@ -113,14 +152,22 @@ class RayRunner:
                 # here; a run is the work itself, and trains at the priority c4il train has.
                 os.environ.setdefault("RAY_worker_niceness", "0")
             try:
-                ray.init(
-                    address=address,
-                    num_cpus=None if address else num_cpus,
-                    include_dashboard=False,
-                    log_to_driver=False,
-                    logging_level=logging.WARNING,
-                    runtime_env={"env_vars": _WORKER_ENV},
-                )
+                with _interrupts_held(ray):
+                    try:
+                        ray.init(
+                            address=address,
+                            num_cpus=None if address else num_cpus,
+                            include_dashboard=False,
+                            log_to_driver=False,
+                            logging_level=logging.WARNING,
+                            runtime_env={"env_vars": _WORKER_ENV},
+                        )
+                    except BaseException:
+                        ray.shutdown()  # whatever part of a local Ray had started
+                        raise
+            except KeyboardInterrupt:
+                self._shutdown()
+                raise
             except (ConnectionError, ValueError, RuntimeError) as exc:
                 where = f"the Ray cluster at {address}" if address else "a local Ray"
                 raise ConfigError(f"could not start or join {where}: {exc}") from exc
@@ -162,6 +209,10 @@ class RayRunner:
             self._ray.cancel(ref, force=True)
 
     def close(self) -> None:
-        """Leave Ray (a local Ray stops)."""
+        """Leave Ray (a local Ray stops); an interrupt meanwhile waits until it has."""
+        self._shutdown()
+
+    def _shutdown(self) -> None:
         if self._ray.is_initialized():
-            self._ray.shutdown()
+            with _interrupts_held(self._ray):
+                self._ray.shutdown()
