@@ -9,6 +9,8 @@ find_package(builtin_interfaces REQUIRED)
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/StepResult.msg"
   "msg/Action.msg"
+  "msg/StepResultBatch.msg"
+  "msg/ActionBatch.msg"
   "msg/CorrespondenceReward.msg"
   "msg/NodePair.msg"
   "msg/Correspondence.msg"

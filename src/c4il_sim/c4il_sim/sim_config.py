@@ -10,6 +10,7 @@ from typing import Any
 import rclpy.exceptions
 from rclpy.node import Node
 
+from c4il_sim.env_batch import MAX_ENVS
 from c4il_sim.env_core import SUPPORTED_ENVS
 from c4il_sim.errors import SimError
 from c4il_sim.node_runtime import descriptor
@@ -43,6 +44,15 @@ class SimNodeConfig:
     """Episodes start moving forward at a speed from [0, start_speed] m/s (`SimCore`)."""
     contact_forces: bool = True
     """False: the observation leaves out Ant-v5's contact forces (`SimCore`)."""
+    num_envs: int = 1
+    """How many environments the node steps (`c4il_sim.env_batch.SimBatch`)."""
+    batch: bool = False
+    """The batch topics (step_batch, action_batch) even with one environment; always with more."""
+
+    @property
+    def batched(self) -> bool:
+        """True when the node speaks StepResultBatch and ActionBatch."""
+        return self.batch or self.num_envs > 1
 
 
 def declare_sim_parameters(node: Node) -> SimNodeConfig:
@@ -117,6 +127,23 @@ def declare_sim_parameters(node: Node) -> SimNodeConfig:
                 "27 positions and velocities only, what its published results were learned on"
             ),
         ),
+        (
+            "num_envs",
+            1,
+            descriptor(
+                "lockstep: how many environments the node steps, environment i seeded with seed + i; "
+                "more than 1 publishes step_batch and takes action_batch",
+                ints=(1, MAX_ENVS),
+            ),
+        ),
+        (
+            "batch",
+            False,
+            descriptor(
+                "lockstep: publish step_batch and take action_batch (c4il_msgs StepResultBatch, "
+                "ActionBatch) instead of step_result and action, also with one environment"
+            ),
+        ),
     ]
     try:
         for name, default, desc in declared:
@@ -136,6 +163,12 @@ def declare_sim_parameters(node: Node) -> SimNodeConfig:
             f"policy {policy!r} drives the simulator by itself, which needs mode:=realtime "
             "(lockstep steps only on actions)"
         )
+    num_envs, batch = int(get("num_envs")), bool(get("batch"))
+    if (num_envs > 1 or batch) and mode != "lockstep":
+        raise SimError(
+            f"num_envs:={num_envs} batch:={str(batch).lower()} steps a batch of environments for a learner, "
+            "which needs mode:=lockstep (a realtime simulator is one body)"
+        )
     seed = int(get("seed"))
     max_steps = int(get("max_episode_steps"))
     return SimNodeConfig(
@@ -150,4 +183,6 @@ def declare_sim_parameters(node: Node) -> SimNodeConfig:
         early_termination=bool(get("early_termination")),
         start_speed=float(get("start_speed")),
         contact_forces=bool(get("contact_forces")),
+        num_envs=num_envs,
+        batch=batch,
     )

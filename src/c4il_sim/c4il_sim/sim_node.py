@@ -13,6 +13,14 @@ Interface (all names relative, so ``__ns`` namespaces them):
 - publishes ``~/status`` (std_msgs/String, JSON, latched): ids, step and episode counts, accepted
   and rejected actions by reason, divergences.
 
+With ``num_envs:=n`` (n > 1, or ``batch:=true``) the node steps n environments
+(`c4il_sim.env_batch.SimBatch`, environment i seeded with seed + i) and speaks batches instead:
+it publishes ``step_batch`` (c4il_msgs/StepResultBatch: one row per result, joint states
+included, one message per vector step) and takes ``action_batch`` (c4il_msgs/ActionBatch: a row
+per environment, each checked on its own as an Action is); ``reset`` takes the ``env_index``.
+``joint_states`` then carries environment 0's latest state (with an auto reset, its new episode's
+step 0), for RViz and a look; every environment's every step is in ``step_batch``.
+
 QoS: joint_states, step_result and action are RELIABLE, KEEP_LAST depth 100, VOLATILE. Lock-step
 training must not lose a single message, and a reliable publisher also serves best-effort
 (sensor-data) subscribers, so every consumer can match. ``~/status`` is reliable, transient local,
@@ -53,7 +61,7 @@ import rclpy
 import rclpy.exceptions
 import rclpy.logging
 from builtin_interfaces.msg import Time
-from c4il_msgs.msg import Action, StepResult
+from c4il_msgs.msg import Action, ActionBatch, StepResult, StepResultBatch
 from c4il_msgs.srv import Reset
 from numpy.typing import NDArray
 from rcl_interfaces.msg import (
@@ -64,7 +72,9 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header, String
 
+from c4il_sim.batch_messages import BatchError, action_rows, step_batch
 from c4il_sim.conventions import episode_tag
+from c4il_sim.env_batch import SimBatch, StepRow
 from c4il_sim.env_core import SimCore, StepOutcome
 from c4il_sim.env_ids import CONTACT_FORCE_ENVS
 from c4il_sim.errors import PolicyError, SimError
@@ -86,14 +96,29 @@ class SimNode(Node):
         super().__init__(node_name, **kwargs)
         try:
             self.config: SimNodeConfig = declare_sim_parameters(self)
-            self.core = SimCore(
-                self.config.env_id,
-                self.config.seed,
-                self.config.max_episode_steps,
-                early_termination=self.config.early_termination,
-                start_speed=self.config.start_speed,
-                contact_forces=self.config.contact_forces,
-            )
+            config = self.config
+            self.batch: SimBatch | None = None
+            if config.batched:
+                self.batch = SimBatch(
+                    config.env_id,
+                    config.num_envs,
+                    config.seed,
+                    auto_reset=config.auto_reset,
+                    max_episode_steps=config.max_episode_steps,
+                    early_termination=config.early_termination,
+                    start_speed=config.start_speed,
+                    contact_forces=config.contact_forces,
+                )
+                self.core = self.batch.cores[0]  # names, dims and joint_states are environment 0's
+            else:
+                self.core = SimCore(
+                    config.env_id,
+                    config.seed,
+                    config.max_episode_steps,
+                    early_termination=config.early_termination,
+                    start_speed=config.start_speed,
+                    contact_forces=config.contact_forces,
+                )
             self.policy: Policy | None = None
             if self.config.policy:
                 self.policy = self._load_policy(self.config.policy)
@@ -121,9 +146,14 @@ class SimNode(Node):
         # step_result, action and reset are the lock-step protocol the learner depends on (nothing
         # lost, nothing stale): their profile is fixed.
         self._joint_pub = retunable_publisher(self, JointState, "joint_states", STEP_QOS)
-        self._step_pub = self.create_publisher(StepResult, "step_result", STEP_QOS)
         self._status_pub = self.create_publisher(String, "~/status", STATUS_QOS)
-        self.create_subscription(Action, "action", self._on_action, STEP_QOS)
+        if self.batch is None:
+            self._step_pub = self.create_publisher(StepResult, "step_result", STEP_QOS)
+            self.create_subscription(Action, "action", self._on_action, STEP_QOS)
+        else:
+            self._batch_msg = StepResultBatch()
+            self._batch_pub = self.create_publisher(StepResultBatch, "step_batch", STEP_QOS)
+            self.create_subscription(ActionBatch, "action_batch", self._on_action_batch, STEP_QOS)
         self.create_service(Reset, "reset", self._on_reset)
         self.create_timer(self.config.status_period, self._publish_status)
         self._timer = None
@@ -132,9 +162,13 @@ class SimNode(Node):
             self.add_post_set_parameters_callback(self._on_parameters_set)
         self.add_on_set_parameters_callback(self._check_parameters)
 
-        self._reset(self.config.seed)
+        if self.batch is None:
+            self._reset(self.config.seed)
+        else:
+            self._publish_rows(self.batch.reset_all())
+        envs = f", {self.config.num_envs} environments (step_batch)" if self.batch is not None else ""
         self.get_logger().info(
-            f"{core.env_id} in {self.config.mode} mode, dt={core.dt:g}s, action_dim={core.action_dim}, "
+            f"{core.env_id} in {self.config.mode} mode{envs}, dt={core.dt:g}s, action_dim={core.action_dim}, "
             f"joints={core.joint_names}" + (f", policy={self.config.policy}" if self.policy else "")
         )
         self._publish_status()
@@ -345,6 +379,70 @@ class SimNode(Node):
         )
         return True
 
+    # -- batches (num_envs > 1, or batch:=true) ----------------------------------------------
+
+    def _publish_rows(self, rows: list[StepRow]) -> None:
+        """One StepResultBatch for ``rows``, after a JointState of environment 0's latest row."""
+        if not rows or not self.context.ok():
+            return
+        assert self.batch is not None
+        stamp = self._stamp()
+        own = [r for r in rows if r.env_index == 0]
+        if own:
+            js = self._joint_msg
+            js.header.stamp = stamp
+            js.header.frame_id = episode_tag(own[-1].episode_id)
+            js.position = array("d", own[-1].position.tobytes())
+            js.velocity = array("d", own[-1].velocity.tobytes())
+            self._joint_pub.publish(js)
+        msg = step_batch(self._batch_msg, rows, self.batch.num_envs, self.core.joint_names)
+        msg.header.stamp = stamp
+        self._batch_pub.publish(msg)
+
+    def _on_action_batch(self, msg: ActionBatch) -> None:
+        assert self.batch is not None
+        try:
+            rows = action_rows(msg)
+        except BatchError as exc:
+            self.counts["actions_received"] += 1
+            self._reject("malformed", str(exc))
+            return
+        self.counts["actions_received"] += len(rows)
+        out, refused = self.batch.step(rows)
+        for refusal in refused:
+            self._reject(refusal.reason, refusal.detail)
+        self.counts["actions_accepted"] += len(rows) - len(refused)
+        self._publish_rows(out)
+
+    def _on_reset_batch(self, request: Reset.Request, response: Reset.Response) -> Reset.Response:
+        assert self.batch is not None
+        i = int(request.env_index)
+        try:
+            if len(request.state):
+                row = self.batch.restore(
+                    i,
+                    request.state,
+                    int(request.episode_id),
+                    int(request.step_id),
+                    int(request.episode_index),
+                )
+                self.get_logger().info(
+                    f"restored environment {i}'s episode {request.episode_id} at step {request.step_id}"
+                )
+            else:
+                row = self.batch.reset(i, None if request.seed < 0 else int(request.seed))
+        except SimError as exc:
+            response.success = False
+            response.message = str(exc)
+            return response
+        self._publish_rows([row])
+        response.success = True
+        restored = f" restored at step {row.step_id}" if len(request.state) else " started"
+        response.message = f"environment {i}: episode {row.episode_id}{restored}"
+        response.episode_id = row.episode_id
+        response.observation = array("d", row.observation.tobytes())
+        return response
+
     def _tick(self) -> None:
         core = self.core
         if core.done:
@@ -358,6 +456,12 @@ class SimNode(Node):
             self.get_logger().error(f"step failed: {exc}", throttle_duration_sec=1.0)
 
     def _on_reset(self, request: Reset.Request, response: Reset.Response) -> Reset.Response:
+        if self.batch is not None:
+            return self._on_reset_batch(request, response)
+        if request.env_index != 0:
+            response.success = False
+            response.message = f"env_index {request.env_index}: this simulator has one environment (0)"
+            return response
         try:
             if len(request.state):
                 obs = self._restore(request)
@@ -379,23 +483,25 @@ class SimNode(Node):
     def status(self) -> dict[str, Any]:
         """The node's counters and state (what ~/status publishes as JSON)."""
         core = self.core
+        counts = self.counts + self.batch.counts if self.batch is not None else self.counts
         return {
             "env_id": core.env_id,
+            "num_envs": self.config.num_envs,
             "mode": self.config.mode,
             "policy": self.config.policy,
             "episode_id": core.episode_id,
             "step_id": core.step_id,
             "waiting_for_reset": core.done and self.config.mode == "lockstep",
-            "episodes": self.counts["episodes"],
-            "steps": self.counts["steps"],
-            "actions_received": self.counts["actions_received"],
-            "actions_accepted": self.counts["actions_accepted"],
+            "episodes": counts["episodes"],
+            "steps": counts["steps"],
+            "actions_received": counts["actions_received"],
+            "actions_accepted": counts["actions_accepted"],
             "rejected": dict(self.rejected),
             "rejected_total": sum(self.rejected.values()),
-            "diverged": self.counts["diverged"],
-            "policy_errors": self.counts["policy_errors"],
-            "republished": self.counts["republished"],
-            "restored": self.counts["restored"],
+            "diverged": counts["diverged"],
+            "policy_errors": counts["policy_errors"],
+            "republished": counts["republished"],
+            "restored": counts["restored"],
         }
 
     def _publish_status(self) -> None:
@@ -405,7 +511,7 @@ class SimNode(Node):
         """Release the environment, destroy the node, then log the final counters."""
         summary = json.dumps(self.status(), sort_keys=True)
         logger_name = self.get_logger().name
-        self.core.close()
+        (self.batch or self.core).close()
         self.destroy_node()
         # Logged after destroy_node: on a signal the context is already shut down, and the node's
         # logger would fail to publish the line to /rosout.
