@@ -129,6 +129,10 @@ def test_batch_messages_round_trip_and_refuse_arrays_that_disagree() -> None:
         batch.close()
 
 
+def _wait_for_batches(client: RosClient, got: list[StepResultBatch], count: int, proc: NodeProcess) -> None:
+    client.spin_until(lambda: len(got) >= count, 20.0, f"the batch of vector step {count}", proc)
+
+
 @pytest.fixture(scope="module")
 def batched_node() -> Iterator[tuple[NodeProcess, RosClient]]:
     params = {"env_id": ENV, "num_envs": 3, "seed": 21, "auto_reset": True,
@@ -178,7 +182,7 @@ def test_sim_node_with_num_envs_steps_them_all_in_one_message(
             msg = action_batch(ActionBatch(), actions, 1)
             msg.header.stamp = node.get_clock().now().to_msg()
             pub.publish(msg)
-            client.spin_until(lambda t=t: len(got) > t, 20.0, f"the batch of vector step {t + 1}", proc)
+            _wait_for_batches(client, got, t + 1, proc)
             expected, refused = reference.step(actions)
             assert refused == [] and got[t].num_envs == 3
             assert [(r.env_index, _fields(r)) for r in step_rows(got[t])] == [
