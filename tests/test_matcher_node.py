@@ -486,6 +486,7 @@ def test_an_unparsable_urdf_fails_the_start_naming_the_file(tmp_path: Path) -> N
         ({"joint_state_qos": "fast"}, "joint_state_qos"),
         ({"base_offset": [0.0, 1.0]}, "base_offset"),
         ({"expert_reference": [0.0, 0.0, 0.0]}, "expert reference"),
+        ({"learner_batch_topic": "/learner/step_batch"}, "a learner batch (learner_batch_topic) holds n"),
     ],
 )
 def test_bad_parameters_fail_the_start_with_a_reason(params: dict[str, Any], mentions: str) -> None:

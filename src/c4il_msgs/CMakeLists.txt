@@ -12,6 +12,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/StepResultBatch.msg"
   "msg/ActionBatch.msg"
   "msg/CorrespondenceReward.msg"
+  "msg/CorrespondenceRewardBatch.msg"
   "msg/NodePair.msg"
   "msg/Correspondence.msg"
   "srv/Reset.srv"

@@ -112,6 +112,9 @@ class MatcherNodeConfig:
     learner_step_topic: str
     """'' = no step results (a real robot): ids 0 (``none`` on the command line is read as '')."""
     reward_topic: str
+    learner_batch_topic: str
+    """'' = none; else the learner's c4il_msgs/StepResultBatch (a simulator of n environments)."""
+    reward_batch_topic: str
     matching_topic: str
     joint_state_qos: str
     """One of JOINT_STATE_QOS."""
@@ -178,6 +181,7 @@ _CONFIG_FIELDS: dict[str, Callable[[Any], Any]] = {
     "learner_topic": str,
     "expert_topic": str,
     "reward_topic": str,
+    "reward_batch_topic": str,
     "matching_topic": str,
     "status_period": float,
     "log_period": float,
@@ -283,6 +287,12 @@ def declare_matcher_parameters(node: Node) -> tuple[MatcherNodeConfig, MatchPara
          "learner c4il_msgs/StepResult, paired by stamp for the ids; none = no steps (a real robot)",
          ro, {}),
         ("reward_topic", "/correspondence/reward", "c4il_msgs/CorrespondenceReward output", ro, {}),
+        ("learner_batch_topic", "",
+         "the learner's c4il_msgs/StepResultBatch (sim_node num_envs > 1): states and steps in one "
+         "message, rewards on reward_batch_topic; '' or none = the learner's JointState and StepResult",
+         ro, {}),
+        ("reward_batch_topic", "/correspondence/reward_batch",
+         "c4il_msgs/CorrespondenceRewardBatch output, one per learner batch", ro, {}),
         ("matching_topic", "/correspondence/matching", "c4il_msgs/Correspondence (latched)", ro, {}),
         ("joint_state_qos", "reliable",
          "reliable: lossless, matches reliable publishers; sensor_data: best effort, matches all", ro,
@@ -411,9 +421,17 @@ def declare_matcher_parameters(node: Node) -> tuple[MatcherNodeConfig, MatchPara
         **{name: convert(get(name)) for name, convert in _CONFIG_FIELDS.items()},
         expert_bag_joint_names=tuple(get("expert_bag_joint_names") or ()) or None,
         learner_step_topic="" if no_topic(str(get("learner_step_topic"))) else str(get("learner_step_topic")),
+        learner_batch_topic=""
+        if no_topic(str(get("learner_batch_topic")))
+        else str(get("learner_batch_topic")),
         joint_state_qos=qos,
         stream=stream,
     )
+    if config.learner_batch_topic and not config.expert_bag and stream.alignment == "time":
+        raise MatcherStartError(
+            "time alignment pairs an expert topic's samples with one learner's stamps; a learner batch "
+            "(learner_batch_topic) holds n environments: give expert_bag, or alignment nearest or latest"
+        )
     return config, pre
 
 

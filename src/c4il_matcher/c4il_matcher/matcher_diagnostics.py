@@ -13,6 +13,7 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 
+from c4il_matcher.batch_rewards import BatchRewardStream
 from c4il_matcher.reward import CorrespondenceModel
 from c4il_matcher.reward_stream import RewardOut, RewardStream
 
@@ -46,7 +47,7 @@ class MatcherDiagnostics:
         waiting_for: Sequence[str],
         alignment: str,
         errors: Mapping[str, int],
-        stream: RewardStream | None,
+        stream: RewardStream | BatchRewardStream | None,
         topics: Mapping[str, str],
         last: RewardOut | None,
     ) -> list[DiagnosticStatus]:
@@ -54,8 +55,8 @@ class MatcherDiagnostics:
 
         :param model: the correspondence in force (None while waiting for a robot description).
         :param waiting_for: the description topics still awaited (when ``model`` is None).
-        :param topics: per stream role (expert, learner, learner_step, reward) its topic; a role
-            with no topic ('') is not reported.
+        :param topics: per stream role (expert, learner, learner_step, learner_batch, reward) its
+            topic; a role with no topic ('') is not reported.
         :param last: the last reward published.
         """
         out = []
@@ -98,7 +99,7 @@ class MatcherDiagnostics:
             out.append(self._status(f"{role} {topic}", level, message, counts))
         return out
 
-    def progress_line(self, stream: RewardStream, last: RewardOut | None) -> str | None:
+    def progress_line(self, stream: RewardStream | BatchRewardStream, last: RewardOut | None) -> str | None:
         """The progress log line; None while nothing moved since the last one (one line per period
         while samples flow, quiet otherwise)."""
         c = stream.counts

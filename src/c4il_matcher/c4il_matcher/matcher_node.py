@@ -19,6 +19,12 @@ as well as ``-p learner_topic:=...``):
   (``/learner/joint_states``), sensor_msgs/JointState; and ``learner_step_topic``
   (``/learner/step_result``, c4il_msgs/StepResult; ``''`` for a robot without steps: the reward then
   carries ids 0 and the JointState's stamp; ``none`` says the same on a command line).
+- with ``learner_batch_topic`` (``/learner/step_batch`` of a ``sim_node -p num_envs:=n``) it
+  subscribes that c4il_msgs/StepResultBatch instead of the learner's JointState and StepResult:
+  a row holds both. Each environment's rows go through a reward stream of their own
+  (`c4il_matcher.batch_rewards`), so each gets exactly the reward a simulator of one gets; one
+  c4il_msgs/CorrespondenceRewardBatch per batch goes to ``reward_batch_topic``
+  (``/correspondence/reward_batch``), stamped with the batch's stamp.
 - publishes ``reward_topic`` (``/correspondence/reward``, c4il_msgs/CorrespondenceReward, reliable)
   for each learner state, stamped with that state's stamp and carrying its step's ids;
   ``matching_topic`` (``/correspondence/matching``, c4il_msgs/Correspondence, reliable + transient
@@ -79,12 +85,20 @@ correspondence and republishes it.
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 from collections import Counter
 from collections.abc import Callable, Sequence
 from typing import Any
 
-from c4il_msgs.msg import Correspondence, CorrespondenceReward, NodePair, StepResult
+from c4il_msgs.msg import (
+    Correspondence,
+    CorrespondenceReward,
+    CorrespondenceRewardBatch,
+    NodePair,
+    StepResult,
+    StepResultBatch,
+)
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import (
     SetParametersResult,
@@ -96,6 +110,7 @@ from rclpy.qos import qos_profile_sensor_data
 from rclpy.task import Future
 from sensor_msgs.msg import JointState
 
+from c4il_matcher.batch_rewards import BatchRewardStream, RowReward
 from c4il_matcher.errors import MatcherError
 from c4il_matcher.expert_alignment import ExpertTrajectories
 from c4il_matcher.joint_samples import SampleError
@@ -118,6 +133,7 @@ from c4il_matcher.motion_expert import ExpertMotion, MotionScorer
 from c4il_matcher.reward import CorrespondenceModel
 from c4il_matcher.reward_stream import ModelScorer, RewardOut, RewardStream
 from c4il_sim.bags import Demonstration, read_demonstration
+from c4il_sim.batch_messages import BatchError, step_rows
 from c4il_sim.conventions import stamp_ns, stamp_of
 from c4il_sim.errors import SimError
 from c4il_sim.node_runtime import LATCHED_QOS, retunable_publisher, retunable_subscription, run_node
@@ -151,6 +167,8 @@ class MatcherNode(Node):
                 self.get_logger().warning(f"{cfg.expert_bag}: {note}")
         self.model: CorrespondenceModel | None = None
         self.stream: RewardStream | None = None
+        #: With learner_batch_topic: a stream per environment (``stream`` is then environment 0's).
+        self.batch_stream: BatchRewardStream | None = None
         # Checked parameters and the model solved with them, installed once rclpy has set them.
         self._candidate: tuple[MatchParams, CorrespondenceModel | None, MotionScorer | None] | None = None
         self.errors: Counter[str] = Counter()
@@ -159,6 +177,7 @@ class MatcherNode(Node):
         self._diagnostics = MatcherDiagnostics(self.get_name(), self.get_fully_qualified_name())
 
         self._reward_msg = CorrespondenceReward()
+        self._reward_batch_msg = CorrespondenceRewardBatch()
         # Every event handler is one more waitable the Python executor walks on every wake-up
         # (measurably fewer rewards/s): the reward publisher keeps rclpy's incompatible-QoS
         # warning, the others and the step subscription do without.
@@ -173,6 +192,10 @@ class MatcherNode(Node):
             # The reward, the markers and the joint states may be retuned the ROS way (see the
             # module docstring): a bad override fails the start.
             self._reward_pub = retunable_publisher(self, CorrespondenceReward, cfg.reward_topic, RELIABLE_QOS)
+            if cfg.learner_batch_topic:
+                self._reward_batch_pub = self.create_publisher(
+                    CorrespondenceRewardBatch, cfg.reward_batch_topic, RELIABLE_QOS, event_callbacks=quiet
+                )
             # Latched, read once by late joiners: fixed.
             self._matching_pub = self.create_publisher(
                 Correspondence, cfg.matching_topic, LATCHED_QOS, event_callbacks=quiet
@@ -235,6 +258,8 @@ class MatcherNode(Node):
             self.get_logger().info(f"matching parameters changed ({changed}): re-solved")
             if motion is not None and self.stream is not None:
                 self.stream.set_motion(motion)
+            if motion is not None and self.batch_stream is not None:
+                self.batch_stream.set_motion(motion)
             self._set_model(model)
 
     # -- robots and the correspondence ---------------------------------------------------------
@@ -283,20 +308,24 @@ class MatcherNode(Node):
         motion = self._motion_scorer(self.params)
         learner, expert = model.learner, model.expert
         demonstration = None
+        config = self.config.stream
+        if self.config.learner_batch_topic:
+            config = dataclasses.replace(config, use_steps=True)  # a batch row holds its step
+
+        def make_stream() -> RewardStream:
+            return RewardStream(learner.joint_names, expert.joint_names, ModelScorer(model), config,
+                                demonstration, motion)  # fmt: skip
+
         try:
             if self.demonstration is not None and motion is None:
                 demonstration = ExpertTrajectories.from_demonstration(self.demonstration, expert.joint_names)
-            stream = RewardStream(
-                learner.joint_names,
-                expert.joint_names,
-                ModelScorer(model),
-                self.config.stream,
-                demonstration,
-                motion,
-            )
+            stream = make_stream()
         except MatcherError as exc:
             raise MatcherStartError(str(exc)) from None
-        if self.stream is not None:
+        if self.config.learner_batch_topic:
+            self.batch_stream = BatchRewardStream(make_stream)
+            self.batch_stream.streams[0] = stream
+        elif self.stream is not None:
             # A new description: counters go on, waiting pieces of the old robots are gone.
             stream.counts = self.stream.counts
         self.stream = stream
@@ -308,6 +337,8 @@ class MatcherNode(Node):
         self.model = model
         if self.stream is not None:
             self.stream.set_scorer(ModelScorer(model))
+        if self.batch_stream is not None:
+            self.batch_stream.set_scorer(ModelScorer(model))
         corr = model.correspondence
         msg = Correspondence()
         msg.header.stamp = self.get_clock().now().to_msg()
@@ -335,7 +366,7 @@ class MatcherNode(Node):
     def _make_subscriptions(self) -> None:
         cfg = self.config
         js_qos = RELIABLE_QOS if cfg.joint_state_qos == "reliable" else qos_profile_sensor_data
-        inputs = [(cfg.learner_topic, self._on_learner)]
+        inputs = [] if cfg.learner_batch_topic else [(cfg.learner_topic, self._on_learner)]
         if self.demonstration is None:
             inputs.insert(0, (cfg.expert_topic, self._on_expert))
         for topic, callback in inputs:
@@ -345,7 +376,15 @@ class MatcherNode(Node):
             # js_qos is the default profile; ROS overrides apply on top.
             retunable_subscription(self, JointState, topic, callback, js_qos, event_callbacks=events)
         # Lock-step protocol: a step result lost or dropped stalls the learner, so no override.
-        if cfg.learner_step_topic:
+        if cfg.learner_batch_topic:
+            self.create_subscription(
+                StepResultBatch,
+                cfg.learner_batch_topic,
+                self._on_batch,
+                RELIABLE_QOS,
+                event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False),
+            )
+        elif cfg.learner_step_topic:
             self.create_subscription(
                 StepResult,
                 cfg.learner_step_topic,
@@ -354,16 +393,21 @@ class MatcherNode(Node):
                 event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False),
             )
         self._subscriptions_made = True
-        self.get_logger().info(
-            f"alignment {cfg.stream.alignment}: learner {self.resolve_topic_name(cfg.learner_topic)}"
+        learner = (
+            f"batches {self.resolve_topic_name(cfg.learner_batch_topic)}"
+            if cfg.learner_batch_topic
+            else self.resolve_topic_name(cfg.learner_topic)
             + (f" + {self.resolve_topic_name(cfg.learner_step_topic)}" if cfg.learner_step_topic else "")
+        )
+        self.get_logger().info(
+            f"alignment {cfg.stream.alignment}: learner {learner}"
             + (
                 f", expert {cfg.expert_bag}"
                 if self.demonstration is not None
                 else f", expert {self.resolve_topic_name(cfg.expert_topic)} ({cfg.joint_state_qos})"
             )
             + " -> "
-            + self.resolve_topic_name(cfg.reward_topic)
+            + self.resolve_topic_name(cfg.reward_batch_topic if cfg.learner_batch_topic else cfg.reward_topic)
         )
 
     def _incompatible(self, topic: str) -> None:
@@ -412,14 +456,58 @@ class MatcherNode(Node):
         except Exception as exc:
             self._failed(where, exc)
 
+    def _publish_batch(self, stamp: Any, rewards: list[RowReward]) -> None:
+        if not rewards:
+            return
+        msg = self._reward_batch_msg
+        msg.header.stamp = stamp
+        msg.env_index = [r.env_index for r in rewards]
+        msg.episode_id = [r.out.episode_id for r in rewards]
+        msg.step_id = [r.out.step_id for r in rewards]
+        msg.reward = [r.out.reward for r in rewards]
+        msg.distance = [r.out.distance for r in rewards]
+        msg.expert_episode = [r.out.expert_episode for r in rewards]
+        msg.expert_sample = [r.out.expert_sample for r in rewards]
+        self._reward_batch_pub.publish(msg)
+        self._last = rewards[-1].out
+
+    def _on_batch(self, msg: StepResultBatch) -> None:
+        batch = self.batch_stream
+        assert batch is not None
+        try:
+            rows = step_rows(msg)
+            rewards, skipped = batch.on_rows(stamp_ns(msg.header.stamp), msg.joint_names, rows)
+            for err in skipped:
+                self._skipped(err)
+            self._publish_batch(msg.header.stamp, rewards)
+        except BatchError as exc:
+            self._failed("learner_batch", exc)
+        except Exception as exc:
+            self._failed("learner_batch", exc)
+
     def _on_expert(self, msg: JointState) -> None:
         stream = self.stream
         assert stream is not None
         self._newest["expert"] = msg
+        if self.batch_stream is not None:
+            batch = self.batch_stream
+            stamp = msg.header.stamp
+            self._feed_batch(
+                lambda: batch.on_expert(stamp_ns(stamp), msg.name, msg.position, msg.header.frame_id), stamp
+            )
+            return
         self._feed(
             "expert",
             lambda: stream.on_expert(stamp_ns(msg.header.stamp), msg.name, msg.position, msg.header.frame_id),
         )
+
+    def _feed_batch(self, take: Callable[[], list[RowReward]], stamp: Any) -> None:
+        try:
+            self._publish_batch(stamp, take())
+        except SampleError as err:
+            self._skipped(err)
+        except Exception as exc:
+            self._failed("expert", exc)
 
     def _on_learner(self, msg: JointState) -> None:
         stream = self.stream
@@ -454,27 +542,37 @@ class MatcherNode(Node):
 
     def _publish_diagnostics(self) -> None:
         cfg = self.config
-        resolve = self.resolve_topic_name
         statuses = self._diagnostics.statuses(
             model=self.model,
             waiting_for=self.robots.missing(),
             alignment=cfg.stream.alignment,
             errors=self.errors,
-            stream=self.stream,
-            topics={
-                "expert": cfg.stream.expert_topic if self.demonstration is None else "",
-                "learner": cfg.stream.learner_topic,
-                "learner_step": resolve(cfg.learner_step_topic) if cfg.learner_step_topic else "",
-                "reward": resolve(cfg.reward_topic),
-            },
+            stream=self.batch_stream or self.stream,
+            topics=self._diagnosed_topics(),
             last=self._last,
         )
         array = DiagnosticArray(status=statuses)
         array.header.stamp = self.get_clock().now().to_msg()
         self._diag_pub.publish(array)
 
+    def _diagnosed_topics(self) -> dict[str, str]:
+        """Per role, the topic its counters are shown under ('' = not shown)."""
+        cfg, resolve = self.config, self.resolve_topic_name
+        expert = cfg.stream.expert_topic if self.demonstration is None else ""
+        if cfg.learner_batch_topic:  # the rows are the learner's states and steps
+            batches = resolve(cfg.learner_batch_topic)
+            return {"expert": expert, "learner": batches, "learner_batch": batches,
+                    "reward": resolve(cfg.reward_batch_topic)}  # fmt: skip
+        return {
+            "expert": expert,
+            "learner": cfg.stream.learner_topic,
+            "learner_step": resolve(cfg.learner_step_topic) if cfg.learner_step_topic else "",
+            "reward": resolve(cfg.reward_topic),
+        }
+
     def _log_line(self) -> None:
-        line = None if self.stream is None else self._diagnostics.progress_line(self.stream, self._last)
+        stream = self.batch_stream or self.stream
+        line = None if stream is None else self._diagnostics.progress_line(stream, self._last)
         if line is not None:
             self.get_logger().info(line)
 
