@@ -54,6 +54,14 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--no-auto-reset", action="store_true", help="reset through the service every episode"
     )
+    parser.add_argument(
+        "--envs-per-sim",
+        type=int,
+        default=1,
+        metavar="M",
+        help="environments per sim_node in the graphs: n environments run on n / min(M, n) simulators of "
+        "min(M, n) each, one message per vector step (default 1: a simulator per environment)",
+    )
     parser.add_argument("--json", action="store_true", help="print the figures as one JSON object")
     parser.add_argument("--quick", action="store_true", help="a smoke run: 600 steps, n = 1")
     parser.add_argument("--out", type=Path, help="keep every run here (default: a temporary folder)")
@@ -187,7 +195,11 @@ def measure(
     say: Any,
     expert_source: str = "matcher",
     auto_reset: bool = True,
+    envs_per_sim: int = 1,
 ) -> dict[str, Any]:
+    for n in counts:
+        if n % min(envs_per_sim, n):
+            raise SystemExit(f"c4il bench-graph: n = {n} is not a multiple of --envs-per-sim {envs_per_sim}")
     results: dict[str, Any] = {
         "env_id": LEARNER_ENV,
         "reward": reward,
@@ -195,24 +207,27 @@ def measure(
         "executor": os.environ.get("C4IL_EXECUTOR", "events"),
         "expert_source": expert_source,
         "auto_reset": auto_reset,
+        "envs_per_sim": envs_per_sim,
         "cpus": os.cpu_count(),
         "runs": [],
     }
     for n in counts:
         local = in_process(root / f"n{n}" / "in_process", bag, reward, timesteps, n)
         say(f"n={n} in process: {local['steps_per_s']:.0f} steps/s")
-        row: dict[str, Any] = {"n_envs": n, "in_process": local}
+        per_sim = min(envs_per_sim, n)
+        row: dict[str, Any] = {"n_envs": n, "envs_per_sim": per_sim, "in_process": local}
         for mode in modes:
-            source = expert_source if mode == "separate" else "matcher"
+            source = expert_source if mode == "separate" and per_sim == 1 else "matcher"
             graph = through_graph(
                 root / f"n{n}" / mode,
                 bag,
                 reward,
                 timesteps,
-                n,
+                n // per_sim,
                 mode,
                 expert_source=source,
                 auto_reset=auto_reset,
+                envs_per_sim=per_sim,
             )
             graph["ratio"] = graph["steps_per_s"] / local["steps_per_s"]
             row[mode] = graph
@@ -225,7 +240,8 @@ def table(results: dict[str, Any], modes: Sequence[str]) -> str:
     lines = [
         f"{results['env_id']}, reward {results['reward']}, {results['timesteps']} steps per run, "
         f"executor {results['executor']}, expert samples from the {results['expert_source']}, "
-        f"auto reset {'on' if results['auto_reset'] else 'off'}, {results['cpus']} CPUs",
+        f"auto reset {'on' if results['auto_reset'] else 'off'}, up to {results['envs_per_sim']} "
+        f"environment(s) per simulator, {results['cpus']} CPUs",
         "",
         "| n | in process steps/s | " + " | ".join(f"{m} steps/s (ratio)" for m in modes) + " |",
         "| --- | --- | " + " | ".join("---" for _ in modes) + " |",
@@ -265,8 +281,9 @@ def run(args: argparse.Namespace) -> int:
     with tempfile.TemporaryDirectory(prefix="c4il-bench-graph-") as tmp:
         root = (args.out or Path(tmp)).resolve()
         results = measure(
-            root, bag, args.reward, timesteps, counts, modes, say, args.expert_source, not args.no_auto_reset
-        )
+            root, bag, args.reward, timesteps, counts, modes, say, args.expert_source,
+            not args.no_auto_reset, args.envs_per_sim,
+        )  # fmt: skip
     results["wall_s"] = time.monotonic() - started
     if args.json:
         print(json.dumps(results, indent=2))

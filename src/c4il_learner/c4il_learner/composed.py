@@ -46,7 +46,12 @@ def peers(learner: LearnerNode) -> list[Node]:
     try:
         for link in learner.links():
             ns = link.namespace
-            lockstep = [Parameter("mode", value="lockstep"), Parameter("auto_reset", value=link.auto_reset)]
+            lockstep = [
+                Parameter("mode", value="lockstep"),
+                Parameter("auto_reset", value=link.auto_reset),
+                Parameter("num_envs", value=link.num_envs),
+                Parameter("batch", value=link.batch),
+            ]
             nodes.append(SimNode("sim_node", namespace=ns, parameter_overrides=lockstep))
             wiring = {
                 "learner_topic": link.topic("joint_states"),
@@ -54,6 +59,9 @@ def peers(learner: LearnerNode) -> list[Node]:
                 "reward_topic": link.reward_topic,
                 "matching_topic": link.reward_topic.rsplit("/", 1)[0] + "/matching",
             }
+            if link.batched:  # the batch holds the states and steps; rewards go out as batches
+                wiring |= {"learner_batch_topic": link.topic("step_batch"),
+                           "reward_batch_topic": link.reward_batch_topic}  # fmt: skip
             overrides = [Parameter(name, value=value) for name, value in wiring.items()]
             nodes.append(MatcherNode("matcher_node", namespace=ns, parameter_overrides=overrides))
     except BaseException:

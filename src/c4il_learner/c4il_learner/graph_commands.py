@@ -47,6 +47,7 @@ def graph_commands(
     params_dir: Path | None = None,
     auto_reset: bool = True,
     sim_params: dict[str, Any] | None = None,
+    envs_per_sim: int = 1,
 ) -> dict[str, list[str]]:
     """The command lines of the graph: per learner simulator the simulator and its matcher (and,
     with ``expert_source="bag_player"``, a bag player in lock-step); one learner for all of them.
@@ -68,13 +69,22 @@ def graph_commands(
     With one simulator the topics are the standard ones (``/learner/...``, ``/expert/joint_states``,
     ``/correspondence/reward``). With ``n_envs`` > 1 simulator i lives in ``/learner_<i>`` and its
     expert samples and rewards under that namespace too, so that every trio runs apart.
+
+    ``envs_per_sim`` > 1: each simulator steps that many environments (``num_envs``) and speaks
+    batches; its matcher scores them (``learner_batch_topic``) and publishes reward batches; the
+    learner trains on ``n_envs`` x ``envs_per_sim`` environments. Needs ``expert_source`` matcher.
     """
     if mode not in GRAPH_MODES:
         raise LearnerError(f"graph mode must be one of {', '.join(GRAPH_MODES)}; got {mode!r}")
     if mode == "composed" and (expert_source != "matcher" or params_dir is None):
         raise LearnerError("a composed graph takes its expert samples from the matcher, and needs params_dir")
-    if n_envs < 1:
-        raise LearnerError(f"n_envs must be >= 1; got {n_envs}")
+    if n_envs < 1 or envs_per_sim < 1:
+        raise LearnerError(f"n_envs and envs_per_sim must be >= 1; got {n_envs} and {envs_per_sim}")
+    batched = envs_per_sim > 1
+    if batched and expert_source != "matcher":
+        raise LearnerError(
+            "a simulator of batches is scored by a matcher that reads the demonstration itself"
+        )
     if bag is None and learner_params.get("reward_mode", "env") != "env":
         raise LearnerError(
             f"reward mode {learner_params['reward_mode']!r} needs an expert demonstration (expert_bag)"
@@ -95,6 +105,8 @@ def graph_commands(
         suffix = "" if n_envs == 1 else f"_{i}"
         expert_topic = "/expert/joint_states" if n_envs == 1 else f"{ns}/expert/joint_states"
         reward_topic = "/correspondence/reward" if n_envs == 1 else f"{ns}/correspondence/reward"
+        if batched:
+            reward_topic += "_batch"
         player = {"bag": str(bag), "mode": "lockstep", "step_result_topic": f"{ns}/step_result"}
         # The bag's topic and joints, where given, are the player's as much as the matcher's.
         if matcher_base.get("expert_bag_topic"):
@@ -113,10 +125,19 @@ def graph_commands(
             "reward_topic": reward_topic,
             "matching_topic": reward_topic.rsplit("/", 1)[0] + "/matching",
         }
+        if batched:
+            matcher |= {"learner_batch_topic": f"{ns}/step_batch", "reward_batch_topic": reward_topic}
         if expert_source == "matcher" and bag is not None:
             matcher["expert_bag"] = str(bag)
         env_id = learner_params.get("env_id", LEARNER_ENV)
-        sim = {"env_id": env_id, "mode": "lockstep", "seed": seed + i, "auto_reset": auto_reset}
+        sim = {
+            "env_id": env_id,
+            "mode": "lockstep",
+            "seed": seed + i * envs_per_sim,
+            "auto_reset": auto_reset,
+        }
+        if batched:
+            sim["num_envs"] = envs_per_sim
         sim |= sim_params or {}
         if expert_source == "bag_player" and bag is not None:
             commands[f"bag_player{suffix}"] = [
@@ -141,6 +162,7 @@ def graph_commands(
         "namespaces": namespaces,
         "reward_topics": reward_topics,
         "sim_auto_reset": auto_reset,
+        **({"envs_per_sim": envs_per_sim} if batched else {}),
         **learner_params,
     }
     if mode == "composed":

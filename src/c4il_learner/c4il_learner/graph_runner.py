@@ -33,11 +33,18 @@ class GraphRunner:
 
     :param mode: ``separate`` (a process per node) or ``composed`` (one process).
     :param echo: called with each progress line of the learner while it trains (None: quiet).
+    :param envs_per_sim: environments per simulator (its ``num_envs``): a run's ``n_envs``
+        environments on ``n_envs / envs_per_sim`` simulators, each speaking batches when > 1.
     """
 
-    def __init__(self, mode: str = "separate", echo: Callable[[str], None] | None = None) -> None:
+    def __init__(
+        self, mode: str = "separate", echo: Callable[[str], None] | None = None, envs_per_sim: int = 1
+    ) -> None:
         if mode not in GRAPH_MODES:
             raise GraphError(f"graph mode must be one of {', '.join(GRAPH_MODES)}; got {mode!r}")
+        if envs_per_sim < 1:
+            raise GraphError(f"envs_per_sim must be >= 1; got {envs_per_sim}")
+        self.envs_per_sim = envs_per_sim
         self.mode = mode
         self.name = f"node graph ({mode})"
         self.echo = echo
@@ -51,6 +58,11 @@ class GraphRunner:
 
     def __call__(self, spec: RunSpec) -> int:
         config = TrainConfig.from_dict(spec.config)
+        if config.n_envs % self.envs_per_sim:
+            raise GraphError(
+                f"n_envs {config.n_envs} is not a multiple of envs_per_sim {self.envs_per_sim}: every "
+                "simulator steps the same number of environments"
+            )
         spec.out_dir.mkdir(parents=True, exist_ok=True)
         learner: dict[str, Any] = {
             k: v for k, v in config.to_dict().items() if k not in MATCHER_SIDE and v is not None
@@ -82,7 +94,8 @@ class GraphRunner:
             learner_params=learner,
             matcher_params=matcher,
             seed=config.seed,
-            n_envs=config.n_envs,
+            n_envs=config.n_envs // self.envs_per_sim,
+            envs_per_sim=self.envs_per_sim,
             mode=self.mode,
             params_dir=spec.out_dir,
             sim_params={

@@ -5,7 +5,9 @@
 Every `TrainConfig` field is a ROS parameter of the same name (its `setting` gives the parameter's
 description and range), plus where the simulators and matchers are: ``namespaces`` (one lock-step sim_node
 each) and ``reward_topics`` (the matcher's reward topic for each), ``sim_auto_reset`` (the
-simulators run with ``auto_reset:=true``), ``step_timeout``, ``service_timeout`` and
+simulators run with ``auto_reset:=true``), ``envs_per_sim`` (each simulator's ``num_envs``: more
+than 1, or ``sim_batch``, speaks batches, `c4il_learner.sim_batch_link`; the reward topics are then
+the matchers' ``reward_batch_topic``), ``step_timeout``, ``service_timeout`` and
 ``outage_timeout`` (how long to ride out a node that stopped answering: `c4il_learner.ros_env`). Training is
 `train()` of `c4il_learner.training`, the same as `c4il train`, with `RosVecEnv` as its
 environment; so are its outputs (checkpoints it resumes from, TensorBoard and CSV logs,
@@ -72,6 +74,8 @@ LINK_PARAMETERS = {
     "namespaces": "namespace",
     "reward_topics": "reward_topic",
     "sim_auto_reset": "auto_reset",
+    "envs_per_sim": "num_envs",
+    "sim_batch": "batch",
     "step_timeout": "step_timeout",
     "service_timeout": "service_timeout",
     "outage_timeout": "outage_timeout",
@@ -118,7 +122,7 @@ class LearnerNode(Node):
         values = {
             f.name: self.value(f.name) for f in dataclasses.fields(TrainConfig) if f.name not in MATCHER_SIDE
         }
-        values["n_envs"] = len(self.links())
+        values["n_envs"] = sum(link.num_envs if link.batched else 1 for link in self.links())
         for name in ("expert_bag", "expert_topic"):
             values[name] = values[name] or None
         names = [n for n in values["expert_joint_names"] if n]
@@ -136,15 +140,24 @@ class LearnerNode(Node):
                 f"reward_topics must name one topic per namespace; got {len(topics)} topics for "
                 f"{len(namespaces)} namespaces {namespaces}"
             )
-        timeouts = {
-            name: float(self.value(name)) for name in ("step_timeout", "service_timeout", "outage_timeout")
-        }
-        links = [
-            LinkConfig(
-                namespace=ns, reward_topic=topic, auto_reset=bool(self.value("sim_auto_reset")), **timeouts
+        default_topic = LinkConfig().reward_topic
+        links = []
+        for ns, topic in zip(namespaces, topics, strict=True):
+            link = LinkConfig(
+                namespace=ns,
+                reward_topic=topic,
+                auto_reset=bool(self.value("sim_auto_reset")),
+                num_envs=int(self.value("envs_per_sim")),
+                batch=bool(self.value("sim_batch")),
+                step_timeout=float(self.value("step_timeout")),
+                service_timeout=float(self.value("service_timeout")),
+                outage_timeout=float(self.value("outage_timeout")),
             )
-            for ns, topic in zip(namespaces, topics, strict=True)
-        ]
+            if link.batched and topic != default_topic:
+                # A simulator of batches is scored on its matcher's reward_batch_topic: a topic
+                # given names that one; the default reward topic stands for its default.
+                link = dataclasses.replace(link, reward_batch_topic=topic)
+            links.append(link)
         for link in links:
             check_ranges(link)
         return links

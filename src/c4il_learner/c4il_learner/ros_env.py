@@ -23,6 +23,7 @@ from rclpy.node import Node
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvObs, VecEnvStepReturn
 
 from c4il_learner.rewards import INFO_GW_STATE, INFO_R_CORR, INFO_R_ENV, RewardMix
+from c4il_learner.sim_batch_link import flush_links, make_links
 from c4il_learner.sim_link import (
     FloatArray,
     LinkConfig,
@@ -111,7 +112,7 @@ class RosVecEnv(VecEnv):
     :param node: the rclpy node to create publishers and subscriptions on.
     :param env_id: the simulators' environment id.
     :param reward: how the training reward is made.
-    :param links: one `LinkConfig` per simulator.
+    :param links: one `LinkConfig` per simulator; one with ``num_envs`` n gives n environments.
     :param seed: base seed; simulator i is reset first with ``seed + i``.
     :param executor: the executor to spin while waiting (default: a new one for ``node``).
     :param contact_forces: whether the simulators' observations hold Ant's contact forces (their
@@ -131,14 +132,15 @@ class RosVecEnv(VecEnv):
         if not links:
             raise ValueError("RosVecEnv needs at least one simulator link")
         obs_space, act_space = _spaces(env_id, contact_forces)
-        super().__init__(len(links), obs_space, act_space)
+        super().__init__(sum(cfg.num_envs if cfg.batched else 1 for cfg in links), obs_space, act_space)
         self.reward_mix = reward
         self.graph = RosGraph(node, executor)
-        self.links = [SimLink(node, cfg, needs_reward=reward.needs_correspondence) for cfg in links]
+        # One link per environment: a simulator of n environments gives n (`sim_batch_link`).
+        self.links = make_links(node, links, needs_reward=reward.needs_correspondence)
         timeout = max(cfg.service_timeout for cfg in links)
         self.graph.wait_for_subscribers(self.links, timeout)
         handshake(self.graph, self.links, np.zeros(act_space.shape, dtype=np.float64), timeout)
-        self._seeds: list[int | None] = [None if seed is None else seed + i for i in range(len(links))]
+        self._seeds: list[int | None] = [None if seed is None else seed + i for i in range(self.num_envs)]
         self._actions: NDArray[Any] | None = None
         self._sent_ns = 0
         #: Seconds from sending a vector step's actions to having every result (and reward).
@@ -161,6 +163,7 @@ class RosVecEnv(VecEnv):
         self._sent_ns = time.perf_counter_ns()
         for link, action in zip(self.links, self._actions, strict=True):
             link.send_action(action)
+        flush_links(self.links)  # a simulator of batches gets its environments' actions at once
 
     def step_wait(self) -> VecEnvStepReturn:
         steps = run_step(self.graph, self.links)
@@ -204,7 +207,7 @@ class RosVecEnv(VecEnv):
         if late:
             self.graph.node.get_logger().warning(
                 "no first step of a new episode on "
-                + ", ".join(link.config.topic("step_result") for link in late)
+                + ", ".join(link.step_topic for link in late)
                 + f" within 2 x {timeout:.1f} s after an episode ended (a simulator restarted, or runs "
                 "without auto_reset:=true): resetting it through its service"
             )

@@ -72,6 +72,13 @@ class LinkConfig:
         "Namespace of a lock-step sim_node: its action, step_result and reset live under it.")
     reward_topic: str = setting("/correspondence/reward", doc=
         "The matcher's CorrespondenceReward topic for that simulator.")
+    num_envs: int = setting(1, low=1, doc=
+        "Environments that sim_node steps (its num_envs); more than 1 speaks batches: action_batch, "
+        "step_batch and the matcher's reward_batch_topic.")
+    batch: bool = setting(False, doc=
+        "Speak batches with a sim_node of one environment too (its batch:=true); always with num_envs > 1.")
+    reward_batch_topic: str = setting("/correspondence/reward_batch", doc=
+        "The matcher's CorrespondenceRewardBatch topic for a simulator of batches (its reward_batch_topic).")
     step_timeout: float = setting(5.0, above=0, doc=
         "Seconds to wait for a step's result (and its reward) before re-sending once and then failing.")
     service_timeout: float = setting(20.0, above=0, doc=
@@ -86,6 +93,11 @@ class LinkConfig:
 
     def topic(self, name: str) -> str:
         return f"{self.namespace.rstrip('/')}/{name}"
+
+    @property
+    def batched(self) -> bool:
+        """True when the simulator speaks StepResultBatch and ActionBatch."""
+        return self.batch or self.num_envs > 1
 
 
 @dataclass
@@ -110,11 +122,12 @@ class SimLink:
         self.needs_reward = needs_reward
         self.episode_id = 0
         self.step_id = 0
-        self._results: dict[tuple[int, int], StepResult] = {}
-        self._rewards: dict[tuple[int, int], CorrespondenceReward] = {}
-        self._last_action: Action | None = None
+        # StepResults, or a batch's rows (`c4il_sim.env_batch.StepRow`: the same fields).
+        self._results: dict[tuple[int, int], Any] = {}
+        self._rewards: dict[tuple[int, int], Any] = {}  # anything with a ``reward``
+        self._last_action: Any = None
         # The StepResult of the step the learner is at (its state restores a restarted simulator).
-        self._anchor: StepResult | None = None
+        self._anchor: Any = None
         self._resends = 0  # re-sent actions of this step that got no result
         self._sim_gone = False  # nobody subscribed to the actions during this outage
         # A simulator came (or went) after the first: it may have lost the episode, even when the
@@ -122,7 +135,12 @@ class SimLink:
         self._sim_replaced = False
         self._sim_matched = False
         self.restores = 0
-        self._action_pub = node.create_publisher(
+        self._connect()
+
+    def _connect(self) -> None:
+        """This simulator's publisher, subscriptions and reset client (a batch's slot shares its batch's)."""
+        node, config = self.node, self.config
+        self._action_pub: Any = node.create_publisher(
             Action,
             config.topic("action"),
             STEP_QOS,
@@ -131,11 +149,19 @@ class SimLink:
         self._subs = [
             node.create_subscription(StepResult, config.topic("step_result"), self._on_result, STEP_QOS)
         ]
-        if needs_reward:
+        if self.needs_reward:
             self._subs.append(
                 node.create_subscription(CorrespondenceReward, config.reward_topic, self._on_reward, STEP_QOS)
             )
-        self._reset_client = node.create_client(Reset, config.topic("reset"))
+        self._reset_client: Any = node.create_client(Reset, config.topic("reset"))
+
+    def _reset_request(self, **fields: Any) -> Any:
+        return Reset.Request(**fields)
+
+    @property
+    def step_topic(self) -> str:
+        """Where this link's step results come from (for messages)."""
+        return self.config.topic("step_result")
 
     def _on_action_matched(self, info: QoSPublisherMatchedInfo) -> None:
         # DDS sees a new simulator at once, a killed one only when its lease runs out (seconds).
@@ -188,7 +214,7 @@ class SimLink:
                 self.node.get_logger().warning(
                     f"waiting {waited:.0f} s for the reset service {cfg.topic('reset')}"
                 )
-        return self._reset_client.call_async(Reset.Request(seed=-1 if seed is None else int(seed)))
+        return self._reset_client.call_async(self._reset_request(seed=-1 if seed is None else int(seed)))
 
     def finish_reset(self, future: Any) -> FloatArray:
         if not future.done():
@@ -229,6 +255,9 @@ class SimLink:
 
     # -- step ----------------------------------------------------------------------------------
 
+    def flush(self) -> None:
+        """Send what `send_action` queued (a batch's slots queue; a simulator of one sends at once)."""
+
     def send_action(self, action: FloatArray) -> None:
         msg = Action()
         msg.header.stamp = self.node.get_clock().now().to_msg()
@@ -254,7 +283,7 @@ class SimLink:
         episode, step = self._awaited()
         if (episode, step) not in self._results:
             return (
-                f"no StepResult on {self.config.topic('step_result')} for episode {episode} step {step}: "
+                f"no StepResult on {self.step_topic} for episode {episode} step {step}: "
                 f"is sim_node running in lockstep mode in namespace {self.config.namespace}?"
             )
         return (
@@ -282,7 +311,7 @@ class SimLink:
 
     # -- outages -------------------------------------------------------------------------------
 
-    def _current_result(self) -> StepResult | None:
+    def _current_result(self) -> Any:
         anchor = self._anchor
         if anchor is not None and (int(anchor.episode_id), int(anchor.step_id)) == (
             self.episode_id,
@@ -311,7 +340,7 @@ class SimLink:
             return False
         if not self._reset_client.service_is_ready():
             return False
-        request = Reset.Request(
+        request = self._reset_request(
             seed=-1, state=current.state, episode_id=self.episode_id, step_id=self.step_id
         )
         request.episode_index = current.episode_index
@@ -437,6 +466,8 @@ def handshake(graph: RosGraph, links: Sequence[SimLink], action: FloatArray, tim
         reset_links(graph, pending, [None] * len(pending))
         for link in pending:
             link.send_action(action)
+        for link in pending:
+            link.flush()
         graph.spin_until(partial(_all_ready, list(pending)), 2.0)
         for link in pending:
             if link.step_ready():

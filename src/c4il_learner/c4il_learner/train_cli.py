@@ -41,6 +41,14 @@ def configure(parser: argparse.ArgumentParser) -> None:
         help="train through the ROS node graph instead of in process: a process per node (separate) "
         "or every node in one process (composed); the expert bag is read by the matcher",
     )
+    parser.add_argument(
+        "--envs-per-sim",
+        type=int,
+        default=1,
+        metavar="M",
+        help="with --graph: environments per sim_node (its num_envs; --n-envs of them in all), one "
+        "message per vector step for each simulator (default 1: a simulator per environment)",
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress output")
 
 
@@ -81,7 +89,12 @@ def run(args: argparse.Namespace) -> int:
             + f", {config.total_timesteps} steps, seed {config.seed}, out {config.out_dir}"
         )
     if args.graph:
-        return _train_on_graph(config, args.graph, None if args.quiet else log)
+        return _train_on_graph(config, args.graph, None if args.quiet else log, args.envs_per_sim)
+    if args.envs_per_sim != 1:
+        print(
+            "c4il train: error: --envs-per-sim is for --graph (in process, --n-envs is all)", file=sys.stderr
+        )
+        return 2
     try:
         train(
             config,
@@ -95,7 +108,7 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _train_on_graph(config: Any, mode: str, log: Any) -> int:
+def _train_on_graph(config: Any, mode: str, log: Any, envs_per_sim: int = 1) -> int:
     """The same training through the node graph (`c4il_learner.graph_runner`); its exit status."""
     from c4il_learner.experiment import RunSpec
     from c4il_learner.graph_runner import GraphRunner
@@ -103,7 +116,7 @@ def _train_on_graph(config: Any, mode: str, log: Any) -> int:
     out = Path(config.out_dir).resolve()
     spec = RunSpec(mode=config.reward_mode, seed=config.seed, out_dir=out, config=config.to_dict())
     try:
-        status = GraphRunner(mode, echo=log)(spec)
+        status = GraphRunner(mode, echo=log, envs_per_sim=envs_per_sim)(spec)
     except LearnerError as exc:
         print(f"c4il train: error: {exc}", file=sys.stderr)
         return 2

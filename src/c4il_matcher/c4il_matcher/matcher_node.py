@@ -191,10 +191,13 @@ class MatcherNode(Node):
         try:
             # The reward, the markers and the joint states may be retuned the ROS way (see the
             # module docstring): a bad override fails the start.
-            self._reward_pub = retunable_publisher(self, CorrespondenceReward, cfg.reward_topic, RELIABLE_QOS)
-            if cfg.learner_batch_topic:
+            if cfg.learner_batch_topic:  # rewards go out as batches only
                 self._reward_batch_pub = self.create_publisher(
                     CorrespondenceRewardBatch, cfg.reward_batch_topic, RELIABLE_QOS, event_callbacks=quiet
+                )
+            else:
+                self._reward_pub = retunable_publisher(
+                    self, CorrespondenceReward, cfg.reward_topic, RELIABLE_QOS
                 )
             # Latched, read once by late joiners: fixed.
             self._matching_pub = self.create_publisher(
@@ -536,9 +539,10 @@ class MatcherNode(Node):
 
     def counts(self) -> dict[str, dict[str, int]]:
         """Per role (expert, learner, learner_step, reward): the stream's counters."""
-        if self.stream is None:
+        stream = self.batch_stream or self.stream
+        if stream is None:
             return {}
-        return {role: dict(c) for role, c in self.stream.counts.items()}
+        return {role: dict(c) for role, c in stream.counts.items()}
 
     def _publish_diagnostics(self) -> None:
         cfg = self.config
