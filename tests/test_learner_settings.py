@@ -111,7 +111,8 @@ def test_learner_node_parameters_carry_each_settings_description_and_range() -> 
             for name, field in LINK_PARAMETERS.items():
                 desc = node.describe_parameter(name)
                 assert desc.description == link_settings[field].doc
-                assert bool(desc.floating_point_range) == link_settings[field].bounded, name
+                ranged = bool(desc.floating_point_range or desc.integer_range)
+                assert ranged == link_settings[field].bounded, name
             assert node.links() == [LinkConfig()]  # the parameters' defaults are LinkConfig's
         finally:
             node.destroy_node()

@@ -77,8 +77,6 @@ class LinkConfig:
         "step_batch and the matcher's reward_batch_topic.")
     batch: bool = setting(False, doc=
         "Speak batches with a sim_node of one environment too (its batch:=true); always with num_envs > 1.")
-    reward_batch_topic: str = setting("/correspondence/reward_batch", doc=
-        "The matcher's CorrespondenceRewardBatch topic for a simulator of batches (its reward_batch_topic).")
     step_timeout: float = setting(5.0, above=0, doc=
         "Seconds to wait for a step's result (and its reward) before re-sending once and then failing.")
     service_timeout: float = setting(20.0, above=0, doc=
@@ -90,6 +88,9 @@ class LinkConfig:
         "Seconds to ride out a simulator or matcher that stopped answering (re-sending, restoring a "
         "restarted simulator) before failing; 0 = as long as it takes.")
     # fmt: on
+    #: The matcher's CorrespondenceRewardBatch topic for a simulator of batches (its
+    #: reward_batch_topic). Not a learner parameter: learner_node's reward_topics name it then.
+    reward_batch_topic: str = "/correspondence/reward_batch"
 
     def topic(self, name: str) -> str:
         return f"{self.namespace.rstrip('/')}/{name}"
