@@ -98,27 +98,19 @@ class SimNode(Node):
             self.config: SimNodeConfig = declare_sim_parameters(self)
             config = self.config
             self.batch: SimBatch | None = None
+            body: dict[str, Any] = {
+                "max_episode_steps": config.max_episode_steps,
+                "early_termination": config.early_termination,
+                "start_speed": config.start_speed,
+                "contact_forces": config.contact_forces,
+            }
             if config.batched:
                 self.batch = SimBatch(
-                    config.env_id,
-                    config.num_envs,
-                    config.seed,
-                    auto_reset=config.auto_reset,
-                    max_episode_steps=config.max_episode_steps,
-                    early_termination=config.early_termination,
-                    start_speed=config.start_speed,
-                    contact_forces=config.contact_forces,
+                    config.env_id, config.num_envs, config.seed, auto_reset=config.auto_reset, **body
                 )
                 self.core = self.batch.cores[0]  # names, dims and joint_states are environment 0's
             else:
-                self.core = SimCore(
-                    config.env_id,
-                    config.seed,
-                    config.max_episode_steps,
-                    early_termination=config.early_termination,
-                    start_speed=config.start_speed,
-                    contact_forces=config.contact_forces,
-                )
+                self.core = SimCore(config.env_id, config.seed, **body)
             self.policy: Policy | None = None
             if self.config.policy:
                 self.policy = self._load_policy(self.config.policy)
