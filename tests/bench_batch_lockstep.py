@@ -18,6 +18,7 @@ import os
 import random
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -49,6 +50,19 @@ def _wait(client: RosClient, done: Any, what: str, timeout: float = 20.0) -> Non
     client.spin_until(done, timeout, what)
 
 
+def _timed(seconds: float, one_step: Callable[[], int]) -> tuple[float, np.ndarray]:
+    """Run ``one_step`` (it returns the environment steps it took) for ``seconds``: environment
+    steps per second, and each call's latency in seconds."""
+    latencies = []
+    steps = 0
+    start = time.perf_counter()
+    while time.perf_counter() - start < seconds:
+        t0 = time.perf_counter()
+        steps += one_step()
+        latencies.append(time.perf_counter() - t0)
+    return steps / (time.perf_counter() - start), np.asarray(latencies)
+
+
 def bench_single(seconds: float) -> tuple[float, np.ndarray]:
     """One environment, one message per topic per step (the graph as it trains today)."""
     sim = {"env_id": ENV, "auto_reset": True, "seed": 0}
@@ -74,25 +88,22 @@ def bench_single(seconds: float) -> tuple[float, np.ndarray]:
         rng = np.random.default_rng(0)
         # The first step answered by both proves the graph connected (the warm-up is not timed).
         ids = _first_answered_single(c, pub, results, rewards, rng)
-        latencies = []
-        steps = 0
-        t_end = time.perf_counter() + seconds
-        start = time.perf_counter()
-        while time.perf_counter() < t_end:
-            t0 = time.perf_counter()
+
+        def one_step() -> int:
+            nonlocal ids
             pub.publish(Action(episode_id=ids[0], step_id=ids[1], data=[float(rng.uniform(-1, 1))]))
             key = (ids[0], ids[1] + 1)
-            _wait(c, lambda key=key: key in results and key in rewards, "a step")
-            latencies.append(time.perf_counter() - t0)
-            steps += 1
+            _wait(c, lambda: key in results and key in rewards, "a step")
             result = results.pop(key)
             ids = key
             if result.terminated or result.truncated:  # the next episode's step 0 follows
                 later = (key[0] + 1, 0)
-                _wait(c, lambda later=later: later in results, "the next episode")
+                _wait(c, lambda: later in results, "the next episode")
                 ids = later
             results.pop((ids[0], ids[1] - 1), None)
-        return steps / (time.perf_counter() - start), np.asarray(latencies)
+            return 1
+
+        return _timed(seconds, one_step)
 
 
 def _first_answered_single(c: RosClient, pub: Any, results: dict, rewards: set, rng: Any) -> tuple[int, int]:
@@ -137,12 +148,8 @@ def bench_batch(n: int, seconds: float) -> tuple[float, np.ndarray]:
         c.wait_matched(rsub, "matcher_node's reward batch")
         rng = np.random.default_rng(0)
         latest = _first_answered_batch(c, pub, batches, rewarded, n)
-        latencies = []
-        steps = 0
-        t_end = time.perf_counter() + seconds
-        start = time.perf_counter()
-        while time.perf_counter() < t_end:
-            t0 = time.perf_counter()
+
+        def one_step() -> int:
             rows = [
                 ActionRow(i, r.episode_id, r.step_id, rng.uniform(-1, 1, 1))
                 for i, r in sorted(latest.items())
@@ -150,12 +157,12 @@ def bench_batch(n: int, seconds: float) -> tuple[float, np.ndarray]:
             batches.clear()
             pub.publish(action_batch(ActionBatch(), rows, 1))
             _wait(c, lambda: any(s in rewarded for s in batches), "a vector step")
-            latencies.append(time.perf_counter() - t0)
-            steps += n
             (key,) = [s for s in batches if s in rewarded]
             latest.update({r.env_index: r for r in step_rows(batches[key])})
             rewarded.clear()
-        return steps / (time.perf_counter() - start), np.asarray(latencies)
+            return n
+
+        return _timed(seconds, one_step)
 
 
 def _first_answered_batch(c: RosClient, pub: Any, batches: dict, rewarded: set, n: int) -> dict[int, Any]:
