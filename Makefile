@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 # `make test PYTEST_ARGS=` runs them one after the other.
 PYTEST_ARGS ?= -n 2 --dist loadfile
 
-.PHONY: demo test setup lint typecheck pytest bench
+.PHONY: demo test setup lint typecheck pytest bench bench-setup
 
 setup:
 	@bash scripts/setup.sh
@@ -28,3 +28,7 @@ pytest:
 
 bench: setup
 	$(BIN)/c4il bench
+
+# A set-up from a fresh clone, timed cold and warm (minutes: it installs every wheel again).
+bench-setup:
+	@bash scripts/bench_setup.sh

@@ -52,12 +52,13 @@ fi
 # Make the venv a ROS 2 prefix as well: `ros2 run` finds a package in the ament index and runs
 # <prefix>/lib/<package>/<executable>. (pip puts console scripts in bin/ and skips data_files.)
 index=$VENV/share/ament_index/resource_index/packages
+# Only what differs is written: a second run changes nothing that a running `ros2 run` may read.
 mkdir -p "$index"
 for p in $PACKAGES; do
-  touch "$index/$p"
+  [ -e "$index/$p" ] || touch "$index/$p"
   mkdir -p "$VENV/share/$p" "$VENV/lib/$p"
-  cp "src/$p/package.xml" "$VENV/share/$p/package.xml"
+  cmp -s "src/$p/package.xml" "$VENV/share/$p/package.xml" || cp "src/$p/package.xml" "$VENV/share/$p/package.xml"
   grep -o '"[a-z_0-9]* = ' "src/$p/setup.py" | tr -d '"= ' | while read -r exe; do
-    ln -sf "$VENV/bin/$exe" "$VENV/lib/$p/$exe"
+    [ "$(readlink "$VENV/lib/$p/$exe" 2>/dev/null)" = "$VENV/bin/$exe" ] || ln -sf "$VENV/bin/$exe" "$VENV/lib/$p/$exe"
   done
 done

@@ -1,11 +1,10 @@
-"""The workspace as a user meets it: a fresh clone sets itself up, and a colcon build gives
-`ros2 run`-compatible executables (the ament index lookup that `ros2 run` does)."""
+"""The workspace as a user meets it: set-up runs again in seconds and changes nothing, and a colcon
+build gives `ros2 run`-compatible executables (the ament index lookup that `ros2 run` does)."""
 
 from __future__ import annotations
 
 import os
 import re
-import shutil
 import subprocess
 import sys
 import time
@@ -96,31 +95,36 @@ def test_colcon_build_installs_every_executable_where_ros2_run_finds_it(tmp_path
     assert all(str(prefix) in p for p in where.stdout.split()), where.stdout
 
 
-@pytest.mark.timeout(1200)  # a cold install of ~2 GB of wheels; minutes on a loaded machine
-def test_fresh_clone_sets_itself_up_and_a_second_run_reuses_it(tmp_path: Path) -> None:
-    clone = tmp_path / "clone"
-    subprocess.run(["git", "clone", "--quiet", str(ROOT), str(clone)], check=True, timeout=120)
-    assert not (clone / ".venv").exists()
+def _written_by_setup() -> dict[str, tuple[int, int, str]]:
+    """What scripts/setup.sh writes into the venv, each path's mtime, size and link target."""
+    paths = [*VENV.glob(".c4il-*"), *(VENV / "share" / "ament_index").rglob("*")]
+    for package in PYTHON_PACKAGES:
+        paths += [*(VENV / "share" / package).rglob("*"), *(VENV / "lib" / package).rglob("*")]
+    found = {}
+    for p in paths:
+        stat = p.lstat()
+        target = os.readlink(p) if p.is_symlink() else ""
+        found[str(p.relative_to(VENV))] = (stat.st_mtime_ns, stat.st_size, target)
+    return found
+
+
+def test_setup_run_again_installs_and_writes_nothing() -> None:
+    """`make demo` and `make test` set up first, every time: on a set-up venv that must take seconds
+    and touch nothing (a node started by `ros2 run` meanwhile reads the ament index it writes).
+
+    The cold path, a set-up from a fresh clone, is what `make test` itself runs first on a clean
+    clone (`.ci/run`); `make bench-setup` times it."""
     env = {k: v for k, v in os.environ.items() if not k.startswith(("VIRTUAL_ENV", "_ROS_WHEELS", "PYTHON"))}
     env["PATH"] = ":".join(p for p in env["PATH"].split(":") if not p.startswith(str(VENV)))
     env.pop("LD_LIBRARY_PATH", None)
-    try:
-        started = time.monotonic()
-        cold = subprocess.run(
-            ["bash", "scripts/setup.sh"], cwd=clone, env=env, capture_output=True, text=True, timeout=900
-        )
-        cold_s = time.monotonic() - started
-        assert cold.returncode == 0, f"cold set-up failed:\n{cold.stdout[-3000:]}\n{cold.stderr[-3000:]}"
-        check = "import rclpy, c4il_msgs.msg, c4il_sim, c4il_matcher, c4il_learner, mujoco, stable_baselines3"
-        subprocess.run([str(clone / ".venv/bin/python"), "-c", check], env=env, check=True, timeout=120)
-
-        started = time.monotonic()
-        warm = subprocess.run(
-            ["bash", "scripts/setup.sh"], cwd=clone, env=env, capture_output=True, text=True, timeout=300
-        )
-        warm_s = time.monotonic() - started
-        assert warm.returncode == 0, warm.stderr
-        assert "installing" not in warm.stdout and "building" not in warm.stdout, warm.stdout
-        print(f"set-up from a fresh clone: cold {cold_s:.0f} s, warm {warm_s:.1f} s")
-    finally:
-        shutil.rmtree(clone, ignore_errors=True)
+    before = _written_by_setup()
+    assert any(k.startswith("lib/c4il_sim/") for k in before), sorted(before)
+    started = time.monotonic()
+    again = subprocess.run(
+        ["bash", "scripts/setup.sh"], cwd=ROOT, env=env, capture_output=True, text=True, timeout=300
+    )
+    took = time.monotonic() - started
+    assert again.returncode == 0, again.stderr
+    assert again.stdout == "", f"a set-up venv was set up again (run `make setup` first):\n{again.stdout}"
+    assert _written_by_setup() == before
+    print(f"set-up of a set-up venv: {took:.1f} s")
