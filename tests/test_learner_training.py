@@ -163,3 +163,30 @@ def test_bad_expert_robot_is_a_clear_error_and_writes_nothing(tmp_path: Path) ->
     with pytest.raises(ConfigError, match="expert 'nosuch'"):
         train(config, make_env_factory(config), log=None)
     assert not (tmp_path / "run" / "config.json").exists()
+
+
+def test_a_subprocvecenv_steps_exactly_as_the_dummyvecenv() -> None:
+    """`make_env_factory(subproc=True)`, `c4il bench-graph --subproc`'s baseline: each worker builds its
+    own correspondence, and the same seeds and actions give the same observations and rewards."""
+    config = TrainConfig(reward_mode="combined", expert_bag=str(BAG), n_envs=2)
+    dummy, sub = make_env_factory(config)(), make_env_factory(config, subproc=True)()
+    try:
+        assert type(sub).__name__ == "SubprocVecEnv" and sub.num_envs == 2
+        dummy.seed(3)
+        sub.seed(3)
+        assert np.array_equal(dummy.reset(), sub.reset())
+        rng = np.random.default_rng(0)
+        corr = []
+        for _ in range(40):  # episodes end and reset within these steps
+            action = rng.uniform(-1, 1, (2, 1))
+            (o1, r1, d1, i1), (o2, r2, d2, i2) = dummy.step(action), sub.step(action)
+            # DummyVecEnv keeps rewards as float32, SubprocVecEnv as the workers' float64.
+            assert (
+                np.array_equal(o1, o2) and np.array_equal(r1, r2.astype(r1.dtype)) and np.array_equal(d1, d2)
+            )
+            assert [i["r_corr"] for i in i1] == [i["r_corr"] for i in i2]
+            corr += [i["r_corr"] for i in i1]
+        assert len(set(corr)) > 10  # the bodies move: rewards differ
+    finally:
+        dummy.close()
+        sub.close()

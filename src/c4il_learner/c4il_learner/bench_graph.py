@@ -6,7 +6,8 @@ mode (``--modes separate,composed``: every node its own process, or all in one `
 each with evaluation off so that only training is timed, and reports:
 
 - training steps/s (the run's own ``train_steps_per_s``, wall time of training) and the ratio of
-  each graph mode to in process at the same n;
+  each graph mode to in process at the same n (a DummyVecEnv; with ``--subproc`` also to a
+  SubprocVecEnv, whose workers step on every core, as the graph's processes do);
 - CPU per training step of every process (user + system time between the first and the last
   progress line, so start-up is left out), and in all;
 - the graph's step latency, action sent to every result and reward received (median, p99).
@@ -62,6 +63,11 @@ def configure(parser: argparse.ArgumentParser) -> None:
         help="environments per sim_node in the graphs: n environments run on n / min(M, n) simulators of "
         "min(M, n) each, one message per vector step (default 1: a simulator per environment)",
     )
+    parser.add_argument(
+        "--subproc",
+        action="store_true",
+        help="at n > 1 also train in process on a SubprocVecEnv (an environment per worker process)",
+    )
     parser.add_argument("--json", action="store_true", help="print the figures as one JSON object")
     parser.add_argument("--quick", action="store_true", help="a smoke run: 600 steps, n = 1")
     parser.add_argument("--out", type=Path, help="keep every run here (default: a temporary folder)")
@@ -114,7 +120,11 @@ def _config(out: Path, bag: Path, reward: str, timesteps: int, n_envs: int) -> T
     )
 
 
-def in_process(out: Path, bag: Path, reward: str, timesteps: int, n_envs: int) -> dict[str, Any]:
+def in_process(
+    out: Path, bag: Path, reward: str, timesteps: int, n_envs: int, subproc: bool = False
+) -> dict[str, Any]:
+    """`c4il train` in this process: a DummyVecEnv, or with ``subproc`` a SubprocVecEnv (CPU then
+    counts this process only, not its workers)."""
     from c4il_learner.sim_env import make_env_factory
 
     config = _config(out, bag, reward, timesteps, n_envs)
@@ -125,7 +135,7 @@ def in_process(out: Path, bag: Path, reward: str, timesteps: int, n_envs: int) -
         if m:
             window.sample(int(m.group(1)), {"c4il train": time.process_time()})
 
-    result = train(config, make_env_factory(config), log=log)
+    result = train(config, make_env_factory(config, subproc=subproc), log=log)
     return {"steps_per_s": result.train_steps_per_s, "cpu_us_per_step": window.per_step_us()}
 
 
@@ -196,6 +206,7 @@ def measure(
     expert_source: str = "matcher",
     auto_reset: bool = True,
     envs_per_sim: int = 1,
+    subproc: bool = False,
 ) -> dict[str, Any]:
     for n in counts:
         if n % min(envs_per_sim, n):
@@ -216,6 +227,10 @@ def measure(
         say(f"n={n} in process: {local['steps_per_s']:.0f} steps/s")
         per_sim = min(envs_per_sim, n)
         row: dict[str, Any] = {"n_envs": n, "envs_per_sim": per_sim, "in_process": local}
+        if subproc and n > 1:
+            row["subproc"] = in_process(root / f"n{n}" / "subproc", bag, reward, timesteps, n, subproc=True)
+            row["subproc"]["ratio"] = row["subproc"]["steps_per_s"] / local["steps_per_s"]
+            say(f"n={n} in process, SubprocVecEnv: {row['subproc']['steps_per_s']:.0f} steps/s")
         for mode in modes:
             source = expert_source if mode == "separate" and per_sim == 1 else "matcher"
             graph = through_graph(
@@ -230,6 +245,8 @@ def measure(
                 envs_per_sim=per_sim,
             )
             graph["ratio"] = graph["steps_per_s"] / local["steps_per_s"]
+            if "subproc" in row:
+                graph["ratio_subproc"] = graph["steps_per_s"] / row["subproc"]["steps_per_s"]
             row[mode] = graph
             say(f"n={n} {mode}: {graph['steps_per_s']:.0f} steps/s, ratio {graph['ratio']:.2f}")
         results["runs"].append(row)
@@ -243,17 +260,23 @@ def table(results: dict[str, Any], modes: Sequence[str]) -> str:
         f"auto reset {'on' if results['auto_reset'] else 'off'}, up to {results['envs_per_sim']} "
         f"environment(s) per simulator, {results['cpus']} CPUs",
         "",
-        "| n | in process steps/s | " + " | ".join(f"{m} steps/s (ratio)" for m in modes) + " |",
-        "| --- | --- | " + " | ".join("---" for _ in modes) + " |",
+        "| n | in process steps/s | SubprocVecEnv steps/s (ratio) | "
+        + " | ".join(f"{m} steps/s (ratio; to SubprocVecEnv)" for m in modes)
+        + " |",
+        "| --- | --- | --- | " + " | ".join("---" for _ in modes) + " |",
     ]
     for row in results["runs"]:
-        cells = [f"{row[m]['steps_per_s']:.0f} ({row[m]['ratio']:.2f})" for m in modes]
+        sub = row.get("subproc")
+        cells = [f"{sub['steps_per_s']:.0f} ({sub['ratio']:.2f})" if sub else "-"]
+        for m in modes:
+            versus = f"; {row[m]['ratio_subproc']:.2f}" if "ratio_subproc" in row[m] else ""
+            cells.append(f"{row[m]['steps_per_s']:.0f} ({row[m]['ratio']:.2f}{versus})")
         lines.append(
             f"| {row['n_envs']} | {row['in_process']['steps_per_s']:.0f} | " + " | ".join(cells) + " |"
         )
     lines += ["", "CPU per training step (us) by process; step latency through the graph (ms):", ""]
     for row in results["runs"]:
-        for name in ("in_process", *modes):
+        for name in ("in_process", *(["subproc"] if "subproc" in row else []), *modes):
             r = row[name]
             cpu = ", ".join(f"{k} {v:.0f}" for k, v in r["cpu_us_per_step"].items())
             latency = (
@@ -282,7 +305,7 @@ def run(args: argparse.Namespace) -> int:
         root = (args.out or Path(tmp)).resolve()
         results = measure(
             root, bag, args.reward, timesteps, counts, modes, say, args.expert_source,
-            not args.no_auto_reset, args.envs_per_sim,
+            not args.no_auto_reset, args.envs_per_sim, args.subproc,
         )  # fmt: skip
     results["wall_s"] = time.monotonic() - started
     if args.json:

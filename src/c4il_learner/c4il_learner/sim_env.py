@@ -8,6 +8,8 @@ in-process training and training through the node graph see the same environment
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 from typing import Any, ClassVar, SupportsFloat
 
 import gymnasium as gym
@@ -196,13 +198,26 @@ def uses_motion(config: TrainConfig) -> bool:
         raise ConfigError(f"invalid correspondence settings (preset {config.preset!r}): {exc}") from exc
 
 
-def make_env_factory(config: TrainConfig) -> EnvFactory:
+def make_env_factory(config: TrainConfig, subproc: bool = False) -> EnvFactory:
     """The in-process training environments of ``config``: ``n_envs`` `SimCoreEnv`s in a
     DummyVecEnv, each wrapped in `CorrespondenceRewardWrapper` (the pose reward) or
     `MotionRewardWrapper` (the motion reward) when an expert is given (in ``env`` mode too: r_corr
     is then logged but not trained on).
+
+    ``subproc``: a SubprocVecEnv instead, each environment in a worker process of its own that
+    builds its own correspondence (the baseline `c4il bench-graph` measures beside DummyVecEnv).
     """
     config.validate()
+    if subproc:
+        from stable_baselines3.common.vec_env import SubprocVecEnv
+
+        one_config = dataclasses.replace(config, n_envs=1)
+
+        def build_workers() -> SubprocVecEnv:
+            make_env_factory(one_config)().close()  # a bad setting fails here, not in n workers
+            return SubprocVecEnv([functools.partial(_worker_env, one_config)] * config.n_envs)
+
+        return build_workers
     mix = RewardMix(config.reward_mode, config.w_env, config.w_corr)
     motion = bool(config.expert_bag) and uses_motion(config)
     if not motion and config.alignment == "window":
@@ -244,6 +259,12 @@ def make_env_factory(config: TrainConfig) -> EnvFactory:
         return DummyVecEnv([one for _ in range(config.n_envs)])
 
     return build
+
+
+def _worker_env(config: TrainConfig) -> gym.Env[Any, Any]:
+    """One training environment of ``config`` (``n_envs`` 1), built inside a SubprocVecEnv worker."""
+    env: gym.Env[Any, Any] = make_env_factory(config)().envs[0]
+    return env
 
 
 def make_eval_env_factory(config: TrainConfig) -> EvalEnvFactory:
