@@ -185,3 +185,93 @@ def test_matcher_node_answers_each_batch_with_one_message_of_exactly_the_rewards
         assert len(rewards) == before
         for proc in (sim, matcher):
             assert proc.alive(), proc.output()
+
+
+@pytest.mark.parametrize(
+    ("learner", "expert", "preset"),
+    [
+        ("inverted_double_pendulum", "inverted_pendulum", "thesis"),
+        ("ant", "half_cheetah", "body"),
+        ("walker2d", "half_cheetah", "thesis"),
+    ],
+)
+def test_distance_rows_gives_each_rows_distance_to_the_last_bit(
+    learner: str, expert: str, preset: str
+) -> None:
+    """The matcher's one call per batch: `distance_rows` is `distance` row by row, exactly (not
+    within a tolerance), for any number of rows; a bad shape is refused with both shapes."""
+    model = CorrespondenceModel.build(load_robot(learner), load_robot(expert), PRESETS[preset])
+    rng = np.random.default_rng(7)
+    ql = rng.uniform(-1.5, 1.5, (17, model.learner.chain.n_joints))
+    qe = rng.uniform(-1.5, 1.5, (17, model.expert.chain.n_joints))
+    one_by_one = [model.distance(a, b) for a, b in zip(ql, qe, strict=True)]
+    assert len(set(one_by_one)) == 17
+    for rows in (1, 2, 8, 17):
+        assert model.distance_rows(ql[:rows], qe[:rows]).tolist() == one_by_one[:rows]
+    with pytest.raises(Exception, match=r"R learner and R expert .* got shapes \(3, \d+\) and \(2, \d+\)"):
+        model.distance_rows(ql[:3], qe[:2])
+
+
+def test_a_batch_sent_again_gets_its_rewards_again_and_the_counts_of_streams_of_one() -> None:
+    """A simulator that publishes a batch again (its action was sent again) gets the same rewards
+    republished; and every counter is what streams of one, fed piece by piece, count."""
+    batch = SimBatch(ENV, N, 5, auto_reset=True, max_episode_steps=STEPS)
+    streams = BatchRewardStream(_stream_of_one)
+    alone = {i: _stream_of_one() for i in range(N)}
+    try:
+        rows = batch.reset_all()
+        rng = np.random.default_rng(3)
+        for t in range(STEPS + 3):
+            stamp = 1_000_000 * (t + 1)
+            for _sent in range(2 if t % 4 == 1 else 1):  # every fourth batch twice
+                rewards, _ = streams.on_rows(stamp, batch.joint_names, rows)
+                expected = []
+                seen: dict[int, int] = {}
+                for row in rows:
+                    one = alone[row.env_index]
+                    k = seen[row.env_index] = seen.get(row.env_index, -1) + 1
+                    one.on_learner_state(
+                        stamp + k, batch.joint_names, row.position.tolist(), row.velocity.tolist()
+                    )
+                    outs = one.on_learner_step(stamp + k, row.episode_id, row.step_id, row.episode_index)
+                    expected += [(row.env_index, out) for out in outs]
+                assert [(r.env_index, r.out) for r in rewards] == expected and len(expected) >= N
+            latest = {r.env_index: r for r in rows}
+            rows, _ = batch.step(
+                [ActionRow(i, r.episode_id, r.step_id, rng.uniform(-1, 1, 1)) for i, r in latest.items()]
+            )
+        for i in range(N):
+            assert streams.streams[i].counts == alone[i].counts
+        assert streams.counts["reward"]["republished"] > 0
+    finally:
+        batch.close()
+
+
+class _CountingScorer(ModelScorer):
+    def __init__(self, model: CorrespondenceModel) -> None:
+        super().__init__(model)
+        self.calls = {"distance": 0, "distance_rows": 0}
+
+    def distance(self, q_l: np.ndarray, q_e: np.ndarray) -> float:
+        self.calls["distance"] += 1
+        return super().distance(q_l, q_e)
+
+    def distance_rows(self, q_l: np.ndarray, q_e: np.ndarray) -> np.ndarray:
+        self.calls["distance_rows"] += 1
+        return super().distance_rows(q_l, q_e)
+
+
+def test_a_batch_is_scored_in_one_call() -> None:
+    stream = _stream_of_one()
+    scorer = _CountingScorer(stream.scorer.model)  # type: ignore[attr-defined]
+    streams = BatchRewardStream(_stream_of_one)
+    batch = SimBatch(ENV, N, 0)
+    try:
+        rows = batch.reset_all()
+        streams.on_rows(1_000, batch.joint_names, rows)  # makes the streams
+        streams.set_scorer(scorer)
+        rows, _ = batch.step([ActionRow(r.env_index, r.episode_id, r.step_id, np.zeros(1)) for r in rows])
+        rewards, _ = streams.on_rows(2_000, batch.joint_names, rows)
+        assert len(rewards) == N and scorer.calls == {"distance": 0, "distance_rows": 1}
+    finally:
+        batch.close()

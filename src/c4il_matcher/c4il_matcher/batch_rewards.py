@@ -17,9 +17,11 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import cast
 
+import numpy as np
+
 from c4il_matcher.joint_samples import SampleError
 from c4il_matcher.motion_expert import MotionScorer
-from c4il_matcher.reward_stream import ROLES, RewardOut, RewardStream, Scorer
+from c4il_matcher.reward_stream import ROLES, Deferred, RewardOut, RewardStream, Scorer
 from c4il_sim.env_batch import StepRow
 
 __all__ = ["BatchRewardStream", "RowReward"]
@@ -51,24 +53,45 @@ class BatchRewardStream:
     def on_rows(
         self, stamp_ns: int, joint_names: Sequence[str], rows: Sequence[StepRow]
     ) -> tuple[list[RowReward], list[SampleError]]:
-        """The rewards of a batch's rows, in row order, and the rows skipped (already counted)."""
+        """The rewards of a batch's rows, in row order, and the rows skipped (already counted).
+
+        Each row goes through its environment's stream as a JointState and a StepResult would;
+        the pose distances the rows make ready are then computed in one call
+        (`ModelScorer.distance_rows`, the same floats as one at a time).
+        """
         self.batches["received"] += 1
-        rewards: list[RowReward] = []
+        per_row: list[tuple[int, list[RewardOut], list[Deferred]]] = []
         skipped: list[SampleError] = []
         seen: Counter[int] = Counter()
-        for row in rows:
-            stream = self.stream(row.env_index)
-            stamp = int(stamp_ns) + seen[row.env_index]
-            seen[row.env_index] += 1
-            try:
-                # The row's arrays are float64 already: the selectors read them as a JointState's.
-                position, velocity = cast(Sequence[float], row.position), cast(Sequence[float], row.velocity)
-                outs = stream.on_learner_state(stamp, joint_names, position, velocity)
-                outs += stream.on_learner_step(stamp, row.episode_id, row.step_id, row.episode_index)
-            except SampleError as err:
-                skipped.append(err)
-                continue
-            rewards.extend(RowReward(row.env_index, out) for out in outs)
+        held: dict[int, list[Deferred]] = {}
+        try:
+            for row in rows:
+                stream = self.stream(row.env_index)
+                if row.env_index not in held:
+                    held[row.env_index] = stream.defer_scores()
+                queue = held[row.env_index]
+                before = len(queue)
+                stamp = int(stamp_ns) + seen[row.env_index]
+                seen[row.env_index] += 1
+                try:
+                    # The row's arrays are float64 already: the selectors read them as a JointState's.
+                    position = cast(Sequence[float], row.position)
+                    velocity = cast(Sequence[float], row.velocity)
+                    outs = stream.on_learner_state(stamp, joint_names, position, velocity)
+                    outs += stream.on_learner_step(stamp, row.episode_id, row.step_id, row.episode_index)
+                except SampleError as err:
+                    skipped.append(err)
+                    continue
+                per_row.append((row.env_index, outs, queue[before:]))
+        finally:
+            for env_index in held:
+                self.streams[env_index].score_now()
+        distances = iter(_distances([item for _, _, items in per_row for item in items]))
+        rewards: list[RowReward] = []
+        for env_index, outs, items in per_row:
+            for item in items:
+                outs = outs + item.stream.finish(item, next(distances))
+            rewards.extend(RowReward(env_index, out) for out in outs)
         return rewards, skipped
 
     def on_expert(
@@ -109,3 +132,24 @@ class BatchRewardStream:
     @property
     def n_expert_buffered(self) -> int:
         return max((s.n_expert_buffered for s in self.streams.values()), default=0)
+
+
+def _distances(items: Sequence[Deferred]) -> list[float]:
+    """Each held reward's distance, in order: one `distance_rows` call per scorer (all streams
+    share one but for the moments a re-solve swaps it), one at a time for a scorer without it."""
+    by_scorer: dict[int, list[int]] = {}
+    for k, item in enumerate(items):
+        by_scorer.setdefault(id(item.stream.scorer), []).append(k)
+    found = [0.0] * len(items)
+    for group in by_scorer.values():
+        scorer = items[group[0]].stream.scorer
+        rows = getattr(scorer, "distance_rows", None)
+        if rows is None:
+            for k in group:
+                found[k] = float(scorer.distance(cast(np.ndarray, items[k].entry.q), items[k].sample.q))
+            continue
+        ql = np.stack([cast(np.ndarray, items[k].entry.q) for k in group])
+        qe = np.stack([items[k].sample.q for k in group])
+        for k, d in zip(group, rows(ql, qe).tolist(), strict=True):
+            found[k] = float(d)
+    return found

@@ -80,7 +80,8 @@ class FastPath:
         self.data = data
         self.kinematics = self.mj._kinematics
 
-    def distance(self, ql: FloatArray, qe: FloatArray) -> float:
+    def _load(self, ql: FloatArray, qe: FloatArray) -> None:
+        """Both configurations into MuJoCo's qpos (scaled where joints need it), then the kinematics."""
         if self.scale_l is not None:
             np.multiply(ql, self.scale_l, out=self.view_l)
             np.multiply(qe, self.scale_e, out=self.view_e)
@@ -91,12 +92,47 @@ class FastPath:
             if self.qscale is not None:
                 np.multiply(qpos, self.qscale, out=qpos)
         self.kinematics(self.model, self.data)
+
+    # The two paths below do the same arithmetic, element by element: squares summed along the
+    # last axis (the same reduction for one row and for many), the pairs summed in order from 0
+    # (Python's sum for one, a running sum for many). So row k of distances() is distance() of
+    # row k, to the last bit, on any machine: a batch of environments gets what each gets alone.
+
+    def distance(self, ql: FloatArray, qe: FloatArray) -> float:
+        self._load(ql, qe)
         p = self.xpos.take(self.pos_idx)
         dp = p[0] - p[1]
-        total = sum(np.sqrt((dp * dp) @ _ONES3).tolist())
+        total = sum(np.sqrt((dp * dp).sum(axis=-1)).tolist())
         if self.w_rot != 0.0:
             r = self.xmat.take(self.rot_idx)
             dr = r[0] - r[1]
-            half_sin = np.minimum(np.sqrt((dr * dr) @ _ONES9) * _HALF_CHORD, 1.0)
+            half_sin = np.minimum(np.sqrt((dr * dr).sum(axis=-1)) * _HALF_CHORD, 1.0)
             total += 2.0 * self.w_rot * sum(np.arcsin(half_sin).tolist())
         return total
+
+    def distances(self, ql: FloatArray, qe: FloatArray) -> FloatArray:
+        """``distance`` of each row of ``ql`` (R, n_l) and ``qe`` (R, n_e), in one call: the
+        kinematics per row (MuJoCo's, as for one), the rest once for all rows."""
+        rows = len(ql)
+        p = np.empty((rows, *self.pos_idx.shape))
+        r = np.empty((rows, *self.rot_idx.shape)) if self.w_rot != 0.0 else None
+        for k in range(rows):
+            self._load(ql[k], qe[k])
+            p[k] = self.xpos.take(self.pos_idx)
+            if r is not None:
+                r[k] = self.xmat.take(self.rot_idx)
+        dp = p[:, 0] - p[:, 1]
+        total = _running_sum(np.sqrt((dp * dp).sum(axis=-1)))
+        if r is not None:
+            dr = r[:, 0] - r[:, 1]
+            half_sin = np.minimum(np.sqrt((dr * dr).sum(axis=-1)) * _HALF_CHORD, 1.0)
+            total = total + 2.0 * self.w_rot * _running_sum(np.arcsin(half_sin))
+        return total
+
+
+def _running_sum(values: FloatArray) -> FloatArray:
+    """The sum of each row of ``values`` (R, n), in order from 0, as Python's ``sum`` of the row."""
+    total = np.zeros(len(values))
+    for k in range(values.shape[1]):
+        total += values[:, k]
+    return total

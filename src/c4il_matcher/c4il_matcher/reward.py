@@ -167,6 +167,21 @@ class CorrespondenceModel:
         d = self._fast.distance(ql, qe)
         return d / len(self.correspondence.pairs) if self.params.normalise else d
 
+    def distance_rows(self, q_learner: Configuration, q_expert: Configuration) -> FloatArray:
+        """``distance`` of each row of QL (R, n_l) and QE (R, n_e), in one call, exactly the floats
+        ``distance`` gives row by row (the hot path's arithmetic; `distance_batch`, numpy's
+        kinematics, agrees to about 1e-15 and is faster from tens of rows on)."""
+        ql = self.learner.chain.as_array(q_learner, where="learner configurations")
+        qe = self._hold(self.expert.chain.as_array(q_expert, where="expert configurations"))
+        if ql.ndim != 2 or qe.ndim != 2 or len(ql) != len(qe):
+            raise ConfigurationError(
+                "distance_rows() takes R learner and R expert configurations, "
+                f"(R, {self.learner.chain.n_joints}) and (R, {self.expert.chain.n_joints}); "
+                f"got shapes {ql.shape} and {qe.shape}"
+            )
+        d = self._fast.distances(ql, qe)
+        return d / len(self.correspondence.pairs) if self.params.normalise else d
+
     def reward(self, q_learner: Configuration, q_expert: Configuration) -> float:
         """r = exp(-d_C / tau) in (0, 1] for one pair of configurations."""
         return math.exp(-self.distance(q_learner, q_expert) / self.params.tau)

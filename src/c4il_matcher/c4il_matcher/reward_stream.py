@@ -86,6 +86,10 @@ class ModelScorer:
     def distances(self, q_l: FloatArray, q_e: FloatArray) -> FloatArray:
         return self.model.distance_batch(q_l, q_e)
 
+    def distance_rows(self, q_l: FloatArray, q_e: FloatArray) -> FloatArray:
+        """``distance`` of each row, in one call (to the last bit the same floats)."""
+        return self.model.distance_rows(q_l, q_e)
+
     def reward_of(self, distance: float) -> float:
         return math.exp(-distance / self.tau)
 
@@ -161,6 +165,16 @@ class MotionAlignment:
 
     def __len__(self) -> int:
         return sum(len(f) for f in self.motion.expert.features)
+
+
+@dataclass(frozen=True, slots=True)
+class Deferred:
+    """A pose reward ready but not scored yet (see `RewardStream.defer_scores`)."""
+
+    stream: RewardStream
+    stamp_ns: int
+    entry: _Pending
+    sample: ExpertSample
 
 
 class RewardStream:
@@ -242,6 +256,7 @@ class RewardStream:
         self._expert_arrivals = 0
         self._expert_episode: int | None = None
         self._expert_index = -1
+        self._deferred: list[Deferred] | None = None
 
     # -- inputs ------------------------------------------------------------------------------
 
@@ -449,13 +464,27 @@ class RewardStream:
             sample = self.alignment.match(stamp_ns, entry.q, entry.ids, self.scorer)
             if sample is None:
                 return []
+            if self._deferred is not None:
+                self._claim(stamp_ns)
+                self._deferred.append(Deferred(self, stamp_ns, entry, sample))
+                return []
             distance = float(self.scorer.distance(entry.q, sample.q))
             reward = float(self.scorer.reward_of(distance)) if math.isfinite(distance) else math.nan
+        self._claim(stamp_ns)
+        return self._publish(stamp_ns, entry, sample, distance, reward)
+
+    def _claim(self, stamp_ns: int) -> None:
+        """``stamp_ns`` is rewarded now: no longer waiting, and a repeat of it is answered."""
         if self._by_stamp:
             self._pending.pop(stamp_ns, None)
-            self._done[stamp_ns] = None  # the reward, below, once it is known to be finite
+            self._done[stamp_ns] = None  # the reward, by _publish, once it is known to be finite
             if len(self._done) > self.config.max_pending:
                 self._done.popitem(last=False)
+
+    def _publish(
+        self, stamp_ns: int, entry: _Pending, sample: ExpertSample, distance: float, reward: float
+    ) -> list[RewardOut]:
+        assert entry.ids is not None
         if not (math.isfinite(distance) and math.isfinite(reward)):
             self._skip(
                 "learner",
@@ -475,9 +504,27 @@ class RewardStream:
             expert_episode=sample.episode,
             expert_sample=expert_index,
         )
-        if self._by_stamp:
+        if self._by_stamp and stamp_ns in self._done:
             self._done[stamp_ns] = out
         return [out]
+
+    # -- scores of many rows in one call (`c4il_matcher.batch_rewards`) ----------------------
+
+    def defer_scores(self) -> list[Deferred]:
+        """From now on a pose reward that is ready is not scored but held: returns the list it
+        goes to, for the caller to score all at once (`finish`) and then call `score_now`."""
+        self._deferred = []
+        return self._deferred
+
+    def score_now(self) -> None:
+        """Score each reward as it is ready again (the default)."""
+        self._deferred = None
+
+    def finish(self, item: Deferred, distance: float) -> list[RewardOut]:
+        """The reward of a held ``item`` whose distance is ``distance`` (what ``scorer.distance``
+        gives for it): counted and returned as if it had been scored when it was ready."""
+        reward = float(self.scorer.reward_of(distance)) if math.isfinite(distance) else math.nan
+        return self._publish(item.stamp_ns, item.entry, item.sample, distance, reward)
 
     # -- state -------------------------------------------------------------------------------
 
