@@ -5,6 +5,7 @@ puts a restarted simulator back where it was, and never takes one step's reward 
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import itertools
 import json
 import re
@@ -70,10 +71,15 @@ class Restartable:
 
 
 @contextlib.contextmanager
-def graph() -> Iterator[tuple[Restartable, Restartable]]:
+def graph(num_envs: int = 1) -> Iterator[tuple[Restartable, Restartable]]:
+    """A simulator and its matcher; ``num_envs`` > 1: a simulator of batches and a matcher of them."""
+    sim_params, matcher_params = dict(SIM), dict(MATCHER)
+    if num_envs > 1:
+        sim_params["num_envs"] = num_envs
+        matcher_params["learner_batch_topic"] = "/learner/step_batch"
     with contextlib.ExitStack() as stack:
-        sim = Restartable(stack, "sim_node", ns="/learner", params=SIM)
-        matcher = Restartable(stack, "matcher_node", params=MATCHER)
+        sim = Restartable(stack, "sim_node", ns="/learner", params=sim_params)
+        matcher = Restartable(stack, "matcher_node", params=matcher_params)
         yield sim, matcher
 
 
@@ -86,21 +92,22 @@ StepLog = list[tuple[tuple[int, int, int], np.ndarray, float]]
 FAULT_LINK = LinkConfig(step_timeout=1.0, service_timeout=30.0, auto_reset=True, outage_timeout=120.0)
 
 
-def _reset_env(client: Any) -> RosVecEnv:
+def _reset_env(client: Any, num_envs: int = 1) -> RosVecEnv:
     """The learner's side over the graph's one simulator, reset: correspondence reward only."""
-    env = RosVecEnv(
-        client.node, IDP, RewardMix("correspondence"), [FAULT_LINK], seed=0, executor=client.executor
-    )
+    link = dataclasses.replace(FAULT_LINK, num_envs=num_envs)
+    env = RosVecEnv(client.node, IDP, RewardMix("correspondence"), [link], seed=0, executor=client.executor)
     env.reset()
     return env
 
 
-def _run(env: RosVecEnv, rng: np.random.Generator, n: int, steps: StepLog) -> None:
-    """``n`` random steps, each logged as (ids, observation it ended in, r_corr)."""
+def _run(env: RosVecEnv, rng: np.random.Generator, n: int, *steps: StepLog) -> None:
+    """``n`` random vector steps, each environment's logged in its ``steps`` as (ids, observation
+    it ended in, r_corr)."""
     for _ in range(n):
-        obs, _r, _done, infos = env.step(rng.uniform(-0.3, 0.3, size=(1, 1)))
-        terminal = infos[0].get("terminal_observation")
-        steps.append((infos[0][INFO_STEP], obs[0] if terminal is None else terminal, infos[0][INFO_R_CORR]))
+        obs, _r, _done, infos = env.step(rng.uniform(-0.3, 0.3, size=(len(steps), 1)))
+        for i, log in enumerate(steps):
+            terminal = infos[i].get("terminal_observation")
+            log.append((infos[i][INFO_STEP], obs[i] if terminal is None else terminal, infos[i][INFO_R_CORR]))
 
 
 def _assert_own_steps(steps: StepLog) -> None:
@@ -122,23 +129,28 @@ def _assert_own_steps(steps: StepLog) -> None:
         assert b[:2] == (a[0], a[1] + 1) or (b[0] > a[0] and b[1] == 1), (a, b)
 
 
-def test_every_reward_is_its_own_steps_across_a_killed_matcher_and_simulator() -> None:
+@pytest.mark.parametrize("num_envs", [1, 3], ids=["one_env", "batch_of_3"])
+def test_every_reward_is_its_own_steps_across_a_killed_matcher_and_simulator(num_envs: int) -> None:
+    """Also for a simulator of batches and its matcher (one message per vector step each way):
+    every environment is restored where it was, and each of its rewards is its own step's."""
     rng = np.random.default_rng(0)
-    steps: StepLog = []
-    with graph() as (sim, matcher), ros_client("t_faults") as client:
-        env = _reset_env(client)
-        _run(env, rng, 60, steps)
+    steps: list[StepLog] = [[] for _ in range(num_envs)]
+    with graph(num_envs) as (sim, matcher), ros_client("t_faults") as client:
+        env = _reset_env(client, num_envs)
+        _run(env, rng, 60, *steps)
         timers = [matcher.restart_later(2.0)]
-        _run(env, rng, 60, steps)
+        _run(env, rng, 60, *steps)
         timers.append(sim.restart_later(2.0))
-        _run(env, rng, 60, steps)
+        _run(env, rng, 60, *steps)
         for timer in timers:
             timer.join()
         env.close()
-    assert len(steps) == 180
-    assert env.links[0].restores >= 1, sim.output()
-    _assert_own_steps(steps)
-    assert "restored episode" in sim.output()
+    for i, log in enumerate(steps):
+        assert len(log) == 180
+        assert env.links[i].restores >= 1, sim.output()
+        _assert_own_steps(log)
+    restored = re.findall(r"restored (?:environment (\d+)'s )?episode", sim.output())
+    assert {int(i or 0) for i in restored} == set(range(num_envs)), sim.output()
 
 
 def test_a_simulator_replaced_while_its_step_waits_for_the_matcher_is_restored() -> None:

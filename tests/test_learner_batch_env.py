@@ -13,10 +13,11 @@ from typing import Any
 
 import numpy as np
 import pytest
+from c4il_msgs.msg import CorrespondenceRewardBatch, StepResultBatch
 
 from c4il_learner.rewards import INFO_R_CORR, RewardMix
 from c4il_learner.ros_env import INFO_STEP, RosVecEnv
-from c4il_learner.sim_link import LinkConfig
+from c4il_learner.sim_link import STEP_QOS, LinkConfig
 from c4il_sim.env_batch import ActionRow, SimBatch
 from ros_procs import NodeProcess, ros_client, start_node
 
@@ -145,3 +146,56 @@ def test_c4il_train_on_a_graph_of_simulators_of_batches(tmp_path: Path, mode: st
     column = rows[0].split(",").index("corr_return")
     assert len(rows) > 6 and all(float(row.split(",")[column]) > 0 for row in rows[1:])
     assert json.loads((out / "summary.json").read_text())["num_timesteps"] >= 1536
+
+
+def test_malformed_batches_are_refused_and_counted_and_training_goes_on() -> None:
+    """Batches no simulator or matcher of ours sends, injected on their topics: arrays that disagree,
+    a NaN reward, an environment that does not exist. The learner refuses each (counted), stores no
+    reward from them, and its next steps get their own finite rewards; every node stays up."""
+    with (
+        start_node("sim_node", ns="/tb", params=SIM) as sim,
+        start_node("matcher_node", params=MATCHER) as matcher,
+        ros_client("t_batch_malformed") as client,
+    ):
+        link = LinkConfig(namespace="/tb", num_envs=N, auto_reset=True, step_timeout=1.0)
+        venv = RosVecEnv(client.node, IDP, RewardMix("combined"), [link], seed=3, executor=client.executor)
+        try:
+            venv.reset()
+            rng = np.random.default_rng(2)
+            _obs, _r, _d, infos = venv.step(rng.uniform(-1, 1, (N, 1)))
+            episode, step = infos[0][INFO_STEP][:2]
+            batch = venv.links[0].batch  # type: ignore[attr-defined]
+            rogue_steps = client.node.create_publisher(StepResultBatch, "/tb/step_batch", STEP_QOS)
+            rogue_rewards = client.node.create_publisher(
+                CorrespondenceRewardBatch, link.reward_batch_topic, STEP_QOS
+            )
+            # The learner's and the matcher's subscriptions to step_batch; the learner's to rewards.
+            client.wait_matched(rogue_steps, "the step batch subscribers", count=2, proc=sim)
+            client.wait_matched(rogue_rewards, "the learner's reward batch subscription", proc=sim)
+            bad_step = StepResultBatch(num_envs=N, env_index=[0], episode_id=[episode], step_id=[step + 1])
+            bad_step.episode_index, bad_step.reward = [0], [1.0]
+            bad_step.terminated, bad_step.truncated = [False], [False]
+            bad_step.observation_dim, bad_step.observation = 11, [0.0] * 5  # 5 values for a row of 11
+            rogue_steps.publish(bad_step)
+            rogue_rewards.publish(
+                CorrespondenceRewardBatch(env_index=[0, 1], episode_id=[episode], step_id=[1])
+            )
+            nan = CorrespondenceRewardBatch(
+                env_index=[0, 9], episode_id=[episode] * 2, step_id=[step + 1] * 2
+            )
+            nan.reward, nan.distance = [float("nan"), 0.5], [float("nan"), 0.7]
+            nan.expert_episode, nan.expert_sample = [0, 0], [0, 0]
+            rogue_rewards.publish(nan)
+            client.spin_until(lambda: batch.malformed >= 2, 20.0, "the learner's refusals", sim)
+            refusal = "learner_batch message failed: BatchError: observation has"
+            client.spin_until(lambda: refusal in matcher.output(), 20.0, "the matcher's refusal", matcher)
+            slot = venv.links[0]
+            assert (episode, step + 1) not in slot._results and (episode, step + 1) not in slot._rewards
+            for _ in range(2 * STEPS):
+                _obs, rewards, _dones, infos = venv.step(rng.uniform(-1, 1, (N, 1)))
+                assert np.isfinite(rewards).all() and all(0.0 < i[INFO_R_CORR] <= 1.0 for i in infos)
+            assert batch.malformed == 2
+        finally:
+            venv.close()
+        for proc in (sim, matcher):
+            assert proc.alive(), proc.output()
