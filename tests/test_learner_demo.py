@@ -27,11 +27,14 @@ def gone(pid: int) -> bool:
 
 
 @pytest.mark.timeout(600)
-@pytest.mark.parametrize("graph", ["separate", "composed"])
-def test_quick_demo_runs_the_graph_end_to_end_and_stops_every_process(tmp_path: Path, graph: str) -> None:
+@pytest.mark.parametrize(("graph", "envs_per_sim"), [("separate", 1), ("composed", 4)])
+def test_quick_demo_runs_the_graph_end_to_end_and_stops_every_process(
+    tmp_path: Path, graph: str, envs_per_sim: int
+) -> None:
+    """The separate graph with one environment, the composed one with a simulator of four."""
     out = tmp_path / "demo"
     run = subprocess.run(
-        [C4IL, "demo", "--quick", "--graph", graph, "--out", str(out)],
+        [C4IL, "demo", "--quick", "--graph", graph, "--envs-per-sim", str(envs_per_sim), "--out", str(out)],
         capture_output=True,
         text=True,
         timeout=540,
@@ -44,7 +47,9 @@ def test_quick_demo_runs_the_graph_end_to_end_and_stops_every_process(tmp_path: 
     assert all(gone(int(pid)) for pid in started.values()), f"processes left running: {started}"
 
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["reward_mode"] == "combined"
+    assert summary["reward_mode"] == "combined" and summary["envs_per_sim"] == envs_per_sim
+    learner = json.loads((out / "learner" / "config.json").read_text())
+    assert (learner["n_envs"], learner["n_steps"]) == (envs_per_sim, 2048 // envs_per_sim)
     assert summary["timesteps"] >= 3000
     assert summary["training_steps_per_s"] > 0
     for key in ("return_before", "return_after", "time_balanced_after_s"):

@@ -28,6 +28,7 @@ from datetime import datetime
 from pathlib import Path
 from typing import Any
 
+from c4il_learner.config import TrainConfig
 from c4il_learner.graph_commands import (
     GRAPH_MODES,
     LEARNER_ENV,
@@ -43,6 +44,8 @@ from c4il_learner.graph_launch import Graph, GraphError, isolated_ros_env, launc
 # measured (docs/performance.md, "The demo's budget"); --quick only checks that the graph works.
 FULL = {"timesteps": 160_000, "eval_every": 10_000, "eval_episodes": 5}
 QUICK = {"timesteps": 3_000, "eval_every": 1_500, "eval_episodes": 2}
+#: PPO's rollout, in steps of all environments together (TrainConfig's n_steps for one).
+ROLLOUT_STEPS = TrainConfig.n_steps
 #: The demo balances when at least this many of its final evaluation episodes last the full time.
 BALANCED_EPISODES = 4
 #: InvertedDoublePendulum-v5's episode: 1,000 steps of 0.05 s.
@@ -58,6 +61,14 @@ def configure(parser: argparse.ArgumentParser) -> None:
         choices=GRAPH_MODES,
         default="separate",
         help="separate: a process per node (default); composed: every node in one process",
+    )
+    parser.add_argument(
+        "--envs-per-sim",
+        type=int,
+        default=1,
+        metavar="M",
+        help="the simulator steps M environments, one message per vector step; PPO's rollout stays "
+        f"{ROLLOUT_STEPS} steps ({ROLLOUT_STEPS} / M per environment). Default 1",
     )
     parser.add_argument("--timesteps", type=int, help=f"training steps (default {FULL['timesteps']:,})")
     parser.add_argument("--reward", default="combined", choices=["env", "correspondence", "combined"])
@@ -91,6 +102,7 @@ def demo_commands(
         "eval_episodes": budget["eval_episodes"],
         "checkpoint_every": max(budget["timesteps"] // 5, 1000),
         "progress_every": budget.get("progress_every", max(budget["timesteps"] // 20, 500)),
+        **({"n_steps": budget["n_steps"]} if "n_steps" in budget else {}),
     }
     return graph_commands(
         bag=bag,
@@ -131,7 +143,6 @@ def untrained_return(out: Path, seed: int, episodes: int) -> dict[str, float]:
     import gymnasium as gym
     from stable_baselines3 import PPO
 
-    from c4il_learner.config import TrainConfig
     from c4il_learner.evaluation import evaluate
 
     config = TrainConfig.from_dict(json.loads((out / "learner" / "config.json").read_text()))
@@ -257,6 +268,7 @@ def write_summary(
     reward: str,
     quick: bool = False,
     graph: str = "separate",
+    envs_per_sim: int = 1,
 ) -> dict[str, Any]:
     result = json.loads((out / "learner" / "summary.json").read_text())
     final = result.get("final_evaluation") or {}
@@ -275,6 +287,7 @@ def write_summary(
         "wall_time_s": wall_s,
         "quick": quick,
         "graph": graph,
+        "envs_per_sim": envs_per_sim,
     }
     summary["balanced"] = not quick and summary["full_episodes_after"] >= BALANCED_EPISODES
     summary["verdict"] = verdict(summary, quick)
@@ -286,7 +299,8 @@ def write_summary(
         "",
         f"Reward: {reward}{' (0.5 r_env + 0.5 r_corr)' if reward == 'combined' else ''}; "
         f"{summary['timesteps']:,} training steps; wall time {wall_s:.0f} s.",
-        f"Graph: {GRAPH_WORDS[graph]}, talking over DDS topics.",
+        f"Graph: {GRAPH_WORDS[graph]}, talking over DDS topics"
+        + (f"; {envs_per_sim} environments on the simulator." if envs_per_sim > 1 else "."),
         "",
         "| | before training | after training |",
         "| --- | --- | --- |",
@@ -313,6 +327,12 @@ def run(args: argparse.Namespace) -> int:
             raise SystemExit("c4il demo: --timesteps must be > 0")
         budget["timesteps"] = args.timesteps
         budget["eval_every"] = min(budget["eval_every"], args.timesteps)
+    if not 1 <= args.envs_per_sim <= ROLLOUT_STEPS // 64:
+        raise SystemExit(
+            f"c4il demo: --envs-per-sim must be 1 to {ROLLOUT_STEPS // 64}; got {args.envs_per_sim}"
+        )
+    if args.envs_per_sim > 1:
+        budget["n_steps"] = ROLLOUT_STEPS // args.envs_per_sim
     bag = Path(args.bag) if args.bag else shipped_bag()
     out = args.out or Path("runs") / datetime.now().strftime("demo-%Y%m%d-%H%M%S")
     out = out.resolve()
@@ -321,14 +341,17 @@ def run(args: argparse.Namespace) -> int:
     _say(f"run folder {out}")
     _say(f"ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']} (discovery: {env['ROS_AUTOMATIC_DISCOVERY_RANGE']})")
     _say(f"expert {bag}; learner {LEARNER_ENV}; reward {args.reward}; {budget['timesteps']:,} steps")
+    if args.envs_per_sim > 1:
+        _say(f"{args.envs_per_sim} environments on one simulator, {budget['n_steps']} rollout steps each")
     if args.quick:
         _say("--quick: a one-minute check that the graph works; too few steps to balance the pendulum")
     started = time.monotonic()
     try:
         with launched(out / "logs", env) as graph:
             commands = demo_commands(
-                bag=bag, out=out, reward=args.reward, seed=args.seed, budget=budget, mode=args.graph
-            )
+                bag=bag, out=out, reward=args.reward, seed=args.seed, budget=budget, mode=args.graph,
+                envs_per_sim=args.envs_per_sim,
+            )  # fmt: skip
             nodes = start_graph(graph, commands, _say)
             trainer = nodes[main_process(commands)]
             status = follow(graph, trainer)
@@ -346,7 +369,9 @@ def run(args: argparse.Namespace) -> int:
         return 130
     before = untrained_return(out, args.seed, budget["eval_episodes"])
     wall = time.monotonic() - started
-    summary = write_summary(out, before, wall, args.reward, quick=args.quick, graph=args.graph)
+    summary = write_summary(
+        out, before, wall, args.reward, quick=args.quick, graph=args.graph, envs_per_sim=args.envs_per_sim
+    )
     plot = plot_learning_curves(out, args.reward)
     _say(
         f"environment return {summary['return_before']:.1f} before -> {summary['return_after']:.1f} after; "
