@@ -107,6 +107,36 @@ def test_a_batch_is_checked_row_by_row() -> None:
         batch.close()
 
 
+def test_a_batch_stepped_on_threads_gives_the_same_rows_as_on_one() -> None:
+    """``threads``: each share of the environments on a thread of its own; every row (observations,
+    rewards, states, ends and auto resets, refusals, rows given again) is the one thread's, exactly."""
+    rng = np.random.default_rng(5)
+    batches = [SimBatch(ENV, 7, 11, auto_reset=True, max_episode_steps=STEPS, threads=k) for k in (1, 3)]
+    try:
+        assert batches[1].threads == 3
+        latest = [{r.env_index: r for r in b.reset_all()} for b in batches]
+        for t in range(3 * STEPS):
+            actions = rng.uniform(-1, 1, (7, 1))
+            outcomes = []
+            for b, last in zip(batches, latest, strict=True):
+                rows = [ActionRow(i, r.episode_id, r.step_id, actions[i]) for i, r in sorted(last.items())]
+                if t % 9 == 4:  # one environment's action sent again, one stale, one not finite
+                    rows[1] = ActionRow(1, rows[1].episode_id, rows[1].step_id - 1, actions[1])
+                    rows[2] = ActionRow(2, rows[2].episode_id + 5, 0, actions[2])
+                    rows[3] = ActionRow(3, rows[3].episode_id, rows[3].step_id, np.array([np.nan]))
+                out, refused = b.step(rows)
+                last.update({r.env_index: r for r in out if r.env_index not in (1, 2, 3) or t % 9 != 4})
+                outcomes.append(([(r.env_index, _fields(r)) for r in out], refused))
+            assert outcomes[0] == outcomes[1]
+        counts = batches[0].counts
+        assert counts == batches[1].counts and counts["episodes"] > 7 and counts["republished"] > 0
+    finally:
+        for b in batches:
+            b.close()
+    with pytest.raises(SimError, match=r"threads must be an integer in \[1, 64\]; got 0"):
+        SimBatch(ENV, 2, 0, threads=0)
+
+
 def test_batch_messages_round_trip_and_refuse_arrays_that_disagree() -> None:
     batch = SimBatch(ENV, 2, 4)
     try:
@@ -135,8 +165,9 @@ def _wait_for_batches(client: RosClient, got: list[StepResultBatch], count: int,
 
 @pytest.fixture(scope="module")
 def batched_node() -> Iterator[tuple[NodeProcess, RosClient]]:
+    # On two threads: every row below is compared with a SimBatch on one.
     params = {"env_id": ENV, "num_envs": 3, "seed": 21, "auto_reset": True,
-              "max_episode_steps": STEPS, "status_period": 0.1}  # fmt: skip
+              "max_episode_steps": STEPS, "status_period": 0.1, "threads": 2}  # fmt: skip
     with start_node("sim_node", ns="/b1", params=params) as proc, ros_client("batch_probe") as client:
         yield proc, client
         assert proc.alive(), f"sim_node died:\n{proc.output()}"
@@ -205,5 +236,6 @@ def test_sim_node_with_num_envs_steps_them_all_in_one_message(
             proc,
         )
         assert status[-1]["num_envs"] == 3 and len(got) == STEPS + 5
+        assert "3 environments on 2 threads" in proc.output()
     finally:
         reference.close()

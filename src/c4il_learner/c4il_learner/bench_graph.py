@@ -64,6 +64,13 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "min(M, n) each, one message per vector step (default 1: a simulator per environment)",
     )
     parser.add_argument(
+        "--sim-threads",
+        type=int,
+        default=1,
+        metavar="K",
+        help="with --envs-per-sim > 1: each simulator steps its environments on K threads (default 1)",
+    )
+    parser.add_argument(
         "--subproc",
         action="store_true",
         help="at n > 1 also train in process on a SubprocVecEnv (an environment per worker process)",
@@ -207,6 +214,7 @@ def measure(
     auto_reset: bool = True,
     envs_per_sim: int = 1,
     subproc: bool = False,
+    sim_threads: int = 1,
 ) -> dict[str, Any]:
     for n in counts:
         if n % min(envs_per_sim, n):
@@ -219,6 +227,7 @@ def measure(
         "expert_source": expert_source,
         "auto_reset": auto_reset,
         "envs_per_sim": envs_per_sim,
+        "sim_threads": sim_threads,
         "cpus": os.cpu_count(),
         "runs": [],
     }
@@ -243,6 +252,7 @@ def measure(
                 expert_source=source,
                 auto_reset=auto_reset,
                 envs_per_sim=per_sim,
+                **({"sim_params": {"threads": sim_threads}} if per_sim > 1 and sim_threads > 1 else {}),
             )
             graph["ratio"] = graph["steps_per_s"] / local["steps_per_s"]
             if "subproc" in row:
@@ -258,7 +268,7 @@ def table(results: dict[str, Any], modes: Sequence[str]) -> str:
         f"{results['env_id']}, reward {results['reward']}, {results['timesteps']} steps per run, "
         f"executor {results['executor']}, expert samples from the {results['expert_source']}, "
         f"auto reset {'on' if results['auto_reset'] else 'off'}, up to {results['envs_per_sim']} "
-        f"environment(s) per simulator, {results['cpus']} CPUs",
+        f"environment(s) per simulator on {results['sim_threads']} thread(s), {results['cpus']} CPUs",
         "",
         "| n | in process steps/s | SubprocVecEnv steps/s (ratio) | "
         + " | ".join(f"{m} steps/s (ratio; to SubprocVecEnv)" for m in modes)
@@ -305,12 +315,15 @@ def run(args: argparse.Namespace) -> int:
         root = (args.out or Path(tmp)).resolve()
         results = measure(
             root, bag, args.reward, timesteps, counts, modes, say, args.expert_source,
-            not args.no_auto_reset, args.envs_per_sim, args.subproc,
+            not args.no_auto_reset, args.envs_per_sim, args.subproc, args.sim_threads,
         )  # fmt: skip
     results["wall_s"] = time.monotonic() - started
     if args.json:
         print(json.dumps(results, indent=2))
     else:
         print(table(results, modes))
-        print(f"\n{results['wall_s']:.0f} s in all; goals: ratio >= 0.6 separate, >= 0.8 composed at n = 1")
+        print(
+            f"\n{results['wall_s']:.0f} s in all; goals: ratio >= 0.6 separate, >= 0.8 composed at n = 1; "
+            ">= 0.9 and >= 1.0 at n = 8"
+        )
     return 0

@@ -9,23 +9,31 @@ Why n Gymnasium environments and not one MuJoCo model with n datas: the observat
 termination and reset noise are Gymnasium's code, which owns its model and data; sharing one
 model would mean rewriting each environment's task. A model of these bodies is tens of kB, and
 the time goes into stepping, which the n datas would take alike.
+
+``threads`` > 1 steps the environments of a vector step on that many threads, each a contiguous
+share of them: MuJoCo lets go of the GIL while it integrates, which is most of a step of these
+bodies, so the physics of the shares runs on separate cores. Each environment is still stepped by
+one thread at a time with its own model, data and random stream, so the results are the same
+floats as on one thread.
 """
 
 from __future__ import annotations
 
 from collections import Counter, deque
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
-from c4il_sim.env_core import SimCore
+from c4il_sim.env_core import SimCore, StepOutcome
 from c4il_sim.errors import SimError
 
 __all__ = ["ActionRow", "SimBatch", "StepRow"]
 
 MAX_ENVS = 1024  # a sanity bound on num_envs: beyond it one node per machine core does better
+MAX_THREADS = 64
 
 
 @dataclass(frozen=True, slots=True)
@@ -71,8 +79,9 @@ class SimBatch:
     :param seed: environment i's first seed is ``seed + i`` (None: random).
     :param auto_reset: an environment whose episode ends starts the next at once (unseeded), and
         its step 0 follows its last step in the same result.
+    :param threads: step a vector step's environments on this many threads (1 .. MAX_THREADS).
     :param core_kwargs: `SimCore`'s other parameters, the same for all.
-    :raises SimError: for a bad ``num_envs`` or a bad `SimCore` parameter.
+    :raises SimError: for a bad ``num_envs`` or ``threads``, or a bad `SimCore` parameter.
     """
 
     def __init__(
@@ -86,9 +95,14 @@ class SimBatch:
         early_termination: bool = True,
         start_speed: float = 0.0,
         contact_forces: bool = True,
+        threads: int = 1,
     ) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, int) or not 1 <= num_envs <= MAX_ENVS:
             raise SimError(f"num_envs must be an integer in [1, {MAX_ENVS}]; got {num_envs!r}")
+        if isinstance(threads, bool) or not isinstance(threads, int) or not 1 <= threads <= MAX_THREADS:
+            raise SimError(f"threads must be an integer in [1, {MAX_THREADS}]; got {threads!r}")
+        self.threads = min(threads, num_envs)
+        self._pool = ThreadPoolExecutor(self.threads, "sim_batch") if self.threads > 1 else None
         self.cores: list[SimCore] = []
         try:
             for i in range(num_envs):
@@ -169,7 +183,8 @@ class SimBatch:
         other row is refused, with the reason, and its environment does not move. Rows are taken
         in order; an environment named twice takes its first row only.
         """
-        out: list[StepRow] = []
+        # What each row leads to, in row order: rows given again, or an environment to step.
+        plan: list[list[StepRow] | tuple[int, NDArray[np.float64]]] = []
         refused: list[Refusal] = []
         seen: set[int] = set()
         for row in rows:
@@ -197,7 +212,7 @@ class SimBatch:
             if ids != (core.episode_id, core.step_id):
                 again = self._again(i, ids)
                 if again:
-                    out.extend(again)
+                    plan.append(again)
                     self.counts["republished"] += 1
                 else:
                     where = f"environment {i} is at episode {core.episode_id} step {core.step_id}"
@@ -209,7 +224,16 @@ class SimBatch:
                 over = f"episode {core.episode_id} of environment {i} ended at step {core.step_id}"
                 refused.append(Refusal(i, "episode_over", f"{over}; call reset"))
                 continue
-            result = core.step(action)
+            plan.append((i, action))
+        steps = [item for item in plan if isinstance(item, tuple)]
+        results = dict(zip((i for i, _ in steps), self._step_cores(steps), strict=True))
+        out: list[StepRow] = []
+        for item in plan:
+            if isinstance(item, list):
+                out.extend(item)
+                continue
+            i = item[0]
+            core, result = self.cores[i], results[i]
             self.counts["steps"] += 1
             if result.diverged:
                 self.counts["diverged"] += 1
@@ -221,6 +245,19 @@ class SimBatch:
                     refused.append(Refusal(i, "auto_reset_failed", str(exc)))
         return out, refused
 
+    def _step_cores(self, steps: Sequence[tuple[int, NDArray[np.float64]]]) -> list[StepOutcome]:
+        """`SimCore.step` of each (environment, action), in order; on the pool's threads, a
+        contiguous share each, when there is a pool and more than one step."""
+        if self._pool is None or len(steps) < 2:
+            return [self.cores[i].step(action) for i, action in steps]
+        share = -(-len(steps) // self.threads)
+        chunks = [steps[k : k + share] for k in range(0, len(steps), share)]
+
+        def run(chunk: Sequence[tuple[int, NDArray[np.float64]]]) -> list[StepOutcome]:
+            return [self.cores[i].step(action) for i, action in chunk]
+
+        return [result for part in self._pool.map(run, chunks) for result in part]
+
     def _again(self, i: int, ids: tuple[int, int]) -> list[StepRow]:
         """The rows the action answering ``ids`` of environment i caused, if they are the last."""
         recent = list(self._recent[i])
@@ -230,5 +267,7 @@ class SimBatch:
         return []
 
     def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True)
         for core in self.cores:
             core.close()

@@ -10,7 +10,7 @@ from typing import Any
 import rclpy.exceptions
 from rclpy.node import Node
 
-from c4il_sim.env_batch import MAX_ENVS
+from c4il_sim.env_batch import MAX_ENVS, MAX_THREADS
 from c4il_sim.env_core import SUPPORTED_ENVS
 from c4il_sim.errors import SimError
 from c4il_sim.node_runtime import descriptor
@@ -48,6 +48,8 @@ class SimNodeConfig:
     """How many environments the node steps (`c4il_sim.env_batch.SimBatch`)."""
     batch: bool = False
     """The batch topics (step_batch, action_batch) even with one environment; always with more."""
+    threads: int = 1
+    """A batch's environments are stepped on this many threads (`SimBatch`)."""
 
     @property
     def batched(self) -> bool:
@@ -137,6 +139,15 @@ def declare_sim_parameters(node: Node) -> SimNodeConfig:
             ),
         ),
         (
+            "threads",
+            1,
+            descriptor(
+                "num_envs > 1: step the environments on this many threads, a share each (MuJoCo lets go "
+                "of the GIL while it integrates; the results are the same as on one)",
+                ints=(1, MAX_THREADS),
+            ),
+        ),
+        (
             "batch",
             False,
             descriptor(
@@ -185,4 +196,5 @@ def declare_sim_parameters(node: Node) -> SimNodeConfig:
         contact_forces=bool(get("contact_forces")),
         num_envs=num_envs,
         batch=batch,
+        threads=int(get("threads")),
     )

@@ -106,8 +106,9 @@ class SimNode(Node):
             }
             if config.batched:
                 self.batch = SimBatch(
-                    config.env_id, config.num_envs, config.seed, auto_reset=config.auto_reset, **body
-                )
+                    config.env_id, config.num_envs, config.seed, auto_reset=config.auto_reset,
+                    threads=config.threads, **body,
+                )  # fmt: skip
                 self.core = self.batch.cores[0]  # names, dims and joint_states are environment 0's
             else:
                 self.core = SimCore(config.env_id, config.seed, **body)
@@ -158,7 +159,10 @@ class SimNode(Node):
             self._reset(self.config.seed)
         else:
             self._publish_rows(self.batch.reset_all())
-        envs = f", {self.config.num_envs} environments (step_batch)" if self.batch is not None else ""
+        envs = ""
+        if self.batch is not None:
+            on = f" on {self.batch.threads} threads" if self.batch.threads > 1 else ""
+            envs = f", {self.config.num_envs} environments{on} (step_batch)"
         self.get_logger().info(
             f"{core.env_id} in {self.config.mode} mode{envs}, dt={core.dt:g}s, action_dim={core.action_dim}, "
             f"joints={core.joint_names}" + (f", policy={self.config.policy}" if self.policy else "")
