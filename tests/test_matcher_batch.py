@@ -4,6 +4,7 @@ CorrespondenceRewardBatch, and every environment's reward is exactly what a simu
 
 from __future__ import annotations
 
+import functools
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -31,13 +32,22 @@ STEPS = 12  # a short time limit: episodes end and auto reset within the test
 N = 3
 
 
-def _stream_of_one() -> RewardStream:
-    """What matcher_node builds for a simulator of one with these settings (time alignment)."""
+@functools.cache
+def _scorer_and_demonstration() -> tuple[ModelScorer, ExpertTrajectories]:
     model = CorrespondenceModel.build(
         load_robot("inverted_double_pendulum"), load_robot("inverted_pendulum"), PRESETS["thesis"]
     )
-    trajectories = ExpertTrajectories.from_demonstration(read_demonstration(BAG), model.expert.joint_names)
-    return RewardStream(model.learner.joint_names, model.expert.joint_names, ModelScorer(model),
+    return ModelScorer(model), ExpertTrajectories.from_demonstration(
+        read_demonstration(BAG), model.expert.joint_names
+    )
+
+
+def _stream_of_one() -> RewardStream:
+    """What matcher_node builds for a simulator of one with these settings (time alignment); every
+    such stream shares one scorer, as the node's streams of a batch do."""
+    scorer, trajectories = _scorer_and_demonstration()
+    model = scorer.model
+    return RewardStream(model.learner.joint_names, model.expert.joint_names, scorer,
                         StreamConfig(alignment="time"), trajectories)  # fmt: skip
 
 

@@ -64,11 +64,13 @@ class BatchRewardStream:
         skipped: list[SampleError] = []
         seen: Counter[int] = Counter()
         held: dict[int, list[Deferred]] = {}
+        # Scores are held for one call only where it can pay: rows of more than one environment.
+        together = len(rows) > 1 and any(row.env_index != rows[0].env_index for row in rows)
         try:
             for row in rows:
                 stream = self.stream(row.env_index)
                 if row.env_index not in held:
-                    held[row.env_index] = stream.defer_scores()
+                    held[row.env_index] = stream.defer_scores() if together else []
                 queue = held[row.env_index]
                 before = len(queue)
                 stamp = int(stamp_ns) + seen[row.env_index]
@@ -84,8 +86,9 @@ class BatchRewardStream:
                     continue
                 per_row.append((row.env_index, outs, queue[before:]))
         finally:
-            for env_index in held:
-                self.streams[env_index].score_now()
+            if together:
+                for env_index in held:
+                    self.streams[env_index].score_now()
         distances = iter(_distances([item for _, _, items in per_row for item in items]))
         rewards: list[RowReward] = []
         for env_index, outs, items in per_row:
@@ -144,12 +147,12 @@ def _distances(items: Sequence[Deferred]) -> list[float]:
     for group in by_scorer.values():
         scorer = items[group[0]].stream.scorer
         rows = getattr(scorer, "distance_rows", None)
-        if rows is None:
+        if rows is None or len(group) == 1:  # one row: the call that scores it alone is cheaper
             for k in group:
                 found[k] = float(scorer.distance(cast(np.ndarray, items[k].entry.q), items[k].sample.q))
             continue
-        ql = np.stack([cast(np.ndarray, items[k].entry.q) for k in group])
-        qe = np.stack([items[k].sample.q for k in group])
+        ql = np.array([items[k].entry.q for k in group])
+        qe = np.array([items[k].sample.q for k in group])
         for k, d in zip(group, rows(ql, qe).tolist(), strict=True):
             found[k] = float(d)
     return found

@@ -315,8 +315,10 @@ class MatcherNode(Node):
         if self.config.learner_batch_topic:
             config = dataclasses.replace(config, use_steps=True)  # a batch row holds its step
 
+        scorer = ModelScorer(model)  # one for every environment's stream: a batch is scored in one call
+
         def make_stream() -> RewardStream:
-            return RewardStream(learner.joint_names, expert.joint_names, ModelScorer(model), config,
+            return RewardStream(learner.joint_names, expert.joint_names, scorer, config,
                                 demonstration, motion)  # fmt: skip
 
         try:
