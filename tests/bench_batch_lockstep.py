@@ -2,7 +2,7 @@
 message (today's StepResult, JointState, CorrespondenceReward) against n per message
 (``num_envs:=n``: StepResultBatch and CorrespondenceRewardBatch). Not a test: run it by hand::
 
-    .venv/bin/python tests/bench_batch_lockstep.py --envs 1,4,8,16 --seconds 10
+    .venv/bin/python tests/bench_batch_lockstep.py --envs 1,4,8,16 --seconds 10 --threads 1,2
 
 A client here plays the learner without a policy: it sends every environment's action, waits for
 the step's results and rewards (all of them), and sends the next; episodes start again by
@@ -124,9 +124,9 @@ def _first_answered_single(c: RosClient, pub: Any, results: dict, rewards: set, 
         assert time.monotonic() < deadline, "the graph never answered a step"
 
 
-def bench_batch(n: int, seconds: float) -> tuple[float, np.ndarray]:
-    """n environments in one sim_node, one message per topic per vector step."""
-    sim = {"env_id": ENV, "auto_reset": True, "seed": 0, "num_envs": n, "batch": True}
+def bench_batch(n: int, seconds: float, threads: int = 1) -> tuple[float, np.ndarray]:
+    """n environments in one sim_node (stepped on ``threads``), one message per topic per vector step."""
+    sim = {"env_id": ENV, "auto_reset": True, "seed": 0, "num_envs": n, "batch": True, "threads": threads}
     matcher = {**MATCHER, "learner_batch_topic": "/learner/step_batch"}
     with (
         start_node("sim_node", ns="/learner", params=sim),
@@ -188,16 +188,23 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--envs", default="1,4,8,16", help="batch sizes, comma-separated")
     parser.add_argument("--seconds", type=float, default=10.0, help="timed seconds per graph")
+    parser.add_argument(
+        "--threads", default="1", help="sim_node threads to measure each batch size on, e.g. 1,2"
+    )
     args = parser.parse_args()
     sizes = [int(x) for x in args.envs.split(",")]
     base, lat = bench_single(args.seconds)
-    print(f"{'graph':<28} {'env steps/s':>12} {'ratio':>7} {'p50 ms':>8} {'p99 ms':>8}")
-    print(f"{'one env per message':<28} {base:12.0f} {1.0:7.2f} {np.median(lat) * 1e3:8.2f} "
+    print(f"{'graph':<34} {'env steps/s':>12} {'ratio':>7} {'p50 ms':>8} {'p99 ms':>8}")
+    print(f"{'one env per message':<34} {base:12.0f} {1.0:7.2f} {np.median(lat) * 1e3:8.2f} "
           f"{np.quantile(lat, 0.99) * 1e3:8.2f}")  # fmt: skip
     for n in sizes:
-        rate, lat = bench_batch(n, args.seconds)
-        print(f"{f'num_envs {n}, one batch':<28} {rate:12.0f} {rate / base:7.2f} {np.median(lat) * 1e3:8.2f} "
-              f"{np.quantile(lat, 0.99) * 1e3:8.2f}", flush=True)  # fmt: skip
+        for threads in (int(x) for x in args.threads.split(",")):
+            if threads > 1 and n == 1:
+                continue
+            rate, lat = bench_batch(n, args.seconds, threads)
+            label = f"num_envs {n}, one batch" + (f", {threads} threads" if threads > 1 else "")
+            print(f"{label:<34} {rate:12.0f} {rate / base:7.2f} {np.median(lat) * 1e3:8.2f} "
+                  f"{np.quantile(lat, 0.99) * 1e3:8.2f}", flush=True)  # fmt: skip
 
 
 if __name__ == "__main__":
