@@ -44,6 +44,9 @@ from c4il_learner.graph_launch import Graph, GraphError, isolated_ros_env, launc
 # measured (docs/performance.md, "The demo's budget"); --quick only checks that the graph works.
 FULL = {"timesteps": 160_000, "eval_every": 10_000, "eval_episodes": 5}
 QUICK = {"timesteps": 3_000, "eval_every": 1_500, "eval_episodes": 2}
+#: Environments on the demo's simulator: with 8, seeds 0-4 balanced by 150,000 steps, in half the
+#: wall time of one (docs/performance.md, "The demo on a simulator of 8").
+DEMO_ENVS = 8
 #: PPO's rollout, in steps of all environments together (TrainConfig's n_steps for one).
 ROLLOUT_STEPS = TrainConfig.n_steps
 #: The demo balances when at least this many of its final evaluation episodes last the full time.
@@ -65,10 +68,11 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--envs-per-sim",
         type=int,
-        default=1,
+        default=DEMO_ENVS,
         metavar="M",
         help="the simulator steps M environments, one message per vector step; PPO's rollout stays "
-        f"{ROLLOUT_STEPS} steps ({ROLLOUT_STEPS} / M per environment). Default 1",
+        f"{ROLLOUT_STEPS} steps ({ROLLOUT_STEPS} / M per environment). Default {DEMO_ENVS}; 1: one "
+        "environment, the graph of the budget's seven seeds",
     )
     parser.add_argument("--timesteps", type=int, help=f"training steps (default {FULL['timesteps']:,})")
     parser.add_argument("--reward", default="combined", choices=["env", "correspondence", "combined"])
