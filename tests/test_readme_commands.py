@@ -225,7 +225,12 @@ def test_node_block_runs_as_a_graph(workdir: Path, line: int) -> None:
             def works() -> bool:
                 if publish is not None:
                     publish()
-                trained = not learner or any("[train] step" in p.output() for p in procs)
+                # Training: a progress line, or one PPO rollout (2,048 steps) scored through the
+                # graph, so that its first update has begun (seconds sooner than a progress line).
+                trained = not learner or any(
+                    "[train] step" in p.output() or ("training " in p.output() and len(rewards) > 2048)
+                    for p in procs
+                )
                 scored = not scoring or len(rewards) >= 5
                 settled = learner or scoring or time.monotonic() > started + RUNS_ON_S
                 return trained and scored and settled
