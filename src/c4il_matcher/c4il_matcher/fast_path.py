@@ -24,8 +24,6 @@ def _as_slice(index: NDArray[np.intp]) -> slice | NDArray[np.intp]:
     return index
 
 
-_ONES3 = np.ones(3)
-_ONES9 = np.ones(9)
 # ||R_l - R_e||_F = 2 sqrt(2) sin(theta / 2): the angle from nine differences (well conditioned
 # near 0, where rewards are decided; within 1e-8 rad near pi).
 _HALF_CHORD = 1.0 / (2.0 * math.sqrt(2.0))
