@@ -34,6 +34,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "c4il_learner.reward_probe",
         "score saved policies under variants of a run's correspondence reward (what it pays for)",
     ),
+    "export-policy": ("c4il_learner.policy_export", "export a trained policy to ONNX (normalisation inside)"),
     "soak": ("c4il_learner.soak", "a long run of the node graph: every process' memory and every reward"),
 }
 
