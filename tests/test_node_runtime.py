@@ -33,6 +33,7 @@ from ros_procs import start_node, wait_for
 pytestmark = pytest.mark.ros
 
 BAG = Path(__file__).resolve().parents[1] / "bags" / "inverted_pendulum_expert"
+POLICY = Path(__file__).resolve().parents[1] / "bags" / "policies" / "double_pendulum"
 
 # Each executable with parameters that keep it running, and a line that says it is up.
 NODES: dict[str, tuple[dict[str, Any], str]] = {
@@ -42,6 +43,8 @@ NODES: dict[str, tuple[dict[str, Any], str]] = {
     # With no simulator to talk to, these wait (spinning) for one.
     "learner_node": ({"namespaces": ["/t_nobody"], "reward_mode": "env"}, "training InvertedDoublePendulum"),
     "composed_graph": ({"reward_mode": "env"}, "training InvertedDoublePendulum"),
+    # With no robot, it waits for the first joint state.
+    "policy_node": ({"policy": str(POLICY), "external_topic": "/x"}, "waiting for the first joint state"),
 }
 
 
@@ -160,7 +163,9 @@ def test_a_signal_never_shuts_the_context_down_inside_a_spin(
     assert "ticks=1" in output, output  # stopped right after that spin, before another tick
 
 
-@pytest.mark.parametrize("executable", ["sim_node", "matcher_node", "bag_player", "learner_node"])
+@pytest.mark.parametrize(
+    "executable", ["sim_node", "matcher_node", "bag_player", "learner_node", "policy_node"]
+)
 def test_a_bad_command_line_is_one_line_and_status_2(executable: str) -> None:
     # `-p name:=` with nothing after := is what bash makes of `-p name:=''`; rcl refuses it.
     with start_node(executable, "-p", "bag:=", "-p") as proc:

@@ -25,7 +25,7 @@ import pytest
 from c4il_msgs.msg import CorrespondenceReward
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
-from std_msgs.msg import String
+from std_msgs.msg import Float64MultiArray, String
 
 from ros_procs import NodeProcess, RosClient, ros_client
 
@@ -33,7 +33,15 @@ pytestmark = pytest.mark.ros
 
 REPO = Path(__file__).resolve().parents[1]
 README = REPO / "README.md"
-NODES = ("sim_node", "matcher_node", "learner_node", "bag_player", "recorder_node", "composed_graph")
+NODES = (
+    "sim_node",
+    "matcher_node",
+    "learner_node",
+    "bag_player",
+    "recorder_node",
+    "composed_graph",
+    "policy_node",
+)
 # Not run here, and why: the test command itself; the demo's set-up is test_workspace_setup's and
 # the demo itself is `c4il demo --quick`, which is run.
 NOT_RUN = {
@@ -208,12 +216,18 @@ def test_node_block_runs_as_a_graph(workdir: Path, line: int) -> None:
     learner = "learner_node" in programs
     # A matcher with a source on both sides (simulators, a bag, the robot) must publish rewards.
     scoring = "matcher_node" in programs and (robot or bool(programs & {"sim_node", "bag_player"}))
+    # A policy with a robot (a simulator taking commands) must command it.
+    commanding = "policy_node" in programs
     procs = [_start(c, workdir, block.exports) for c in block.commands]
     try:
         with ros_client("readme_probe") as client:
             rewards: list[CorrespondenceReward] = []
             client.node.create_subscription(
                 CorrespondenceReward, "/correspondence/reward", rewards.append, 100
+            )
+            commands: list[Float64MultiArray] = []
+            client.node.create_subscription(
+                Float64MultiArray, "/forward_command_controller/commands", commands.append, 100
             )
             publish = None
             if robot:
@@ -232,8 +246,9 @@ def test_node_block_runs_as_a_graph(workdir: Path, line: int) -> None:
                     for p in procs
                 )
                 scored = not scoring or len(rewards) >= 5
-                settled = learner or scoring or time.monotonic() > started + RUNS_ON_S
-                return trained and scored and settled
+                commanded = not commanding or len(commands) >= 20
+                settled = learner or scoring or commanding or time.monotonic() > started + RUNS_ON_S
+                return trained and scored and commanded and settled
 
             started = time.monotonic()
             deadline = started + GRAPH_S
@@ -243,6 +258,7 @@ def test_node_block_runs_as_a_graph(workdir: Path, line: int) -> None:
                 assert time.monotonic() < deadline, "\n\n".join(p.output()[-2000:] for p in procs)
                 client.executor.spin_once(timeout_sec=0.05)
             assert all(math.isfinite(r.reward) and 0.0 <= r.reward <= 1.0 for r in rewards)
+            assert all(math.isfinite(v) and abs(v) <= 1.0 for c in commands for v in c.data)
         # A graph that only waits (for robots that are not there) must have stayed up meanwhile.
         for command, proc in zip(block.commands, procs, strict=True):
             assert proc.alive(), f"README line {line}: {command} stopped\n{proc.output()[-3000:]}"

@@ -10,6 +10,8 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
+  <exec_depend>trajectory_msgs</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>c4il_msgs</exec_depend>
   <exec_depend>c4il_sim</exec_depend>
   <exec_depend>c4il_matcher</exec_depend>

@@ -21,6 +21,7 @@ setup(
         "console_scripts": [
             "learner_node = c4il_learner.learner_node:main",
             "composed_graph = c4il_learner.composed:main",
+            "policy_node = c4il_learner.policy_node:main",
             "c4il = c4il_learner.cli:main",
         ],
     },

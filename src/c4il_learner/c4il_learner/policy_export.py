@@ -81,7 +81,7 @@ def resolve_source(
     if env_id is None:
         raise ConfigError(
             f"{policy.name} is not in a run folder (no config.json beside it): "
-            "name its environment with --env-id"
+            "name its environment (--env-id; policy_node: -p env_id:=ENV)"
         )
     if contact_forces is not None and run_contact_forces is not None and contact_forces != run_contact_forces:
         raise ConfigError(f"--no-contact-forces disagrees with the run's contact_forces ({config})")
@@ -122,7 +122,7 @@ def _deployable(policy: Any) -> Any:
     return Deployed().eval()
 
 
-def _metadata(source: PolicySource, policy: Any) -> dict[str, str]:
+def policy_metadata(source: PolicySource, policy: Any) -> dict[str, str]:
     import mujoco
 
     from c4il_sim.env_core import SimCore
@@ -171,7 +171,7 @@ def export_onnx(source: PolicySource, out: str | Path) -> dict[str, str]:
     from c4il_sim.policy import load_policy
 
     policy = load_policy(source.policy)
-    metadata = _metadata(source, policy)
+    metadata = policy_metadata(source, policy)
     module = _deployable(policy)
     example = torch.zeros(1, policy.observation_dim, dtype=torch.float32)
     buffer = io.BytesIO()
@@ -222,7 +222,7 @@ def sample_observations(policy: Any, n: int, seed: int = 0) -> np.ndarray:
 def compare(policy: Any, onnx_path: str | Path, observations: np.ndarray) -> float:
     """The largest difference between onnxruntime's actions and `Policy`'s (one observation at a
     time, as SB3's ``predict``) on ``observations``."""
-    import onnxruntime  # type: ignore[import-untyped]
+    import onnxruntime
 
     session = onnxruntime.InferenceSession(str(onnx_path), providers=["CPUExecutionProvider"])
     ours = session.run(["action"], {"observation": observations})[0]

@@ -50,6 +50,9 @@ class SimNodeConfig:
     """The batch topics (step_batch, action_batch) even with one environment; always with more."""
     threads: int = 1
     """A batch's environments are stepped on this many threads (`SimBatch`)."""
+    command_topic: str = ""
+    """Realtime: also take actions as std_msgs/Float64MultiArray here, as a ros2_control forward
+    command controller takes its ``~/commands`` ('' = none)."""
 
     @property
     def batched(self) -> bool:
@@ -155,6 +158,14 @@ def declare_sim_parameters(node: Node) -> SimNodeConfig:
                 "ActionBatch) instead of step_result and action, also with one environment"
             ),
         ),
+        (
+            "command_topic",
+            "",
+            descriptor(
+                "realtime: also take actions as std_msgs/Float64MultiArray on this topic, in action "
+                "order, as a ros2_control forward_command_controller takes its ~/commands ('' = none)"
+            ),
+        ),
     ]
     try:
         for name, default, desc in declared:
@@ -180,6 +191,12 @@ def declare_sim_parameters(node: Node) -> SimNodeConfig:
             f"num_envs:={num_envs} batch:={str(batch).lower()} steps a batch of environments for a learner, "
             "which needs mode:=lockstep (a realtime simulator is one body)"
         )
+    command_topic = str(get("command_topic"))
+    if command_topic and mode != "realtime":
+        raise SimError(
+            f"command_topic:={command_topic} takes a controller's commands, which needs mode:=realtime "
+            "(lockstep steps only on a learner's actions)"
+        )
     seed = int(get("seed"))
     max_steps = int(get("max_episode_steps"))
     return SimNodeConfig(
@@ -197,4 +214,5 @@ def declare_sim_parameters(node: Node) -> SimNodeConfig:
         num_envs=num_envs,
         batch=batch,
         threads=int(get("threads")),
+        command_topic=command_topic,
     )

@@ -38,7 +38,12 @@ Modes:
 - ``realtime``: steps on a timer every dt / realtime_factor seconds, holding the last valid action
   (zeros at first; action ids are not checked) or, with ``policy``, the policy's action, and
   resets by itself when an episode ends. With a policy the node drives itself (the expert); a
-  policy needs realtime mode.
+  policy needs realtime mode. With ``command_topic:=/NAME/commands`` it also takes actions as
+  std_msgs/Float64MultiArray there (in action order), as a ros2_control forward command controller
+  does: a robot for `policy_node`. It then publishes ``external_observation``
+  (std_msgs/Float64MultiArray) after each joint state: the parts of the observation that joint
+  states do not carry (`c4il_sim.observation_layout`; InvertedDoublePendulum's constraint force,
+  Ant's contact forces), for environments that have any.
 
 The node resets once at start (episode 1). Clients in lock-step call ``reset`` before their first
 action and answer the StepResult they got.
@@ -70,7 +75,7 @@ from rcl_interfaces.msg import (
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Header, String
+from std_msgs.msg import Float64MultiArray, Header, String
 
 from c4il_sim.batch_messages import BatchError, action_rows, step_batch
 from c4il_sim.conventions import episode_tag
@@ -79,6 +84,7 @@ from c4il_sim.env_core import SimCore, StepOutcome
 from c4il_sim.env_ids import CONTACT_FORCE_ENVS
 from c4il_sim.errors import PolicyError, SimError
 from c4il_sim.node_runtime import LATCHED_QOS, STEP_QOS, retunable_publisher, run_node
+from c4il_sim.observation_layout import observation_layout
 from c4il_sim.policy import Policy, load_policy
 from c4il_sim.sim_config import SimNodeConfig, declare_sim_parameters
 
@@ -147,6 +153,22 @@ class SimNode(Node):
             self._batch_msg = StepResultBatch()
             self._batch_pub = self.create_publisher(StepResultBatch, "step_batch", STEP_QOS)
             self.create_subscription(ActionBatch, "action_batch", self._on_action_batch, STEP_QOS)
+        self._external_pub = None
+        if self.config.command_topic:
+            self.create_subscription(Float64MultiArray, self.config.command_topic, self._on_command, STEP_QOS)
+            layout, offset, self._external_slices = (
+                observation_layout(core.env_id, core.contact_forces),
+                0,
+                [],
+            )
+            for part in layout:
+                if part.kind == "external":
+                    self._external_slices.append(slice(offset, offset + part.size))
+                offset += part.size
+            if self._external_slices:
+                self._external_pub = self.create_publisher(
+                    Float64MultiArray, "external_observation", STEP_QOS
+                )
         self.create_service(Reset, "reset", self._on_reset)
         self.create_timer(self.config.status_period, self._publish_status)
         self._timer = None
@@ -229,6 +251,10 @@ class SimNode(Node):
         js.position = array("d", core.joint_positions().tobytes())
         js.velocity = array("d", core.joint_velocities().tobytes())
         self._joint_pub.publish(js)
+        if self._external_pub is not None:
+            extra = Float64MultiArray()
+            extra.data = array("d", np.concatenate([observation[s] for s in self._external_slices]).tobytes())
+            self._external_pub.publish(extra)
         sr = self._step_msg
         sr.header.stamp = stamp
         sr.episode_id = core.episode_id
@@ -438,6 +464,22 @@ class SimNode(Node):
         response.episode_id = row.episode_id
         response.observation = array("d", row.observation.tobytes())
         return response
+
+    def _on_command(self, msg: Float64MultiArray) -> None:
+        """A forward command controller's command: the action to hold from the next step on."""
+        self.counts["commands_received"] += 1
+        action = np.asarray(msg.data, dtype=np.float64)
+        if self.policy is not None:
+            self._reject("policy_driven", "this simulator is driven by its policy")
+        elif action.shape != (self.core.action_dim,):
+            self._reject(
+                "wrong_length", f"a command needs {self.core.action_dim} value(s), got {action.size}"
+            )
+        elif not np.isfinite(action).all():
+            self._reject("non_finite", f"command values must be finite, got {action.tolist()}")
+        else:
+            self._held_action = action.copy()
+            self.counts["actions_accepted"] += 1
 
     def _tick(self) -> None:
         core = self.core
