@@ -35,6 +35,13 @@ def configure(parser: argparse.ArgumentParser) -> None:
     )
     add_flags(parser, TrainConfig)
     parser.add_argument(
+        "--expert-dataset",
+        default=None,
+        metavar="DIR",
+        help="a LeRobot dataset (v3.0) as the expert demonstration, in place of --expert-bag: joint names "
+        "from its observation.state feature, the robot from --expert-robot",
+    )
+    parser.add_argument(
         "--graph",
         choices=["separate", "composed"],
         default=None,
@@ -63,6 +70,15 @@ def config_from_args(args: argparse.Namespace) -> TrainConfig:
         env_id = flags.get("env_id", values.get("env_id", TrainConfig().env_id))
         values.update(ppo_set_values(args.ppo_set, env_id))
     values.update(flags)
+    dataset = getattr(args, "expert_dataset", None)
+    if dataset is not None:
+        from c4il_sim.lerobot_dataset import is_lerobot_dataset
+
+        if "expert_bag" in flags:
+            raise LearnerError("give --expert-bag or --expert-dataset, not both")
+        if not is_lerobot_dataset(dataset):
+            raise LearnerError(f"--expert-dataset {dataset}: not a LeRobot dataset (no meta/info.json)")
+        values["expert_bag"] = str(dataset)
     config = TrainConfig.from_dict(values)
     config.validate()
     return config

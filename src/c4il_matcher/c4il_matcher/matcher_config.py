@@ -279,6 +279,9 @@ def declare_matcher_parameters(node: Node) -> tuple[MatcherNodeConfig, MatchPara
          ro, {}),
         ("expert_bag_topic", "", "the JointState topic of expert_bag ('' = its only / recorded one)",
          ro, {}),
+        ("expert_dataset", "",
+         "take expert samples from this LeRobot dataset folder (v3.0; joint names from observation.state), "
+         "in place of expert_bag; '' = none", ro, {}),
         ("expert_bag_joint_names", Parameter.Type.STRING_ARRAY,
          "the joints of expert_bag's messages in their order, for messages without names", ro, {}),
         ("learner_topic", "/learner/joint_states", "learner sensor_msgs/JointState topic", ro, {}),
@@ -427,6 +430,15 @@ def declare_matcher_parameters(node: Node) -> tuple[MatcherNodeConfig, MatchPara
         joint_state_qos=qos,
         stream=stream,
     )
+    dataset = str(get("expert_dataset"))
+    if dataset:
+        from c4il_sim.lerobot_dataset import is_lerobot_dataset
+
+        if config.expert_bag:
+            raise MatcherStartError("give expert_bag or expert_dataset, not both")
+        if not is_lerobot_dataset(dataset):
+            raise MatcherStartError(f"expert_dataset:={dataset} is not a LeRobot dataset (no meta/info.json)")
+        config = dataclasses.replace(config, expert_bag=dataset)
     if config.learner_batch_topic and not config.expert_bag and stream.alignment == "time":
         raise MatcherStartError(
             "time alignment pairs an expert topic's samples with one learner's stamps; a learner batch "

@@ -228,7 +228,8 @@ def _episode_slices(
 def read_demonstration(
     path: Path | str, topic: str | None = None, joint_names: Sequence[str] | None = None
 ) -> Demonstration:
-    """Read a demonstration: a bag we wrote, or any rosbag2 bag (sqlite3 or MCAP) with JointState.
+    """Read a demonstration: a bag we wrote, or any rosbag2 bag (sqlite3 or MCAP) with JointState,
+    or a LeRobot dataset folder (v3.0, `c4il_sim.lerobot_dataset`).
 
     :param path: a bag folder (with metadata.yaml), or a bare ``.mcap`` / ``.db3`` file.
     :param topic: the JointState topic to read. None: the one our metadata names, else the only
@@ -240,6 +241,10 @@ def read_demonstration(
         non-finite positions or without the chosen joints are left out and said in ``notes``.
     """
     path = Path(path)
+    from c4il_sim.lerobot_dataset import STATE, is_lerobot_dataset, read_lerobot
+
+    if is_lerobot_dataset(path):  # a LeRobot dataset folder: ``topic`` names its state feature
+        return read_lerobot(path, joint_names, state_key=topic or STATE)
     _check_readable(path)
     chosen, custom, messages, log_times = _raw_messages(path, topic)
     if not messages:
