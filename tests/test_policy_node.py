@@ -115,6 +115,7 @@ def test_a_trained_policy_balances_the_robot_through_policy_node(onnx_policy: Pa
             f"{robot}: balanced 50 s"
         )
         graph_return = sum(m.reward for m in episode)
+        print(f"{robot}: return {graph_return:.1f} through policy_node, in process {mean:.1f} ± {spread:.1f}")
         assert abs(graph_return - mean) <= max(5 * spread, 0.005 * mean), (robot, graph_return, reference)
         assert all(math.isfinite(v) and -1.0 <= v <= 1.0 for c in commands[robot] for v in c)
 
