@@ -8,7 +8,9 @@ folder, a policy .zip with ``env_id``, or an .onnx from ``c4il export-policy``).
   (`c4il_sim.observation_layout`). Parts joint states do not carry (InvertedDoublePendulum's
   constraint force, Ant's contact forces) come from ``external_topic``
   (std_msgs/Float64MultiArray, the parts in layout order); without it such a policy does not start
-  (exit status 2, naming the parts): nothing is made up.
+  (exit status 2, naming the parts): nothing is made up. A free-floating base (Ant's torso) is
+  read from the joint states sim_node publishes for it (``root_x`` ... ``root_rz``: position and
+  rotation vector); a real robot publishes those from its state estimator under these names.
 - publishes, every 1 / ``rate_hz`` s, the action clipped to the policy's bounds and never NaN:
   ``command_type:=forward`` a std_msgs/Float64MultiArray (a forward_command_controller's
   ``~/commands``), ``trajectory`` a trajectory_msgs/JointTrajectory of one point
