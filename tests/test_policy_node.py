@@ -223,11 +223,18 @@ def test_trajectory_commands_name_the_controllers_joints() -> None:
          "command_joints ['hinge'] are not the policy's actuated joints ['slider']"),
         ("policy_node", {"policy": str(POLICY), "external_topic": "/x", "on_stale": "brake"},
          "on_stale:=brake: expected one of hold, zero"),
+        ("policy_node", {"policy": "NOT_ONNX"}, "as ONNX: "),
+        ("policy_node", {"policy": "/no/such/run"}, "no policy at '/no/such/run'"),
         ("sim_node", {"env_id": ENV, "command_topic": COMMANDS},
          "takes a controller's commands, which needs mode:=realtime"),
     ],
 )  # fmt: skip
-def test_bad_parameters_stop_the_node_with_status_2(executable: str, params: dict, message: str) -> None:
+def test_bad_parameters_stop_the_node_with_status_2(
+    executable: str, params: dict, message: str, tmp_path: Path
+) -> None:
+    if params.get("policy") == "NOT_ONNX":
+        (tmp_path / "policy.onnx").write_text("not an ONNX file")
+        params = {**params, "policy": str(tmp_path / "policy.onnx")}
     with start_node(executable, params=params) as node:
         assert node.wait(60) == 2
         assert message in node.output()
