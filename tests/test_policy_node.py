@@ -207,11 +207,17 @@ def test_trajectory_commands_name_the_controllers_joints() -> None:
         client.wait_matched(states, "policy_node's joint state subscription", proc=node)
 
         def fed() -> bool:
-            states.publish(_joint_state(client, 0.05))
+            # as ros2_control's joint_state_broadcaster publishes: any order, a joint the policy does
+            # not read (NaN velocity: no such interface), NaN efforts
+            msg = JointState(name=["gripper", "hinge2", "slider", "hinge"], position=[0.3, 0.0, 0.0, 0.05],
+                             velocity=[float("nan"), 0.0, 0.0, 0.0], effort=[float("nan")] * 4)  # fmt: skip
+            msg.header.stamp = client.node.get_clock().now().to_msg()
+            states.publish(msg)
             extra.publish(Float64MultiArray(data=[0.0]))
             return len(got) >= 5
 
         client.spin_until(fed, 20, "trajectory commands", node)
+        assert "joint state refused" not in node.output()
     assert all(list(m.joint_names) == ["slider"] and len(m.points) == 1 for m in got)
     assert all(math.isfinite(m.points[0].positions[0]) and abs(m.points[0].positions[0]) <= 1.0 for m in got)
 

@@ -39,7 +39,9 @@ class DeployedPolicy:
         self.high = np.asarray(json.loads(metadata["c4il.action_high"]), dtype=np.float64)
         self.layout = tuple(ObservationPart(**{**p, "joints": tuple(p["joints"])})
                             for p in json.loads(metadata["c4il.observation_layout"]))  # fmt: skip
-        self.joints_read = sorted({j for p in self.layout for j in p.joints})
+        self.positions_read = sorted({j for p in self.layout if p.kind not in ("velocity", "external")
+                                      for j in p.joints})  # fmt: skip
+        self.velocities_read = sorted({j for p in self.layout if p.kind == "velocity" for j in p.joints})
 
     @property
     def external(self) -> list[ObservationPart]:

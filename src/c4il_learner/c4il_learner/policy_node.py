@@ -147,12 +147,17 @@ class PolicyNode(Node):
             return
         positions = dict(zip(msg.name, msg.position, strict=True))
         velocities = dict(zip(msg.name, msg.velocity, strict=True)) if msg.velocity else {}
-        missing = [j for j in self.policy.joints_read if j not in positions or j not in velocities]
+        policy = self.policy
+        missing = [f"{j} (position)" for j in policy.positions_read if j not in positions]
+        missing += [f"{j} (velocity)" for j in policy.velocities_read if j not in velocities]
         if missing:
-            self._refuse(f"no position or velocity for {', '.join(missing)}")
+            self._refuse(f"no value for {', '.join(missing)}")
             return
-        if not all(np.isfinite(positions[j]) and np.isfinite(velocities[j]) for j in self.policy.joints_read):
-            self._refuse("a value that is not finite")
+        needed = [positions[j] for j in policy.positions_read] + [
+            velocities[j] for j in policy.velocities_read
+        ]
+        if not np.isfinite(needed).all():
+            self._refuse("a value the policy reads is not finite")
             return
         if self._state is None:
             self.get_logger().info("first joint state: commanding")
@@ -197,9 +202,10 @@ class PolicyNode(Node):
         try:
             external = self._external[1] if self._external is not None else None
             action = self.policy.act(self.policy.observation(positions, velocities, external))
-        except ObservationError as exc:
+        except ObservationError as exc:  # checked on arrival already; kept so that no tick can fail
             self._refuse(str(exc))
-            action = None
+            self._send(self._last_command)
+            return
         if action is None:
             self.counts["non_finite_actions"] += 1
         else:
