@@ -1,9 +1,9 @@
 """policy_node against a robot: a policy trained by `c4il train` on the double pendulum (shipped in
-bags/policies/double_pendulum) drives sim_node in real time through a forward command
-controller's topic, and balances the full 50 s, with a return within the noise of the same policy
-evaluated in process; the same with its ONNX export. Then its safety on a robot the test plays:
-it waits for the first joint state, refuses bad ones, holds (or zeroes) on stale ones and counts
-all of it on /diagnostics."""
+bags/policies/double_pendulum) drives sim_node in real time (dt 0.05 s, commands at 100 Hz)
+through a forward command controller's topic, and balances the full 50 s, with a return within
+the noise of the same policy evaluated in process; the same with its ONNX export, side by side.
+Then its safety on a robot the test plays: it waits for the first joint state, refuses bad ones,
+holds (or zeroes) on stale ones and counts all of it on /diagnostics."""
 
 from __future__ import annotations
 
@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from c4il_msgs.msg import StepResult
+from c4il_msgs.srv import Reset
 from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -69,12 +70,12 @@ def test_a_trained_policy_balances_the_robot_through_policy_node(onnx_policy: Pa
     with ExitStack() as stack:
         nodes = []
         for robot, policy in robots.items():
-            sim_params = {"env_id": ENV, "mode": "realtime", "realtime_factor": 4.0, "seed": 0,
+            sim_params = {"env_id": ENV, "mode": "realtime", "realtime_factor": 1.0, "seed": 0,
                           "command_topic": f"/{robot}/commands"}  # fmt: skip
             policy_params = {
                 "policy": policy, "joint_states_topic": f"/{robot}/joint_states",
                 "command_topic": f"/{robot}/commands", "external_topic": f"/{robot}/external_observation",
-                "rate_hz": 200.0,
+                "rate_hz": 100.0,
             }  # fmt: skip
             nodes.append(stack.enter_context(start_node("sim_node", ns=f"/{robot}", params=sim_params)))
             nodes.append(stack.enter_context(start_node("policy_node", params=policy_params)))
@@ -95,14 +96,19 @@ def test_a_trained_policy_balances_the_robot_through_policy_node(onnx_policy: Pa
             return all(commands[r] and steps[r] for r in robots)
 
         client.spin_until(ready, 60, "each policy_node's first command and a step", nodes[1])
-        # the first episode of each that starts with its policy in charge
-        driven = {r: max(steps[r]) + 1 for r in robots}
+        # An episode that starts with the policy in charge: the robot is reset once it commands.
+        driven = {}
+        for robot in robots:
+            reset = client.node.create_client(Reset, f"/{robot}/reset")
+            response = client.call(reset, Reset.Request(seed=0), proc=nodes[0])
+            assert response.success, response.message
+            driven[robot] = int(response.episode_id)
 
         def over() -> bool:
             ends = [steps[r].get(driven[r], []) for r in robots]
             return all(e and (e[-1].terminated or e[-1].truncated) for e in ends)
 
-        client.spin_until(over, 90, f"episodes {driven} to end", nodes[0])
+        client.spin_until(over, 120, f"episodes {driven} to end", nodes[0])
         for node in nodes:
             assert node.alive(), node.output()
         assert "waiting for the first joint state on /sb3/joint_states" in nodes[1].output()

@@ -24,7 +24,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "bench-node": ("c4il_matcher.bench_node", "benchmark matcher_node over DDS: rewards/s and latency"),
     "bench-graph": ("c4il_learner.bench_graph", "benchmark training steps/s through the graph vs in process"),
     "record": ("c4il_sim.record", "record an expert policy's joint states to a rosbag2 bag"),
-    "export-dataset": ("c4il_sim.lerobot_dataset", "write a demonstration bag as a LeRobot dataset (v3.0)"),
+    "export-dataset": ("c4il_sim.dataset_cli", "write a demonstration bag as a LeRobot dataset (v3.0)"),
     "train": ("c4il_learner.train_cli", "train PPO in one process (no ROS transport)"),
     "demo": ("c4il_learner.demo", "run the whole node graph: the double pendulum learns from the single"),
     "experiment": (
