@@ -112,14 +112,17 @@ def test_a_trained_policy_balances_the_robot_through_policy_node(onnx_policy: Pa
         for node in nodes:
             assert node.alive(), node.output()
         assert "waiting for the first joint state on /sb3/joint_states" in nodes[1].output()
+        logs = {
+            robot: nodes[2 * k].output()[-1000:] + nodes[2 * k + 1].output()[-1000:]
+            for k, robot in enumerate(robots)
+        }
     mean, spread = float(np.mean(reference)), float(np.std(reference))
     for robot in robots:
         episode = steps[robot][driven[robot]]
-        assert [m.step_id for m in episode] == list(range(len(episode))), f"{robot}: every step was seen"
+        said = f"{robot}: episode {driven[robot]} of {sorted(steps[robot])}; its nodes said:\n{logs[robot]}"
+        assert [m.step_id for m in episode] == list(range(len(episode))), f"a step unseen; {said}"
         last = episode[-1]
-        assert (last.step_id, last.terminated, last.truncated) == (FULL, False, True), (
-            f"{robot}: balanced 50 s"
-        )
+        assert (last.step_id, last.terminated, last.truncated) == (FULL, False, True), f"fell; {said}"
         graph_return = sum(m.reward for m in episode)
         print(f"{robot}: return {graph_return:.1f} through policy_node, in process {mean:.1f} ± {spread:.1f}")
         assert abs(graph_return - mean) <= max(5 * spread, 0.005 * mean), (robot, graph_return, reference)
