@@ -8,6 +8,7 @@ choosing the executor.
 from __future__ import annotations
 
 import signal
+import subprocess
 import sys
 from pathlib import Path
 from typing import Any
@@ -109,7 +110,11 @@ def test_sigint_stops_every_node_promptly_under_either_executor(
         # The spin loop looks at the context every 0.1 s, so it stops well within a second; how
         # long it takes is not asserted (a shared machine can stall any process), only that it
         # stops by itself, with the right status and no traceback.
-        code = proc.popen.wait(timeout=60.0)
+        try:
+            code = proc.popen.wait(timeout=60.0)
+        except subprocess.TimeoutExpired:
+            proc.stop()  # asks for its stack (SIGUSR1) before it kills it
+            pytest.fail(f"{executable} did not stop within 60 s of SIGINT; it said:\n{proc.output()[-8000:]}")
         output = proc.output()
     interrupted = 130 if executable in ("learner_node", "composed_graph") else 0
     assert code == interrupted, output
