@@ -259,12 +259,10 @@ def write_lerobot(
             tasks.replace_schema_metadata({"pandas": json.dumps(pandas_meta)}), partial / TASKS_PATH
         )
 
-        def feature(values: list[Any]) -> dict[str, Any]:
-            return {"dtype": "float64", "shape": [n], "names": list(demo.joint_names)}
-
-        features = {STATE: feature(frames[STATE])}
+        joint_vector = {"dtype": "float64", "shape": [n], "names": list(demo.joint_names)}
+        features: dict[str, Any] = {STATE: dict(joint_vector)}
         if with_velocity:
-            features[VELOCITY] = feature(frames[VELOCITY])
+            features[VELOCITY] = dict(joint_vector)
         features.update({
             "timestamp": {"dtype": "float32", "shape": [1], "names": None},
             **{k: {"dtype": "int64", "shape": [1], "names": None} for k in _FRAME_COLUMNS[1:]},
