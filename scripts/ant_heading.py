@@ -17,8 +17,8 @@ import math
 import gymnasium as gym
 import numpy as np
 
-from c4il_sim.env_core import observes_contact_forces
-from c4il_sim.policy import load_policy
+from c4il_sim.env.core import observes_contact_forces
+from c4il_sim.env.policy import load_policy
 
 
 def heading(quat_wxyz: np.ndarray) -> float:

@@ -18,12 +18,12 @@ from typing import Any
 
 import numpy as np
 
-from c4il_learner.experiment_kinds import ANT_REST_POSE
-from c4il_matcher.expert_alignment import ExpertTrajectories
+from c4il_learner.experiments.kinds import ANT_REST_POSE
+from c4il_matcher.body.robots import load_robot
+from c4il_matcher.matching.presets import preset_params
 from c4il_matcher.plot import draw_correspondence
-from c4il_matcher.presets import preset_params
-from c4il_matcher.reward import CorrespondenceModel
-from c4il_matcher.robots import load_robot
+from c4il_matcher.reward.expert_alignment import ExpertTrajectories
+from c4il_matcher.reward.model import CorrespondenceModel
 
 FRONT, BACK = ("1", "4"), ("2", "3")
 BAG = "bags/half_cheetah_expert"

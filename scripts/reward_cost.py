@@ -24,12 +24,12 @@ import time
 
 import numpy as np
 
-from c4il_learner.config import TrainConfig
-from c4il_learner.experiment_kinds import KINDS
-from c4il_learner.gw_relabel import expert_states
-from c4il_learner.gw_reward import gw_rewards
-from c4il_learner.rewards import CorrespondenceRewardWrapper, RewardMix
-from c4il_learner.sim_env import SimCoreEnv, build_correspondence
+from c4il_learner.experiments.kinds import KINDS
+from c4il_learner.training.config import TrainConfig
+from c4il_learner.training.gw_relabel import expert_states
+from c4il_learner.training.gw_reward import gw_rewards
+from c4il_learner.training.rewards import CorrespondenceRewardWrapper, RewardMix
+from c4il_learner.training.sim_env import SimCoreEnv, build_correspondence
 
 
 def _steps(env: SimCoreEnv, n: int, seed: int) -> tuple[float, list[np.ndarray], list[np.ndarray]]:

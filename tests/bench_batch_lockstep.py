@@ -36,9 +36,9 @@ from c4il_msgs.msg import (
     StepResultBatch,
 )
 
-from c4il_sim.batch_messages import action_batch, step_rows
-from c4il_sim.env_batch import ActionRow
-from c4il_sim.sim_node import STEP_QOS
+from c4il_sim.env.batch import ActionRow
+from c4il_sim.nodes.batch_messages import action_batch, step_rows
+from c4il_sim.nodes.sim_node import STEP_QOS
 from ros_procs import RosClient, ros_client, start_node
 
 BAG = Path(__file__).resolve().parent.parent / "bags" / "inverted_pendulum_expert"

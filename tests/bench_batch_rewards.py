@@ -24,8 +24,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-from c4il_matcher.batch_rewards import BatchRewardStream
-from c4il_sim.env_batch import ActionRow, SimBatch, StepRow
+from c4il_matcher.stream.batch_rewards import BatchRewardStream
+from c4il_sim.env.batch import ActionRow, SimBatch, StepRow
 from test_matcher_batch import ENV, _stream_of_one
 
 

@@ -27,14 +27,14 @@ import rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from c4il_learner.config import TrainConfig
-from c4il_learner.rewards import RewardMix
-from c4il_learner.ros_env import RosVecEnv
-from c4il_learner.sim_env import make_env_factory
-from c4il_learner.sim_link import LinkConfig
-from c4il_matcher.matcher_node import MatcherNode
-from c4il_sim.node_runtime import EXECUTORS, make_executor, release
-from c4il_sim.sim_node import SimNode
+from c4il_learner.ros.ros_env import RosVecEnv
+from c4il_learner.ros.sim_link import LinkConfig
+from c4il_learner.training.config import TrainConfig
+from c4il_learner.training.rewards import RewardMix
+from c4il_learner.training.sim_env import make_env_factory
+from c4il_matcher.node.matcher_node import MatcherNode
+from c4il_sim.nodes.runtime import EXECUTORS, make_executor, release
+from c4il_sim.nodes.sim_node import SimNode
 
 BAG = str(Path(__file__).resolve().parents[1] / "bags" / "inverted_pendulum_expert")
 IDP = "InvertedDoublePendulum-v5"

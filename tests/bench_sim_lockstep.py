@@ -28,8 +28,8 @@ from c4il_msgs.msg import Action, StepResult
 from c4il_msgs.srv import Reset
 from sensor_msgs.msg import JointState
 
-from c4il_sim.env_core import SimCore
-from c4il_sim.sim_node import STEP_QOS
+from c4il_sim.env.core import SimCore
+from c4il_sim.nodes.sim_node import STEP_QOS
 from ros_procs import ros_client, start_node
 
 

@@ -1,7 +1,7 @@
 """One alignment for both training paths: the same actions driven through `c4il train`'s
 environment (in process) and through the node graph give the same r_corr at every step.
 
-In process: `c4il_learner.sim_env.make_env_factory`, exactly what ``c4il train`` trains on. Through
+In process: `c4il_learner.training.sim_env.make_env_factory`, exactly what ``c4il train`` trains on. Through
 the graph: a real lock-step ``sim_node`` and ``matcher_node`` (reading the demonstration itself, or
 fed by ``bag_player``), stepped by `RosVecEnv` as ``learner_node`` steps them. Random actions make
 episodes short, so the run crosses many episodes and cycles through every expert episode.
@@ -15,11 +15,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from c4il_learner.config import TrainConfig
-from c4il_learner.rewards import INFO_R_CORR, RewardMix
-from c4il_learner.ros_env import RosVecEnv
-from c4il_learner.sim_env import make_env_factory
-from c4il_learner.sim_link import LinkConfig
+from c4il_learner.ros.ros_env import RosVecEnv
+from c4il_learner.ros.sim_link import LinkConfig
+from c4il_learner.training.config import TrainConfig
+from c4il_learner.training.rewards import INFO_R_CORR, RewardMix
+from c4il_learner.training.sim_env import make_env_factory
 from ros_procs import ros_client, start_node
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]

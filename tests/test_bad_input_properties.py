@@ -25,9 +25,12 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
+from c4il_matcher.body.graph import EmbodimentGraph
+from c4il_matcher.body.robots import load_robot
 from c4il_matcher.errors import ConfigurationError, RobotDescriptionError
-from c4il_matcher.graph import EmbodimentGraph
-from c4il_matcher.joint_samples import (
+from c4il_matcher.matching.params import MatchParams
+from c4il_matcher.reward.model import CorrespondenceModel
+from c4il_matcher.stream.joint_samples import (
     DUPLICATE_JOINT,
     MISSING_JOINT,
     MISSING_POSITION,
@@ -36,11 +39,8 @@ from c4il_matcher.joint_samples import (
     JointSelector,
     SampleError,
 )
-from c4il_matcher.match_params import MatchParams
-from c4il_matcher.reward import CorrespondenceModel
-from c4il_matcher.reward_stream import ModelScorer, RewardStream, StreamConfig
-from c4il_matcher.robots import load_robot
-from c4il_sim.env_core import SUPPORTED_ENVS, SimCore
+from c4il_matcher.stream.reward_stream import ModelScorer, RewardStream, StreamConfig
+from c4il_sim.env.core import SUPPORTED_ENVS, SimCore
 from c4il_sim.errors import ActionError, SimError
 
 # C4IL_HYPOTHESIS_EXAMPLES=500 for a longer search than the test command's.

@@ -172,7 +172,7 @@ def scratch(tmp_path_factory: pytest.TempPathFactory) -> Path:
     import torch
     from stable_baselines3 import PPO
 
-    from c4il_sim.env_core import SimCore
+    from c4il_sim.env.core import SimCore
 
     torch.set_num_threads(1)
     with SimCore("Ant-v5", seed=0, contact_forces=False) as core:  # a policy of 27 numbers

@@ -19,14 +19,14 @@ from typing import Any
 import numpy as np
 import pytest
 
-from c4il_learner.rewards import INFO_R_CORR, RewardMix
-from c4il_learner.ros_env import INFO_STEP, RosVecEnv
-from c4il_learner.sim_link import LinkConfig
-from c4il_matcher.presets import PRESETS
-from c4il_matcher.reward import CorrespondenceModel
-from c4il_matcher.robots import load_robot
-from c4il_sim.bags import read_demonstration
-from c4il_sim.playback import lockstep_sample
+from c4il_learner.ros.ros_env import INFO_STEP, RosVecEnv
+from c4il_learner.ros.sim_link import LinkConfig
+from c4il_learner.training.rewards import INFO_R_CORR, RewardMix
+from c4il_matcher.body.robots import load_robot
+from c4il_matcher.matching.presets import PRESETS
+from c4il_matcher.reward.model import CorrespondenceModel
+from c4il_sim.demonstrations.bags import read_demonstration
+from c4il_sim.demonstrations.playback import lockstep_sample
 from ros_procs import NodeProcess, ros_client, start_node
 
 pytestmark = pytest.mark.ros

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from c4il_learner.errors import ConfigError
-from c4il_learner.gait import foot_heights, write_gait_figure
-from c4il_sim.env_core import SimCore
+from c4il_learner.experiments.gait import foot_heights, write_gait_figure
+from c4il_sim.env.core import SimCore
 
 
 def _capsule_end_heights(core: SimCore, geom_names: list[str]) -> list[float]:
@@ -70,7 +70,7 @@ def test_the_figure_draws_every_mode_with_a_policy_not_only_the_last_parts(tmp_p
     import torch
     from stable_baselines3 import PPO
 
-    from c4il_learner.config import TrainConfig
+    from c4il_learner.training.config import TrainConfig
 
     torch.set_num_threads(1)
     base = TrainConfig(

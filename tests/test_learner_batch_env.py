@@ -15,10 +15,10 @@ import numpy as np
 import pytest
 from c4il_msgs.msg import CorrespondenceRewardBatch, StepResultBatch
 
-from c4il_learner.rewards import INFO_R_CORR, RewardMix
-from c4il_learner.ros_env import INFO_STEP, RosVecEnv
-from c4il_learner.sim_link import STEP_QOS, LinkConfig
-from c4il_sim.env_batch import ActionRow, SimBatch
+from c4il_learner.ros.ros_env import INFO_STEP, RosVecEnv
+from c4il_learner.ros.sim_link import STEP_QOS, LinkConfig
+from c4il_learner.training.rewards import INFO_R_CORR, RewardMix
+from c4il_sim.env.batch import ActionRow, SimBatch
 from ros_procs import NodeProcess, ros_client, start_node
 
 pytestmark = pytest.mark.ros

@@ -8,8 +8,8 @@ from pathlib import Path
 import pytest
 
 from c4il_learner.errors import ConfigError
-from c4il_learner.evaluation import EVALUATIONS_HEADER
-from c4il_learner.experiment_report import compare_runs
+from c4il_learner.experiments.report import compare_runs
+from c4il_learner.training.evaluation import EVALUATIONS_HEADER
 
 
 def write_evals(folder: Path, rows: list[tuple[int, float]]) -> None:

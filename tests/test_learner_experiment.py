@@ -13,7 +13,13 @@ import numpy as np
 import pytest
 
 from c4il_learner.errors import ConfigError
-from c4il_learner.experiment import ExperimentSettings, RunSpec, SubprocessRunner, is_finished, run_experiment
+from c4il_learner.experiments.runner import (
+    ExperimentSettings,
+    RunSpec,
+    SubprocessRunner,
+    is_finished,
+    run_experiment,
+)
 
 BAG = Path(__file__).resolve().parents[1] / "bags" / "inverted_pendulum_expert"
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -225,9 +231,9 @@ def test_cheetah2walker_trains_the_walker_on_every_kind_of_reward_and_reports_it
 
 
 def test_the_locomotion_pairs_share_gwils_setting_and_the_learners_own_ppo_set() -> None:
-    from c4il_learner.config import TrainConfig
-    from c4il_learner.experiment_kinds import ANT_REST_POSE, KINDS
-    from c4il_learner.ppo_sets import ZOO_SETS
+    from c4il_learner.experiments.kinds import ANT_REST_POSE, KINDS
+    from c4il_learner.training.config import TrainConfig
+    from c4il_learner.training.ppo_sets import ZOO_SETS
 
     for name, env_id in (("cheetah2ant", "Ant-v5"), ("cheetah2walker", "Walker2d-v5")):
         kind = KINDS[name]

@@ -16,8 +16,8 @@ from pathlib import Path
 
 import pytest
 
-from c4il_learner.experiment import ExperimentSettings, SubprocessRunner, run_experiment
-from c4il_learner.experiment_ray import WORKER_FILE, RayRunner
+from c4il_learner.experiments.ray_backend import WORKER_FILE, RayRunner
+from c4il_learner.experiments.runner import ExperimentSettings, SubprocessRunner, run_experiment
 
 BAG = Path(__file__).resolve().parents[1] / "bags" / "inverted_pendulum_expert"
 TINY = {

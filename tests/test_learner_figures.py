@@ -1,11 +1,12 @@
-"""c4il_learner.figures: the thesis' correspondence figures 3.2, 4.3 and 4.4 from the shipped robots."""
+"""c4il_learner.experiments.figures: the thesis' correspondence figures 3.2, 4.3 and 4.4 from the
+shipped robots."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from c4il_learner.experiment_cli import run
-from c4il_learner.figures import FIGURES
+from c4il_learner.commands.experiment import run
+from c4il_learner.experiments.figures import FIGURES
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 

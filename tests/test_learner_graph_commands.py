@@ -1,4 +1,4 @@
-"""The command lines and params file of a training graph (`c4il_learner.demo.graph_commands`)."""
+"""The command lines and params file of a training graph (`c4il_learner.commands.demo.graph_commands`)."""
 
 from __future__ import annotations
 
@@ -8,9 +8,9 @@ from pathlib import Path
 
 import pytest
 
-from c4il_learner.demo import _trailing_mean, demo_commands, write_summary
+from c4il_learner.commands.demo import _trailing_mean, demo_commands, write_summary
 from c4il_learner.errors import LearnerError
-from c4il_learner.graph_commands import graph_commands, main_process
+from c4il_learner.graph.commands import graph_commands, main_process
 
 BAG = Path("bags/inverted_pendulum_expert")
 BUDGET = {"timesteps": 1000, "eval_every": 1000, "eval_episodes": 1}

@@ -1,4 +1,4 @@
-"""`c4il_learner.graph_launch.launched`: the graph's processes stop however the block ends, and a
+"""`c4il_learner.graph.launch.launched`: the graph's processes stop however the block ends, and a
 signal stays an interrupt even when rclpy's bindings turn it into another error."""
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from c4il_learner.graph_launch import launched
+from c4il_learner.graph.launch import launched
 from ros_procs import is_live
 
 SLEEPER = [sys.executable, "-c", "import time; time.sleep(60)"]
@@ -48,7 +48,7 @@ def test_a_node_does_not_outlive_a_launcher_killed_outright(tmp_path: Path) -> N
     script = (
         "import os, sys, time\n"
         "from pathlib import Path\n"
-        "from c4il_learner.graph_launch import launched\n"
+        "from c4il_learner.graph.launch import launched\n"
         f"with launched(Path({str(tmp_path)!r}), os.environ) as graph:\n"
         f"    node = graph.start('sleeper', {SLEEPER!r})\n"
         "    print(node.process.pid, flush=True)\n"

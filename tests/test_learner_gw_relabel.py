@@ -1,4 +1,4 @@
-"""GWIL's reward inside PPO (`c4il_learner.gw_relabel`): the rollout buffer holds, for every step,
+"""GWIL's reward inside PPO (`c4il_learner.training.gw_relabel`): the rollout buffer holds, for every step,
 the reward of its state in its episode's coupling, the advantages follow from those rewards, the
 scaling is VecNormalize's, and a run in a gw mode resumes with its logs intact."""
 
@@ -18,13 +18,13 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-from c4il_learner.config import TrainConfig
 from c4il_learner.errors import ExpertDataError
-from c4il_learner.gw_relabel import GWRelabel, expert_states
-from c4il_learner.gw_reward import gw_rewards
-from c4il_learner.rewards import INFO_GW_STATE, RewardMix
-from c4il_learner.sim_env import make_env_factory, make_eval_env_factory
-from c4il_learner.training import train
+from c4il_learner.training.config import TrainConfig
+from c4il_learner.training.core import train
+from c4il_learner.training.gw_relabel import GWRelabel, expert_states
+from c4il_learner.training.gw_reward import gw_rewards
+from c4il_learner.training.rewards import INFO_GW_STATE, RewardMix
+from c4il_learner.training.sim_env import make_env_factory, make_eval_env_factory
 
 BAG = "bags/inverted_pendulum_expert"
 

@@ -1,4 +1,4 @@
-"""GWIL's reward (`c4il_learner.gw_reward`): known answers, the identity that ties the rewards to
+"""GWIL's reward (`c4il_learner.training.gw_reward`): known answers, the identity that ties the rewards to
 the GW distance, and what the coupling's state budget does."""
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from scipy.stats import special_ortho_group
 
-from c4il_learner.gw_reward import gw_rewards, normalised_distances
+from c4il_learner.training.gw_reward import gw_rewards, normalised_distances
 
 
 def _curve(n: int, seed: int = 0) -> np.ndarray:

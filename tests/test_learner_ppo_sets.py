@@ -1,4 +1,4 @@
-"""The named PPO sets (c4il_learner.ppo_sets) and how `c4il train --ppo-set` applies them."""
+"""The named PPO sets (c4il_learner.training.ppo_sets) and how `c4il train --ppo-set` applies them."""
 
 from __future__ import annotations
 
@@ -7,11 +7,11 @@ import argparse
 import pytest
 import torch
 
-from c4il_learner.config import TrainConfig
+from c4il_learner.commands.train import config_from_args, configure
 from c4il_learner.errors import ConfigError
-from c4il_learner.ppo_sets import ZOO_SETS, ppo_set_values
-from c4il_learner.train_cli import config_from_args, configure
-from c4il_learner.training import policy_kwargs_of
+from c4il_learner.training.config import TrainConfig
+from c4il_learner.training.core import policy_kwargs_of
+from c4il_learner.training.ppo_sets import ZOO_SETS, ppo_set_values
 
 
 def _config(*argv: str) -> TrainConfig:
@@ -64,8 +64,8 @@ def test_every_zoo_set_is_a_valid_config(env_id: str) -> None:
 
 
 def test_zoo_ant_set_observes_ant_v5_as_the_zoo_measured_ant_v3_without_contact_forces() -> None:
-    from c4il_learner.ros_env import _spaces
-    from c4il_learner.sim_env import make_env_factory, make_eval_env_factory
+    from c4il_learner.ros.ros_env import _spaces
+    from c4il_learner.training.sim_env import make_env_factory, make_eval_env_factory
 
     c = _config("--env", "Ant-v5", "--ppo-set", "zoo")
     assert c.contact_forces is False

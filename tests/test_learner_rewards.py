@@ -1,4 +1,4 @@
-"""c4il_learner.rewards: reward modes, time/nearest alignment, the wrapper against the matcher's
+"""c4il_learner.training.rewards: reward modes, time/nearest alignment, the wrapper against the matcher's
 CorrespondenceModel computed directly, and Gymnasium's/SB3's env checks on the wrapper.
 
 Real parts: MuJoCo through c4il_sim's SimCore, the shipped expert demonstration bag, and
@@ -13,9 +13,9 @@ from typing import Any
 import numpy as np
 import pytest
 
-from c4il_learner.config import TrainConfig
 from c4il_learner.errors import ConfigError, ExpertDataError
-from c4il_learner.rewards import (
+from c4il_learner.training.config import TrainConfig
+from c4il_learner.training.rewards import (
     INFO_EXPERT_EPISODE,
     INFO_EXPERT_SAMPLE,
     INFO_R_CORR,
@@ -24,7 +24,7 @@ from c4il_learner.rewards import (
     ExpertTrajectories,
     RewardMix,
 )
-from c4il_learner.sim_env import SimCoreEnv, build_correspondence
+from c4il_learner.training.sim_env import SimCoreEnv, build_correspondence
 
 BAG = Path(__file__).resolve().parents[1] / "bags" / "inverted_pendulum_expert"
 

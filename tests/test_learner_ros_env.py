@@ -14,10 +14,10 @@ import pytest
 from c4il_msgs.msg import StepResult
 from stable_baselines3.common.env_checker import check_env
 
-from c4il_learner.rewards import INFO_R_ENV, RewardMix
-from c4il_learner.ros_env import RosEnv, RosVecEnv
-from c4il_learner.sim_link import LinkConfig, RosTimeoutError, SimLink
-from c4il_sim.env_core import SimCore
+from c4il_learner.ros.ros_env import RosEnv, RosVecEnv
+from c4il_learner.ros.sim_link import LinkConfig, RosTimeoutError, SimLink
+from c4il_learner.training.rewards import INFO_R_ENV, RewardMix
+from c4il_sim.env.core import SimCore
 from ros_procs import ros_client, start_node, wait_for
 
 pytestmark = pytest.mark.ros

@@ -1,4 +1,4 @@
-"""One definition per setting (c4il_learner.settings): `c4il train`'s flags, the bounds validate()
+"""One definition per setting (c4il_learner.training.settings): `c4il train`'s flags, the bounds validate()
 checks and the learner node's ROS parameters (description, range) all come from TrainConfig's
 fields."""
 
@@ -11,10 +11,10 @@ from typing import Any
 import pytest
 import rclpy
 
-from c4il_learner import train_cli
-from c4il_learner.config import TrainConfig
+from c4il_learner.commands import train as train_cli
 from c4il_learner.errors import ConfigError
-from c4il_learner.settings import Setting, add_flags, default_of, flag_values, settings_of
+from c4il_learner.training.config import TrainConfig
+from c4il_learner.training.settings import Setting, add_flags, default_of, flag_values, settings_of
 
 FLAGGED = [(f, s) for f, s in settings_of(TrainConfig) if s.flag is not None]
 BOUNDED = [(f, s) for f, s in settings_of(TrainConfig) if s.bounded]
@@ -87,8 +87,8 @@ def test_closed_range_is_what_a_ros_range_can_hold() -> None:
 
 
 def test_learner_node_parameters_carry_each_settings_description_and_range() -> None:
-    from c4il_learner.learner_node import LINK_PARAMETERS, MATCHER_SIDE, LearnerNode
-    from c4il_learner.sim_link import LinkConfig
+    from c4il_learner.ros.learner_node import LINK_PARAMETERS, MATCHER_SIDE, LearnerNode
+    from c4il_learner.ros.sim_link import LinkConfig
 
     rclpy.init()
     try:

@@ -16,7 +16,7 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow]
 def test_short_soak_records_every_process_and_a_consistent_verdict(tmp_path: Path) -> None:
     out = tmp_path / "soak"
     # A child process inherits conftest's random ROS_DOMAIN_ID, and so do the nodes it starts.
-    argv = [sys.executable, "-m", "c4il_learner.soak", "--steps", "600", "--sample-every", "100"]
+    argv = [sys.executable, "-m", "c4il_learner.commands.soak", "--steps", "600", "--sample-every", "100"]
     run = subprocess.run([*argv, "--out", str(out)], capture_output=True, text=True, timeout=200)
     assert run.returncode in (0, 1), f"{run.stdout[-3000:]}\n{run.stderr[-3000:]}"
     result = json.loads((out / "soak.json").read_text())

@@ -130,7 +130,7 @@ def _robot_bag(path: Path) -> None:
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
 
-    from c4il_sim.bags import read_demonstration
+    from c4il_sim.demonstrations.bags import read_demonstration
 
     ts = get_typestore(Stores.ROS2_JAZZY)
     js, header, stamp = (

@@ -1,4 +1,4 @@
-"""c4il_learner.training: train() on any env factory (a plain Gymnasium env, a VecEnv, the
+"""c4il_learner.training.core: train() on any env factory (a plain Gymnasium env, a VecEnv, the
 in-process SimCore env with the correspondence reward), its outputs, evaluation and resume rules.
 
 Tiny budgets (a few hundred steps, 64-step rollouts): these tests check what is written, never how
@@ -17,12 +17,12 @@ import numpy as np
 import pytest
 from stable_baselines3.common.vec_env import DummyVecEnv
 
-from c4il_learner.config import TrainConfig
 from c4il_learner.errors import ConfigError, ResumeError
-from c4il_learner.evaluation import EVALUATIONS_HEADER, evaluate
-from c4il_learner.run_folder import EPISODES_HEADER
-from c4il_learner.sim_env import SimCoreEnv, make_env_factory, make_eval_env_factory
-from c4il_learner.training import train
+from c4il_learner.training.config import TrainConfig
+from c4il_learner.training.core import train
+from c4il_learner.training.evaluation import EVALUATIONS_HEADER, evaluate
+from c4il_learner.training.run_folder import EPISODES_HEADER
+from c4il_learner.training.sim_env import SimCoreEnv, make_env_factory, make_eval_env_factory
 
 BAG = Path(__file__).resolve().parents[1] / "bags" / "inverted_pendulum_expert"
 

@@ -16,9 +16,9 @@ import pyarrow.parquet as pq
 import pytest
 
 from c4il_learner import cli
-from c4il_sim.demonstration import BagError
-from c4il_sim.demonstration_reader import read_demonstration
-from c4il_sim.lerobot_dataset import read_lerobot, write_lerobot
+from c4il_sim.demonstrations.demonstration import BagError
+from c4il_sim.demonstrations.lerobot_dataset import read_lerobot, write_lerobot
+from c4il_sim.demonstrations.reader import read_demonstration
 
 ROOT = Path(__file__).resolve().parents[1]
 BAGS = [ROOT / "bags" / "inverted_pendulum_expert", ROOT / "bags" / "half_cheetah_expert"]

@@ -5,8 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from c4il_matcher.affinity import FactorisedAffinity, assemble_l, dense_affinity, edge_affinity, node_affinity
-from c4il_matcher.robots import load_robot, random_robot
+from c4il_matcher.body.robots import load_robot, random_robot
+from c4il_matcher.matching.affinity import (
+    FactorisedAffinity,
+    assemble_l,
+    dense_affinity,
+    edge_affinity,
+    node_affinity,
+)
 
 
 def _random_case(seed: int, n1: int, n2: int) -> tuple[FactorisedAffinity, np.ndarray, np.ndarray]:
@@ -59,7 +65,7 @@ def test_affinities_are_gaussians_of_the_differences() -> None:
 
 
 def test_directed_affinity_product_equals_its_dense_k_and_keeps_orientation() -> None:
-    from c4il_matcher.affinity import DirectedAffinity
+    from c4il_matcher.matching.affinity import DirectedAffinity
 
     a, b = random_robot(7, seed=3).arrays(), random_robot(6, seed=4).arrays()
     rng = np.random.default_rng(0)
@@ -85,9 +91,9 @@ def test_directed_edges_fix_spectral_matching_of_two_unitree_quadrupeds() -> Non
     K of Eq. 3.4 scores a parent -> child link against a child -> parent one as well."""
     from pathlib import Path
 
-    from c4il_matcher.presets import preset_params
-    from c4il_matcher.reward import CorrespondenceModel
-    from c4il_matcher.robots import load_robot
+    from c4il_matcher.body.robots import load_robot
+    from c4il_matcher.matching.presets import preset_params
+    from c4il_matcher.reward.model import CorrespondenceModel
 
     robots = Path(__file__).resolve().parent / "data" / "robots"
     a1, go1 = load_robot(robots / "a1.urdf"), load_robot(robots / "go1.urdf")

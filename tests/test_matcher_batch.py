@@ -14,16 +14,16 @@ import pytest
 from c4il_msgs.msg import ActionBatch, CorrespondenceRewardBatch, StepResultBatch
 from c4il_msgs.srv import Reset
 
-from c4il_matcher.batch_rewards import BatchRewardStream
-from c4il_matcher.expert_alignment import ExpertTrajectories
-from c4il_matcher.matcher_qos import RELIABLE_QOS
-from c4il_matcher.presets import PRESETS
-from c4il_matcher.reward import CorrespondenceModel
-from c4il_matcher.reward_stream import ModelScorer, RewardStream, StreamConfig
-from c4il_matcher.robots import load_robot
-from c4il_sim.bags import read_demonstration
-from c4il_sim.batch_messages import action_batch, step_rows
-from c4il_sim.env_batch import ActionRow, SimBatch, StepRow
+from c4il_matcher.body.robots import load_robot
+from c4il_matcher.matching.presets import PRESETS
+from c4il_matcher.node.qos import RELIABLE_QOS
+from c4il_matcher.reward.expert_alignment import ExpertTrajectories
+from c4il_matcher.reward.model import CorrespondenceModel
+from c4il_matcher.stream.batch_rewards import BatchRewardStream
+from c4il_matcher.stream.reward_stream import ModelScorer, RewardStream, StreamConfig
+from c4il_sim.demonstrations.bags import read_demonstration
+from c4il_sim.env.batch import ActionRow, SimBatch, StepRow
+from c4il_sim.nodes.batch_messages import action_batch, step_rows
 from ros_procs import ros_client, start_node
 
 BAG = Path(__file__).resolve().parent.parent / "bags" / "inverted_pendulum_expert"

@@ -15,10 +15,10 @@ from typing import Any
 import pytest
 
 from c4il_learner.cli import main
-from c4il_matcher import bench_correspondence as bench
-from c4il_matcher import bench_truth as bc
-from c4il_matcher.presets import preset_params
-from c4il_matcher.robots import load_robot
+from c4il_matcher.bench import correspondence as bench
+from c4il_matcher.bench import truth as bc
+from c4il_matcher.body.robots import load_robot
+from c4il_matcher.matching.presets import preset_params
 
 ROBOTS_DIR = Path(__file__).parent / "data" / "robots"
 

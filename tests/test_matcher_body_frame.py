@@ -1,4 +1,4 @@
-"""The body's own frame (``*_axes: found``, c4il_matcher.body_frame): found from the limbs, so it
+"""The body's own frame (``*_axes: found``, c4il_matcher.body.body_frame): found from the limbs, so it
 turns with the body whatever axes a description gives its base (tests/data/robots)."""
 
 from __future__ import annotations
@@ -11,13 +11,13 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from c4il_matcher.body_frame import find_body_frame
+from c4il_matcher.body.body_frame import find_body_frame
+from c4il_matcher.body.graph import EmbodimentGraph
+from c4il_matcher.body.robot_variants import turn_base
+from c4il_matcher.body.robots import load_robot
 from c4il_matcher.errors import ParameterError, RobotDescriptionError
-from c4il_matcher.graph import EmbodimentGraph
-from c4il_matcher.match_params import MatchParams, axes_rotation
-from c4il_matcher.reward import CorrespondenceModel
-from c4il_matcher.robot_variants import turn_base
-from c4il_matcher.robots import load_robot
+from c4il_matcher.matching.params import MatchParams, axes_rotation
+from c4il_matcher.reward.model import CorrespondenceModel
 
 ROBOTS = Path(__file__).resolve().parent / "data" / "robots"
 

@@ -11,10 +11,10 @@ from typing import Any
 import numpy as np
 import pytest
 
-from c4il_matcher.graph import EmbodimentGraph
-from c4il_matcher.presets import DEFAULT_PRESET, PRESETS, preset_params
-from c4il_matcher.reward import CorrespondenceModel
-from c4il_matcher.robots import load_robot
+from c4il_matcher.body.graph import EmbodimentGraph
+from c4il_matcher.body.robots import load_robot
+from c4il_matcher.matching.presets import DEFAULT_PRESET, PRESETS, preset_params
+from c4il_matcher.reward.model import CorrespondenceModel
 
 ROBOTS = Path(__file__).resolve().parent / "data" / "robots"
 
@@ -125,7 +125,7 @@ def test_presets_and_overrides() -> None:
 def test_base_axes_turn_a_y_up_robot_into_rep103() -> None:
     go1 = _robot("go1")
     # the same go1 described with y up (x forward): rotate the base by +90 deg about x
-    from c4il_matcher.kinematics import JointSpec
+    from c4il_matcher.body.kinematics import JointSpec
 
     turn = np.eye(4)
     turn[:3, :3] = [[1, 0, 0], [0, 0, 1], [0, -1, 0]]  # z (up) becomes y
@@ -148,8 +148,8 @@ def test_every_matching_field_is_a_matcher_node_parameter() -> None:
     stay at the preset's value while c4il train's in-process path uses another."""
     import dataclasses
 
-    from c4il_matcher.match_params import MatchParams
-    from c4il_matcher.matcher_node import MATCH_PARAMETERS
+    from c4il_matcher.matching.params import MatchParams
+    from c4il_matcher.node.matcher_node import MATCH_PARAMETERS
 
     fields = {f.name for f in dataclasses.fields(MatchParams)} - {"max_iter", "tol"}
     assert set(MATCH_PARAMETERS) == fields
@@ -159,7 +159,7 @@ def test_every_matching_field_is_a_matcher_node_parameter() -> None:
 def test_fast_batched_and_explicit_distances_agree(axes: str) -> None:
     """The per-step path (one mj_kinematics call) equals the batched numpy path and d computed
     from the common-frame poses by hand (mean over M*'s pairs of position + w_rot x angle)."""
-    from c4il_matcher.se3 import d_r
+    from c4il_matcher.body.se3 import d_r
 
     model = CorrespondenceModel.build(
         _robot("go1"), _robot("anymal_c"), preset_params("body", learner_axes=axes)
@@ -221,7 +221,7 @@ def test_thesis_preset_on_symmetric_bodies_is_pinned_by_its_tie_rule(
 ) -> None:
     """Where the bodies tie, pin what is stable by construction: the pairs the tie rule chooses, and
     d_C as the thesis' sum of d_R over those pairs, computed from the poses by hand."""
-    from c4il_matcher.se3 import d_r
+    from c4il_matcher.body.se3 import d_r
 
     model, ql, qe = _thesis_model_and_configurations(learner, expert)
     pairs = model.correspondence.pairs

@@ -9,10 +9,10 @@ import networkx as nx
 import numpy as np
 import pytest
 
+from c4il_matcher.body.graph import FEATURE_NAMES, EmbodimentGraph
+from c4il_matcher.body.graph_arrays import GraphArrays
+from c4il_matcher.body.robots import load_robot, robot_description
 from c4il_matcher.errors import RobotDescriptionError
-from c4il_matcher.graph import FEATURE_NAMES, EmbodimentGraph
-from c4il_matcher.graph_arrays import GraphArrays
-from c4il_matcher.robots import load_robot, robot_description
 
 ASSETS = Path(gymnasium.__file__).parent / "envs" / "mujoco" / "assets"
 

@@ -14,12 +14,12 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from c4il_matcher.graph import EmbodimentGraph
-from c4il_matcher.kinematics import JointSpec
-from c4il_matcher.reward import CorrespondenceModel
-from c4il_matcher.robot_variants import describe_differently
-from c4il_matcher.robots import load_robot, load_robot_from_urdf_string, random_robot
-from c4il_matcher.se3 import exp_so3
+from c4il_matcher.body.graph import EmbodimentGraph
+from c4il_matcher.body.kinematics import JointSpec
+from c4il_matcher.body.robot_variants import describe_differently
+from c4il_matcher.body.robots import load_robot, load_robot_from_urdf_string, random_robot
+from c4il_matcher.body.se3 import exp_so3
+from c4il_matcher.reward.model import CorrespondenceModel
 
 ROBOTS = Path(__file__).resolve().parent / "data" / "robots"
 # C4IL_HYPOTHESIS_EXAMPLES=500 for a longer search than the test command's.

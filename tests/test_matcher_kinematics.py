@@ -9,10 +9,10 @@ import mujoco
 import numpy as np
 import pytest
 
+from c4il_matcher.body.kinematics import MujocoKinematics
+from c4il_matcher.body.robots import load_robot, random_robot
+from c4il_matcher.body.se3 import exp_so3
 from c4il_matcher.errors import ConfigurationError
-from c4il_matcher.kinematics import MujocoKinematics
-from c4il_matcher.robots import load_robot, random_robot
-from c4il_matcher.se3 import exp_so3
 
 ASSETS = Path(gymnasium.__file__).parent / "envs" / "mujoco" / "assets"
 

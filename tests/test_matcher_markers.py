@@ -1,5 +1,5 @@
-"""The correspondence as a visualization_msgs/MarkerArray (c4il_matcher.markers) and matcher_node's
-``/correspondence/markers`` stream.
+"""The correspondence as a visualization_msgs/MarkerArray (c4il_matcher.node.correspondence_markers)
+and matcher_node's ``/correspondence/markers`` stream.
 
 - unit: on real graph pairs (the pendulums; A1 vs Go1 from their URDFs) a sphere per node at its
   forward-kinematics position, two points per edge, a segment per matched pair coloured by its
@@ -22,7 +22,9 @@ from builtin_interfaces.msg import Time
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import Marker, MarkerArray
 
-from c4il_matcher.markers import (
+from c4il_matcher.body.robots import load_robot
+from c4il_matcher.matching.presets import PRESETS
+from c4il_matcher.node.correspondence_markers import (
     EXPERT_LABELS_NS,
     EXPERT_NS,
     LEARNER_LABELS_NS,
@@ -31,10 +33,8 @@ from c4il_matcher.markers import (
     correspondence_markers,
     score_rgba,
 )
-from c4il_matcher.matcher_qos import MARKERS_QOS, RELIABLE_QOS
-from c4il_matcher.presets import PRESETS
-from c4il_matcher.reward import CorrespondenceModel
-from c4il_matcher.robots import load_robot
+from c4il_matcher.node.qos import MARKERS_QOS, RELIABLE_QOS
+from c4il_matcher.reward.model import CorrespondenceModel
 from ros_procs import ros_client, start_node
 
 ROBOTS = Path(__file__).resolve().parent / "data" / "robots"
@@ -103,7 +103,7 @@ def rgba(marker: Marker) -> np.ndarray:
     return np.array([[c.r, c.g, c.b, c.a] for c in marker.colors]).reshape(-1, 4)
 
 
-# -- markers.py on real graphs ----------------------------------------------------------------
+# -- correspondence_markers.py on real graphs ----------------------------------------------------------------
 
 
 def test_skeletons_and_pairs_are_drawn_from_the_graphs(model: CorrespondenceModel) -> None:

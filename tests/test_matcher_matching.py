@@ -8,12 +8,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from c4il_matcher.affinity import FactorisedAffinity
-from c4il_matcher.correspond import correspond
+from c4il_matcher.body.graph_arrays import GraphArrays
+from c4il_matcher.body.robots import load_robot, random_robot
 from c4il_matcher.errors import ParameterError
-from c4il_matcher.graph_arrays import GraphArrays
-from c4il_matcher.match_params import MatchParams
-from c4il_matcher.matching import (
+from c4il_matcher.matching.affinity import FactorisedAffinity
+from c4il_matcher.matching.correspond import correspond
+from c4il_matcher.matching.params import MatchParams
+from c4il_matcher.matching.solvers import (
     SOLVERS,
     SolverOptions,
     bidirectional,
@@ -22,7 +23,6 @@ from c4il_matcher.matching import (
     power_iteration,
     power_iteration_dense,
 )
-from c4il_matcher.robots import load_robot, random_robot
 
 
 def _recovers(a: GraphArrays, seed: int, solver: str = "spectral") -> bool:
@@ -88,7 +88,7 @@ ROBOTS_DIR = Path(__file__).parent / "data" / "robots"
 
 
 def _arm_pairs(learner: str, expert: str, chain_order_weight: float | None = None) -> dict[str, set[str]]:
-    from c4il_matcher.reward import model_for
+    from c4il_matcher.reward.model import model_for
 
     model = model_for(str(ROBOTS_DIR / f"{learner}.urdf"), str(ROBOTS_DIR / f"{expert}.urdf"))
     if chain_order_weight is not None:
@@ -113,7 +113,7 @@ def test_two_arms_pair_joint_i_with_joint_i_by_chain_order() -> None:
 
 
 def test_chain_order_counts_only_between_two_arms() -> None:
-    from c4il_matcher.correspond import _chain_order_cost
+    from c4il_matcher.matching.correspond import _chain_order_cost
 
     arm = load_robot(ROBOTS_DIR / "ur5.urdf").with_rule("body")
     dog = load_robot(ROBOTS_DIR / "go1.urdf").with_rule("body")
@@ -139,7 +139,7 @@ def _graph_search_distances(graph: GraphArrays, lengths: np.ndarray) -> np.ndarr
 
 @pytest.mark.parametrize("frames", [3, 17, 60])
 def test_tree_distances_are_the_shortest_paths_however_the_nodes_are_numbered(frames: int) -> None:
-    from c4il_matcher.correspond import _tree_distances
+    from c4il_matcher.matching.correspond import _tree_distances
 
     graph = random_robot(frames, seed=frames).arrays()
     for seed in range(3):
@@ -151,7 +151,7 @@ def test_tree_distances_are_the_shortest_paths_however_the_nodes_are_numbered(fr
 
 
 def test_tree_distances_of_a_forest_or_a_loop_fall_back_to_the_graph_search() -> None:
-    from c4il_matcher.correspond import _tree_distances
+    from c4il_matcher.matching.correspond import _tree_distances
 
     poses = np.tile(np.eye(4), (4, 1, 1))
     for edges, lengths in (([[0, 1], [2, 3]], [1.0, 2.0]), ([[0, 1], [1, 2], [2, 0]], [1.0, 2.0, 4.0])):

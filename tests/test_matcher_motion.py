@@ -1,4 +1,5 @@
-"""The base kinds of the graph and the motion reward (c4il_matcher.graph.base_of, c4il_matcher.motion).
+"""The base kinds of the graph and the motion reward (c4il_matcher.body.graph.base_of,
+c4il_matcher.reward.motion).
 
 Known answers: a demonstration replayed into its own body scores r = 1 at every step; a copy scaled
 2x, moving at sqrt(2) times the speed, scores r = 1 (Froude); standing still against a running
@@ -16,13 +17,13 @@ from typing import Any
 import numpy as np
 import pytest
 
+from c4il_matcher.body.graph import EmbodimentGraph
+from c4il_matcher.body.robots import load_robot, robot_description
 from c4il_matcher.errors import ParameterError
-from c4il_matcher.graph import EmbodimentGraph
-from c4il_matcher.match_params import MatchParams
-from c4il_matcher.motion import MOTION_TERMS, MotionDataError, MotionModel
-from c4il_matcher.presets import PRESETS, preset_params
-from c4il_matcher.robots import load_robot, robot_description
-from c4il_sim.bags import read_demonstration
+from c4il_matcher.matching.params import MatchParams
+from c4il_matcher.matching.presets import PRESETS, preset_params
+from c4il_matcher.reward.motion import MOTION_TERMS, MotionDataError, MotionModel
+from c4il_sim.demonstrations.bags import read_demonstration
 
 BAG = Path(__file__).resolve().parents[1] / "bags" / "half_cheetah_expert"
 
@@ -110,7 +111,7 @@ def test_separate_base_never_pairs_the_base_with_a_limb() -> None:
     expert_nodes = model.correspondence.expert.node_names
     assert not any("root" in n for n in expert_nodes)
     assert model.correspondence.expert.joint_names == ["bthigh", "bshin", "bfoot", "fthigh", "fshin", "ffoot"]
-    from c4il_matcher.reward import CorrespondenceModel
+    from c4il_matcher.reward.model import CorrespondenceModel
 
     today = CorrespondenceModel.build(load_robot("ant"), load_robot("half_cheetah"), body)
     assert "rootx+rootz+rooty" in [b for _, b in today.correspondence.named_pairs()]
@@ -300,7 +301,7 @@ def test_each_body_on_its_feet_is_at_height_zero_and_a_fallen_one_is_below() -> 
     the ground (MuJoCo ref 1.25), the cheetah's from its torso. Upright, both read about 0 (the
     walker 0.08: its foot capsule's radius below the end point); the walker lying down reads far
     below, and its height term scores less than standing."""
-    from c4il_sim.env_core import SimCore
+    from c4il_sim.env.core import SimCore
 
     model = MotionModel.build(load_robot("walker2d"), load_robot("half_cheetah"), preset_params("motion"))
     core = SimCore("Walker2d-v5", seed=0)
@@ -331,7 +332,7 @@ def test_each_body_on_its_feet_is_at_height_zero_and_a_fallen_one_is_below() -> 
 # ---------------------------------------------------------------- the heading term
 def _ant_against_cheetah(**overrides: Any) -> tuple[MotionModel, np.ndarray, np.ndarray, np.ndarray]:
     """The ant at its reset state, velocities 0, and the cheetah runner's sample 100 as the expert."""
-    from c4il_sim.env_core import SimCore
+    from c4il_sim.env.core import SimCore
 
     model = MotionModel.build(
         load_robot("ant"), load_robot("half_cheetah"), preset_params("motion", **overrides)

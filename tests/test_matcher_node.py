@@ -36,13 +36,13 @@ from rclpy.qos import ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from c4il_matcher.matcher_node import LATCHED_QOS
-from c4il_matcher.matcher_qos import RELIABLE_QOS
-from c4il_matcher.presets import PRESETS
-from c4il_matcher.reward import CorrespondenceModel
-from c4il_matcher.robots import load_robot, robot_description
-from c4il_sim.bags import read_demonstration
-from c4il_sim.playback import lockstep_sample
+from c4il_matcher.body.robots import load_robot, robot_description
+from c4il_matcher.matching.presets import PRESETS
+from c4il_matcher.node.matcher_node import LATCHED_QOS
+from c4il_matcher.node.qos import RELIABLE_QOS
+from c4il_matcher.reward.model import CorrespondenceModel
+from c4il_sim.demonstrations.bags import read_demonstration
+from c4il_sim.demonstrations.playback import lockstep_sample
 from ros_procs import NodeProcess, RosClient, ros_client, start_node
 
 pytestmark = pytest.mark.ros

@@ -16,9 +16,9 @@ import pytest
 from c4il_msgs.msg import CorrespondenceReward
 from sensor_msgs.msg import JointState
 
-from c4il_matcher.matcher_qos import RELIABLE_QOS
-from c4il_matcher.reward import CorrespondenceModel
-from c4il_matcher.robots import load_robot
+from c4il_matcher.body.robots import load_robot
+from c4il_matcher.node.qos import RELIABLE_QOS
+from c4il_matcher.reward.model import CorrespondenceModel
 from ros_procs import RosClient, ros_client, start_node
 
 pytestmark = pytest.mark.ros

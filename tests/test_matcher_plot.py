@@ -6,10 +6,10 @@ from pathlib import Path
 
 import pytest
 
-from c4il_matcher.match_params import MatchParams
+from c4il_matcher.body.robots import load_robot
+from c4il_matcher.matching.params import MatchParams
 from c4il_matcher.plot import draw_correspondence
-from c4il_matcher.reward import CorrespondenceModel
-from c4il_matcher.robots import load_robot
+from c4il_matcher.reward.model import CorrespondenceModel
 
 
 @pytest.mark.parametrize(

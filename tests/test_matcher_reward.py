@@ -8,11 +8,11 @@ import math
 import numpy as np
 import pytest
 
+from c4il_matcher.body.robots import load_robot, random_robot
 from c4il_matcher.errors import ConfigurationError, ParameterError
-from c4il_matcher.match_params import MatchParams
-from c4il_matcher.presets import PRESETS, preset_params
-from c4il_matcher.reward import CorrespondenceModel
-from c4il_matcher.robots import load_robot, random_robot
+from c4il_matcher.matching.params import MatchParams
+from c4il_matcher.matching.presets import PRESETS, preset_params
+from c4il_matcher.reward.model import CorrespondenceModel
 
 # The thesis' setting (node per joint, sum, tau = 1, spectral): what most tests below pin down.
 THESIS = PRESETS["thesis"]
@@ -211,9 +211,9 @@ def test_solve_seconds_starts_after_the_solvers_import() -> None:
 
     probe = """
 import sys, time
-import c4il_matcher.reward as reward
-from c4il_matcher.presets import preset_params
-from c4il_matcher.robots import load_robot
+import c4il_matcher.reward.model as reward
+from c4il_matcher.matching.presets import preset_params
+from c4il_matcher.body.robots import load_robot
 assert "ot" not in sys.modules, "POT imported before the first solve"
 seen = []
 clock = time.perf_counter

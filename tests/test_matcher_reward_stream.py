@@ -12,8 +12,12 @@ from array import array
 import numpy as np
 import pytest
 
+from c4il_matcher.body.robots import load_robot
 from c4il_matcher.errors import ParameterError
-from c4il_matcher.joint_samples import (
+from c4il_matcher.matching.params import MatchParams
+from c4il_matcher.reward.model import CorrespondenceModel
+from c4il_matcher.stream.alignment import LatestAlignment
+from c4il_matcher.stream.joint_samples import (
     DUPLICATE_JOINT,
     DUPLICATE_STAMP,
     MISSING_JOINT,
@@ -23,16 +27,12 @@ from c4il_matcher.joint_samples import (
     JointSelector,
     SampleError,
 )
-from c4il_matcher.match_params import MatchParams
-from c4il_matcher.reward import CorrespondenceModel
-from c4il_matcher.reward_stream import (
+from c4il_matcher.stream.reward_stream import (
     ModelScorer,
     RewardStream,
     StreamConfig,
     parse_episode_tag,
 )
-from c4il_matcher.robots import load_robot
-from c4il_matcher.stream_alignment import LatestAlignment
 
 LEARNER = ["slider", "hinge", "hinge2"]
 EXPERT = ["slider", "hinge"]

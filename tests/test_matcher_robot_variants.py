@@ -1,4 +1,5 @@
-"""The URDF transforms of c4il_matcher.robot_variants keep the robot's body: checked by forward kinematics.
+"""The URDF transforms of c4il_matcher.body.robot_variants keep the robot's body: checked by forward
+kinematics.
 
 The link poses come from yourdfpy (a URDF library independent of the matcher's own kinematics), for
 random configurations, and the node positions from the matcher's embodiment graph.
@@ -15,9 +16,9 @@ import numpy as np
 import pytest
 import yourdfpy
 
-from c4il_matcher import robot_variants as rv
+from c4il_matcher.body import robot_variants as rv
+from c4il_matcher.body.robots import load_robot_from_urdf_string, robot_description
 from c4il_matcher.errors import RobotDescriptionError
-from c4il_matcher.robots import load_robot_from_urdf_string, robot_description
 
 ROBOTS_DIR = Path(__file__).parent / "data" / "robots"
 

@@ -6,14 +6,14 @@ import networkx as nx
 import numpy as np
 import pytest
 
-from c4il_matcher.errors import RobotDescriptionError
-from c4il_matcher.robots import (
+from c4il_matcher.body.robots import (
     BUILTIN_ROBOTS,
     load_robot,
     load_robot_from_urdf_string,
     random_robot,
     robot_description,
 )
+from c4il_matcher.errors import RobotDescriptionError
 
 
 @pytest.mark.parametrize("name", BUILTIN_ROBOTS)

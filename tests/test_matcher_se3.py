@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from c4il_matcher.se3 import d_r, exp_so3, log_so3, pairwise_d_r, relative_angle, rotation_angle
+from c4il_matcher.body.se3 import d_r, exp_so3, log_so3, pairwise_d_r, relative_angle, rotation_angle
 
 
 def _random_poses(rng: np.random.Generator, n: int) -> np.ndarray:

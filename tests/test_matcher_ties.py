@@ -1,4 +1,4 @@
-"""The tie rule (c4il_matcher.ties): the correspondence does not depend on rounding noise.
+"""The tie rule (c4il_matcher.matching.ties): the correspondence does not depend on rounding noise.
 
 The property: the pairs do not change when both reference poses move by 1e-12 rad, for every
 preset and solver, on the built-in robots, the vendored descriptions and mirror-symmetric random
@@ -19,15 +19,15 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from c4il_matcher.bench_truth import LIMB_PAIRS, PENDULUMS, QUADRUPED_FAMILIES, ROBOT_AXES, SAME_FAMILY
-from c4il_matcher.graph import EmbodimentGraph
-from c4il_matcher.kinematics import JointSpec
-from c4il_matcher.match_params import MatchParams
-from c4il_matcher.matching import SOLVERS, bidirectional, hungarian
-from c4il_matcher.presets import PRESETS
-from c4il_matcher.reward import CorrespondenceModel
-from c4il_matcher.robots import load_robot, random_robot
-from c4il_matcher.ties import TIE_BITS, assignment_key, best_index, order_preference, rounded
+from c4il_matcher.bench.truth import LIMB_PAIRS, PENDULUMS, QUADRUPED_FAMILIES, ROBOT_AXES, SAME_FAMILY
+from c4il_matcher.body.graph import EmbodimentGraph
+from c4il_matcher.body.kinematics import JointSpec
+from c4il_matcher.body.robots import load_robot, random_robot
+from c4il_matcher.matching.params import MatchParams
+from c4il_matcher.matching.presets import PRESETS
+from c4il_matcher.matching.solvers import SOLVERS, bidirectional, hungarian
+from c4il_matcher.matching.ties import TIE_BITS, assignment_key, best_index, order_preference, rounded
+from c4il_matcher.reward.model import CorrespondenceModel
 
 ROBOTS = Path(__file__).resolve().parent / "data" / "robots"
 NOISE_RAD = 1e-12
@@ -136,7 +136,7 @@ def test_pairs_do_not_move_with_the_reference_poses(preset: str, solver: str) ->
 def _symmetric_tree(n_limb: int, seed: int) -> EmbodimentGraph:
     """A random body of two limbs that are mirror images (y -> -y) on one root: exact left/right
     ties. Each limb is a random tree of ``n_limb`` revolute joints with fixed end points."""
-    from c4il_matcher.se3 import exp_so3
+    from c4il_matcher.body.se3 import exp_so3
 
     rng = np.random.default_rng(seed)
     limb = []  # (parent within the limb or -1 for the root, origin, axis, kind)

@@ -1,5 +1,6 @@
 """The expert's motion on the learner's clock and the alignments of the motion reward
-(c4il_matcher.motion_expert), and the in-process motion reward (c4il_learner.rewards.MotionRewardWrapper).
+(c4il_matcher.reward.motion_expert), and the in-process motion reward
+(c4il_learner.training.rewards.MotionRewardWrapper).
 
 The measurement that picks the alignment is here as known answers, on the shipped cheetah
 demonstration scored against the cheetah itself:
@@ -17,24 +18,24 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from c4il_learner.config import TrainConfig
 from c4il_learner.errors import ConfigError, ExpertDataError
-from c4il_learner.sim_env import make_env_factory
+from c4il_learner.training.config import TrainConfig
+from c4il_learner.training.sim_env import make_env_factory
+from c4il_matcher.body.robots import load_robot
 from c4il_matcher.errors import ParameterError
-from c4il_matcher.joint_samples import SampleError
-from c4il_matcher.motion import MotionDataError, MotionModel
-from c4il_matcher.motion_expert import (
+from c4il_matcher.matching.presets import preset_params
+from c4il_matcher.reward.model import CorrespondenceModel
+from c4il_matcher.reward.motion import MotionDataError, MotionModel
+from c4il_matcher.reward.motion_expert import (
     ExpertMotion,
     MotionScorer,
     demonstration_dt,
     interpolate_rows,
     resample_times,
 )
-from c4il_matcher.presets import preset_params
-from c4il_matcher.reward import CorrespondenceModel
-from c4il_matcher.reward_stream import ModelScorer, RewardStream, StreamConfig
-from c4il_matcher.robots import load_robot
-from c4il_sim.bags import Demonstration, read_demonstration
+from c4il_matcher.stream.joint_samples import SampleError
+from c4il_matcher.stream.reward_stream import ModelScorer, RewardStream, StreamConfig
+from c4il_sim.demonstrations.bags import Demonstration, read_demonstration
 
 BAG = Path(__file__).resolve().parents[1] / "bags" / "half_cheetah_expert"
 CHEETAH_DT = 0.05

@@ -1,4 +1,4 @@
-"""c4il_sim.node_runtime: every node under either executor stops on SIGINT promptly and cleanly,
+"""c4il_sim.nodes.runtime: every node under either executor stops on SIGINT promptly and cleanly,
 and a node that cannot start says why in one line with exit status 2 (never a traceback).
 
 Real processes: each executable of the graph, started as a user starts it, with ``C4IL_EXECUTOR``
@@ -21,7 +21,7 @@ from rclpy.qos import ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
 from c4il_sim.conventions import episode_tag, next_episode_index, parse_episode_tag, stamp_ns, stamp_of
-from c4il_sim.node_runtime import (
+from c4il_sim.nodes.runtime import (
     EXECUTORS,
     STEP_QOS,
     STREAM_QOS,
@@ -126,7 +126,7 @@ def test_sigint_stops_every_node_promptly_under_either_executor(
 _SIGNALS_ITSELF = """#!{python}
 import os, sys, time
 from rclpy.node import Node
-from c4il_sim.node_runtime import run_node
+from c4il_sim.nodes.runtime import run_node
 
 class SignalsItself(Node):
     def __init__(self):
@@ -188,6 +188,6 @@ def test_sigusr1_prints_where_a_node_is_and_lets_it_go_on() -> None:
         # The dump is written frame by frame: read it once its outermost frame (the script) is out.
         wait_for(lambda: "in <module>" in proc.output(), 30.0, "the whole stack dump", proc=proc)
         assert "most recent call first" in proc.output() and proc.alive(), proc.output()
-        assert "node_runtime.py" in proc.output(), proc.output()  # the dump is of its spin loop
+        assert "nodes/runtime.py" in proc.output(), proc.output()  # the dump is of its spin loop
         proc.popen.send_signal(signal.SIGINT)
         assert proc.popen.wait(timeout=60.0) == 0, proc.output()

@@ -7,9 +7,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from c4il_sim.env_core import SimCore
-from c4il_sim.env_ids import SUPPORTED_ENVS
-from c4il_sim.observation_layout import (
+from c4il_sim.env.core import SimCore
+from c4il_sim.env.ids import SUPPORTED_ENVS
+from c4il_sim.env.observation_layout import (
     ObservationError,
     build_observation,
     external_parts,

@@ -13,9 +13,9 @@ import onnxruntime
 import pytest
 
 from c4il_learner import cli
-from c4il_learner.policy_export import compare, read_metadata, sample_observations
-from c4il_sim.env_core import SimCore
-from c4il_sim.policy import load_policy
+from c4il_learner.deployment.policy_export import compare, read_metadata, sample_observations
+from c4il_sim.env.core import SimCore
+from c4il_sim.env.policy import load_policy
 
 ROOT = Path(__file__).resolve().parents[1]
 BAG = ROOT / "bags" / "inverted_pendulum_expert"

@@ -21,9 +21,9 @@ from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
 from c4il_learner import cli
-from c4il_learner.deployed_policy import load_deployed
-from c4il_sim.env_core import SimCore
-from c4il_sim.node_runtime import STEP_QOS
+from c4il_learner.deployment.deployed_policy import load_deployed
+from c4il_sim.env.core import SimCore
+from c4il_sim.nodes.runtime import STEP_QOS
 from ros_procs import ros_client, start_node
 
 pytestmark = pytest.mark.ros
@@ -256,8 +256,8 @@ def test_bad_parameters_stop_the_node_with_status_2(
 
 
 def test_a_policy_that_gives_nan_is_held_and_actions_are_clipped(onnx_policy: Path) -> None:
-    from c4il_learner.deployed_policy import DeployedPolicy
-    from c4il_learner.policy_export import read_metadata
+    from c4il_learner.deployment.deployed_policy import DeployedPolicy
+    from c4il_learner.deployment.policy_export import read_metadata
 
     meta = read_metadata(onnx_policy)
     outputs = iter([np.array([float("nan")]), np.array([7.0]), np.array([-0.25])])

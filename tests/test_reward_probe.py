@@ -1,4 +1,4 @@
-"""`c4il score-reward` (c4il_learner.reward_probe): policies' episodes scored under reward variants.
+"""`c4il score-reward` (c4il_learner.commands.score_reward): policies' episodes scored under reward variants.
 
 Real MuJoCo, the real cheetah demonstration and a real (untrained) PPO policy file. The known
 answer: a weighted geometric mean never exceeds the weighted arithmetic mean of the same kernels,
@@ -13,11 +13,11 @@ from pathlib import Path
 import pytest
 
 from c4il_learner.cli import main
-from c4il_learner.config import TrainConfig
+from c4il_learner.commands.score_reward import ZERO_POLICY, parse_variant, probe
 from c4il_learner.errors import ConfigError
-from c4il_learner.reward_probe import ZERO_POLICY, parse_variant, probe
-from c4il_matcher.motion import MOTION_TERMS
-from c4il_matcher.presets import preset_params
+from c4il_learner.training.config import TrainConfig
+from c4il_matcher.matching.presets import preset_params
+from c4il_matcher.reward.motion import MOTION_TERMS
 
 BAG = Path(__file__).resolve().parents[1] / "bags" / "half_cheetah_runner"
 
@@ -40,7 +40,7 @@ def untrained_policy(tmp_path_factory: pytest.TempPathFactory) -> Path:
     import torch
     from stable_baselines3 import PPO
 
-    from c4il_sim.env_core import SimCore
+    from c4il_sim.env.core import SimCore
 
     torch.set_num_threads(1)
     folder = tmp_path_factory.mktemp("policy")

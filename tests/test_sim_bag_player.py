@@ -16,7 +16,7 @@ from rosbags.typesys import Stores, get_typestore
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from c4il_sim.bags import read_demonstration
+from c4il_sim.demonstrations.bags import read_demonstration
 from ros_procs import ros_client, start_node
 
 pytestmark = pytest.mark.ros

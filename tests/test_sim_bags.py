@@ -1,4 +1,5 @@
-"""Demonstration bags (c4il_sim.bags): round trips, foreign bags, and every way a bag can be bad."""
+"""Demonstration bags (c4il_sim.demonstrations.bags): round trips, foreign bags, and every way a bag can be
+bad."""
 
 from __future__ import annotations
 
@@ -14,7 +15,7 @@ import pytest
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
-from c4il_sim.bags import (
+from c4il_sim.demonstrations.bags import (
     DEFAULT_TOPIC,
     PARTIAL_MARKER,
     BagError,
@@ -378,7 +379,10 @@ def test_shipped_demonstration() -> None:
 
 
 def test_bags_module_is_ros_free() -> None:
-    code = "import sys, c4il_sim.bags, c4il_sim.playback, c4il_sim.recorder; print('rclpy' in sys.modules)"
+    code = (
+        "import sys, c4il_sim.demonstrations.bags, c4il_sim.demonstrations.playback, "
+        "c4il_sim.demonstrations.recorder; print('rclpy' in sys.modules)"
+    )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip() == "False"

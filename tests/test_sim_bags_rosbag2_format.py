@@ -10,7 +10,7 @@ from typing import Any
 import pytest
 import yaml
 
-from c4il_sim.bags import ROS_DISTRO, BagError, DemonstrationWriter, read_demonstration
+from c4il_sim.demonstrations.bags import ROS_DISTRO, BagError, DemonstrationWriter, read_demonstration
 from mcap_records import read_mcap_summary
 
 REAL = Path(__file__).parent / "data" / "bags" / "rosbag2_topics_and_service_events"

@@ -13,11 +13,11 @@ from c4il_msgs.msg import ActionBatch, StepResultBatch
 from c4il_msgs.srv import Reset
 from std_msgs.msg import String
 
-from c4il_sim.batch_messages import BatchError, action_batch, action_rows, step_batch, step_rows
-from c4il_sim.env_batch import ActionRow, SimBatch, StepRow
-from c4il_sim.env_core import SimCore
+from c4il_sim.env.batch import ActionRow, SimBatch, StepRow
+from c4il_sim.env.core import SimCore
 from c4il_sim.errors import SimError
-from c4il_sim.sim_node import STATUS_QOS, STEP_QOS
+from c4il_sim.nodes.batch_messages import BatchError, action_batch, action_rows, step_batch, step_rows
+from c4il_sim.nodes.sim_node import STATUS_QOS, STEP_QOS
 from ros_procs import NodeProcess, RosClient, ros_client, start_node
 
 ENV = "InvertedDoublePendulum-v5"

@@ -1,4 +1,4 @@
-"""Contract tests of c4il_sim.env_core.SimCore over every supported environment (real MuJoCo)."""
+"""Contract tests of c4il_sim.env.core.SimCore over every supported environment (real MuJoCo)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from c4il_sim.env_core import SUPPORTED_ENVS, SimCore, SimError, StepOutcome, observes_contact_forces
+from c4il_sim.env.core import SUPPORTED_ENVS, SimCore, SimError, StepOutcome, observes_contact_forces
 from c4il_sim.errors import ActionError, UnknownEnvError
 
 

@@ -20,8 +20,8 @@ from rclpy.qos import ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from c4il_sim.env_core import SimCore
-from c4il_sim.sim_node import STATUS_QOS, STEP_QOS, SimNode
+from c4il_sim.env.core import SimCore
+from c4il_sim.nodes.sim_node import STATUS_QOS, STEP_QOS, SimNode
 from ros_procs import NodeProcess, RosClient, ros_client, start_node
 
 pytestmark = pytest.mark.ros

@@ -1,4 +1,5 @@
-"""The bag player's ROS-free core (c4il_sim.playback): lock-step sample choice, real-time schedule."""
+"""The bag player's ROS-free core (c4il_sim.demonstrations.playback): lock-step sample choice, real-time
+schedule."""
 
 from __future__ import annotations
 
@@ -7,8 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from c4il_sim.bags import BagError, Demonstration, Episode
-from c4il_sim.playback import RealtimeSchedule, lockstep_sample, sample_times_ns, typical_dt_ns
+from c4il_sim.demonstrations.bags import BagError, Demonstration, Episode
+from c4il_sim.demonstrations.playback import RealtimeSchedule, lockstep_sample, sample_times_ns, typical_dt_ns
 
 
 def _demo(stamps: list[list[int]], received: list[list[int]] | None = None) -> Demonstration:

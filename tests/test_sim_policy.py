@@ -1,4 +1,4 @@
-"""Tests of c4il_sim.policy: loading a real saved stable-baselines3 PPO model, and clear errors."""
+"""Tests of c4il_sim.env.policy: loading a real saved stable-baselines3 PPO model, and clear errors."""
 
 from __future__ import annotations
 
@@ -8,9 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from c4il_sim.env_core import SimCore
+from c4il_sim.env.core import SimCore
+from c4il_sim.env.policy import Policy, load_policy
 from c4il_sim.errors import PolicyError, SimError
-from c4il_sim.policy import Policy, load_policy
 
 
 @pytest.fixture(scope="module")

@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 
 from c4il_learner import cli
-from c4il_sim.bags import PARTIAL_MARKER, BagError, partial_path, read_demonstration
-from c4il_sim.env_core import SimCore
-from c4il_sim.policy import load_policy
+from c4il_sim.demonstrations.bags import PARTIAL_MARKER, BagError, partial_path, read_demonstration
+from c4il_sim.env.core import SimCore
+from c4il_sim.env.policy import load_policy
 
 REPO = Path(__file__).resolve().parents[1]
 POLICY = REPO / "bags" / "inverted_pendulum_expert.zip"

@@ -1,4 +1,5 @@
-"""The recorder's core (c4il_sim.recorder): checks, joint order, episode boundaries, the bag."""
+"""The recorder's core (c4il_sim.demonstrations.recorder): checks, joint order, episode boundaries,
+the bag."""
 
 from __future__ import annotations
 
@@ -7,8 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from c4il_sim.bags import BagError, read_demonstration
-from c4il_sim.recorder import JointStateBuffer
+from c4il_sim.demonstrations.bags import BagError, read_demonstration
+from c4il_sim.demonstrations.recorder import JointStateBuffer
 
 
 def test_refuses_bad_joint_states_and_reorders_good_ones() -> None:

@@ -12,7 +12,7 @@ from c4il_msgs.msg import StepResult
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
-from c4il_sim.bags import read_demonstration
+from c4il_sim.demonstrations.bags import read_demonstration
 from ros_procs import ros_client, start_node
 
 pytestmark = pytest.mark.ros

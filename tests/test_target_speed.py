@@ -8,11 +8,11 @@ from pathlib import Path
 
 import pytest
 
-from c4il_learner.config import TrainConfig
 from c4il_learner.errors import ConfigError, ExpertDataError
-from c4il_learner.experiment_results import EPISODE_LIMIT, _speed_fractions
-from c4il_learner.target_speed import TargetSpeed, target_speed
-from c4il_sim.bags import read_demonstration
+from c4il_learner.experiments.results import EPISODE_LIMIT, _speed_fractions
+from c4il_learner.experiments.target_speed import TargetSpeed, target_speed
+from c4il_learner.training.config import TrainConfig
+from c4il_sim.demonstrations.bags import read_demonstration
 
 ROOT = Path(__file__).resolve().parents[1]
 RUNNER = ROOT / "bags" / "half_cheetah_runner"

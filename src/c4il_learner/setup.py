@@ -19,9 +19,9 @@ setup(
     zip_safe=False,
     entry_points={
         "console_scripts": [
-            "learner_node = c4il_learner.learner_node:main",
-            "composed_graph = c4il_learner.composed:main",
-            "policy_node = c4il_learner.policy_node:main",
+            "learner_node = c4il_learner.ros.learner_node:main",
+            "composed_graph = c4il_learner.ros.composed:main",
+            "policy_node = c4il_learner.deployment.policy_node:main",
             "c4il = c4il_learner.cli:main",
         ],
     },

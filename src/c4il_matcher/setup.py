@@ -19,7 +19,7 @@ setup(
     zip_safe=False,
     entry_points={
         "console_scripts": [
-            "matcher_node = c4il_matcher.matcher_node:main",
+            "matcher_node = c4il_matcher.node.matcher_node:main",
         ],
     },
 )

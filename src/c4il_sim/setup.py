@@ -19,9 +19,9 @@ setup(
     zip_safe=False,
     entry_points={
         "console_scripts": [
-            "sim_node = c4il_sim.sim_node:main",
-            "bag_player = c4il_sim.bag_player_node:main",
-            "recorder_node = c4il_sim.recorder_node:main",
+            "sim_node = c4il_sim.nodes.sim_node:main",
+            "bag_player = c4il_sim.nodes.bag_player_node:main",
+            "recorder_node = c4il_sim.nodes.recorder_node:main",
         ],
     },
 )

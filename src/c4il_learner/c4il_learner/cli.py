@@ -19,24 +19,39 @@ from typing import Any
 # name -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
     "match": ("c4il_matcher.cli_match", "match two robots' embodiment graphs, print the correspondence"),
-    "bench": ("c4il_matcher.bench", "benchmark the correspondence core (kinematics, matching, reward)"),
-    "bench-correspondence": ("c4il_matcher.bench_correspondence", "correspondence accuracy on real robots"),
-    "bench-node": ("c4il_matcher.bench_node", "benchmark matcher_node over DDS: rewards/s and latency"),
-    "bench-graph": ("c4il_learner.bench_graph", "benchmark training steps/s through the graph vs in process"),
+    "bench": (
+        "c4il_matcher.bench.timings",
+        "benchmark the correspondence core (kinematics, matching, reward)",
+    ),
+    "bench-correspondence": ("c4il_matcher.bench.correspondence", "correspondence accuracy on real robots"),
+    "bench-node": ("c4il_matcher.bench.over_dds", "benchmark matcher_node over DDS: rewards/s and latency"),
+    "bench-graph": (
+        "c4il_learner.commands.bench_graph",
+        "benchmark training steps/s through the graph vs in process",
+    ),
     "record": ("c4il_sim.record", "record an expert policy's joint states to a rosbag2 bag"),
     "export-dataset": ("c4il_sim.dataset_cli", "write a demonstration bag as a LeRobot dataset (v3.0)"),
-    "train": ("c4il_learner.train_cli", "train PPO in one process (no ROS transport)"),
-    "demo": ("c4il_learner.demo", "run the whole node graph: the double pendulum learns from the single"),
+    "train": ("c4il_learner.commands.train", "train PPO in one process (no ROS transport)"),
+    "demo": (
+        "c4il_learner.commands.demo",
+        "run the whole node graph: the double pendulum learns from the single",
+    ),
     "experiment": (
-        "c4il_learner.experiment_cli",
+        "c4il_learner.commands.experiment",
         "reproduce the thesis' experiment (three rewards, six seeds)",
     ),
     "score-reward": (
-        "c4il_learner.reward_probe",
+        "c4il_learner.commands.score_reward",
         "score saved policies under variants of a run's correspondence reward (what it pays for)",
     ),
-    "export-policy": ("c4il_learner.policy_export", "export a trained policy to ONNX (normalisation inside)"),
-    "soak": ("c4il_learner.soak", "a long run of the node graph: every process' memory and every reward"),
+    "export-policy": (
+        "c4il_learner.deployment.policy_export",
+        "export a trained policy to ONNX (normalisation inside)",
+    ),
+    "soak": (
+        "c4il_learner.commands.soak",
+        "a long run of the node graph: every process' memory and every reward",
+    ),
 }
 
 

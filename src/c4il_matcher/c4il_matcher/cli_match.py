@@ -25,9 +25,9 @@ def _sigma_s(text: str) -> float | None:
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    from c4il_matcher.matching import SOLVERS
-    from c4il_matcher.presets import DEFAULT_PRESET, PRESETS
-    from c4il_matcher.robots import BUILTIN_ROBOTS
+    from c4il_matcher.body.robots import BUILTIN_ROBOTS
+    from c4il_matcher.matching.presets import DEFAULT_PRESET, PRESETS
+    from c4il_matcher.matching.solvers import SOLVERS
 
     parser.add_argument(
         "learner", help=f"learner robot: one of {', '.join(BUILTIN_ROBOTS)}, a URDF or an MJCF path"
@@ -157,11 +157,11 @@ def parse_configuration(text: str | None, where: str) -> dict[str, float] | list
 
 
 def run(args: argparse.Namespace) -> int:
-    from c4il_matcher.body_frame import axes_text, cues_text
+    from c4il_matcher.body.body_frame import axes_text, cues_text
+    from c4il_matcher.body.robots import load_robot
     from c4il_matcher.errors import MatcherError
-    from c4il_matcher.presets import preset_params
-    from c4il_matcher.reward import CorrespondenceModel
-    from c4il_matcher.robots import load_robot
+    from c4il_matcher.matching.presets import preset_params
+    from c4il_matcher.reward.model import CorrespondenceModel
 
     try:
         overrides: dict[str, Any] = {k: getattr(args, k) for k in _OVERRIDES if hasattr(args, k)}

@@ -15,11 +15,11 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from c4il_matcher.body_frame import axes_text, cues_text
-from c4il_matcher.kinematics import Configuration
+from c4il_matcher.body.body_frame import axes_text, cues_text
+from c4il_matcher.body.kinematics import Configuration
 
 if TYPE_CHECKING:
-    from c4il_matcher.reward import CorrespondenceModel
+    from c4il_matcher.reward.model import CorrespondenceModel
 
 FloatArray = NDArray[np.float64]
 

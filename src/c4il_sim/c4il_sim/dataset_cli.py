@@ -1,13 +1,13 @@
 """``c4il export-dataset BAG --lerobot OUT``: a demonstration bag written as a LeRobot dataset
-(v3.0, `c4il_sim.lerobot_dataset`)."""
+(v3.0, `c4il_sim.demonstrations.lerobot_dataset`)."""
 
 from __future__ import annotations
 
 from typing import Any
 
-from c4il_sim.demonstration import BagError
-from c4il_sim.demonstration_reader import read_demonstration
-from c4il_sim.lerobot_dataset import write_lerobot
+from c4il_sim.demonstrations.demonstration import BagError
+from c4il_sim.demonstrations.lerobot_dataset import write_lerobot
+from c4il_sim.demonstrations.reader import read_demonstration
 
 
 def configure(parser: Any) -> None:

@@ -5,7 +5,7 @@
 
 Episode k (1-based) is reset with seed ``--seed + k - 1``; actions are the policy's deterministic
 ones, so the same command records the same trajectories (only the bag's wall-clock stamps
-differ). The bag's layout and metadata are described in `c4il_sim.bags`. Nothing appears at
+differ). The bag's layout and metadata are described in `c4il_sim.demonstrations.bags`. Nothing appears at
 ``--out`` until the bag is complete; an existing ``--out`` is refused.
 """
 
@@ -19,11 +19,11 @@ import time
 from pathlib import Path
 from types import FrameType
 
-from c4il_sim.demonstration import DEFAULT_TOPIC, RecordingInfo
-from c4il_sim.demonstration_writer import DemonstrationWriter
-from c4il_sim.env_ids import SUPPORTED_ENVS
+from c4il_sim.demonstrations.demonstration import DEFAULT_TOPIC, RecordingInfo
+from c4il_sim.demonstrations.rosbag2_storage import STORAGES
+from c4il_sim.demonstrations.writer import DemonstrationWriter
+from c4il_sim.env.ids import SUPPORTED_ENVS
 from c4il_sim.errors import SimError
-from c4il_sim.rosbag2_storage import STORAGES
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -87,8 +87,8 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _record(args: argparse.Namespace) -> int:
-    from c4il_sim.env_core import SimCore, observes_contact_forces
-    from c4il_sim.policy import load_policy
+    from c4il_sim.env.core import SimCore, observes_contact_forces
+    from c4il_sim.env.policy import load_policy
 
     say = (lambda _text: None) if args.quiet else (lambda text: print(text, flush=True))
     # A policy learned without Ant's contact forces is played without them.

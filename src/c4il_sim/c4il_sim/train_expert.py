@@ -27,9 +27,9 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from c4il_sim.env_core import SUPPORTED_ENVS, SimCore, observes_contact_forces
+from c4il_sim.env.core import SUPPORTED_ENVS, SimCore, observes_contact_forces
+from c4il_sim.env.policy import load_policy
 from c4il_sim.errors import PolicyError
-from c4il_sim.policy import load_policy
 
 
 @dataclass(frozen=True)
