@@ -206,3 +206,14 @@ def test_the_readme_module_map_names_every_module_in_its_rooms_row() -> None:
                 f"README's {package}/{room}/ row: missing {sorted(modules - named)}, "
                 f"not in the tree {sorted(named - modules)}"
             )
+
+
+def test_the_tests_map_names_every_test_file_once() -> None:
+    table = (ROOT / "tests" / "README.md").read_text()
+    named = re.findall(r"`(test_[a-z_0-9]+\.py)`", table.split("| room | its tests |")[1])
+    on_disk = sorted(p.name for p in (ROOT / "tests").glob("test_*.py"))
+    twice = sorted({n for n in named if named.count(n) > 1})
+    assert sorted(named) == on_disk, (
+        f"tests/README.md: missing {sorted(set(on_disk) - set(named))}, "
+        f"not on disk {sorted(set(named) - set(on_disk))}, twice {twice}"
+    )
