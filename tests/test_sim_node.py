@@ -17,8 +17,9 @@ from c4il_msgs.srv import Reset
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.time import Time
 from sensor_msgs.msg import JointState
-from std_msgs.msg import String
+from std_msgs.msg import Float64MultiArray, String
 
 from c4il_sim.env.core import SimCore
 from c4il_sim.nodes.sim_node import STATUS_QOS, STEP_QOS, SimNode
@@ -310,6 +311,42 @@ def test_realtime_steps_by_itself_resets_and_stops_cleanly(with_policy: bool, un
         sig = signal.SIGTERM if with_policy else signal.SIGINT
         assert proc.stop(sig) == 0, proc.output()
     assert "Traceback" not in proc.output()
+
+
+def test_a_reset_robot_starts_from_zero_commands_one_period_after_step_0() -> None:
+    """sim_node as a robot (realtime, command_topic): the command held at a reset does not carry
+    into the new episode, and its first step waits one period, so a controller answers step 0."""
+    params = {
+        "env_id": ENV,
+        "mode": "realtime",
+        "realtime_factor": 0.5,
+        "seed": 0,
+        "command_topic": "/bot/commands",
+    }
+    period = 0.05 / 0.5
+    steps: dict[int, list[StepResult]] = {}
+    with start_node("sim_node", ns="/bot", params=params) as proc, ros_client("reset_probe") as client:
+        client.node.create_subscription(
+            StepResult, "/bot/step_result", lambda m: steps.setdefault(m.episode_id, []).append(m), STEP_QOS
+        )
+        commands = client.node.create_publisher(Float64MultiArray, "/bot/commands", 10)
+        client.wait_matched(commands, "sim_node's command subscription", proc=proc)
+        commands.publish(Float64MultiArray(data=[1.0]))  # held until the reset
+        client.spin_until(lambda: sum(map(len, steps.values())) >= 3, 30.0, "steps under the command", proc)
+        reset = client.node.create_client(Reset, "/bot/reset")
+        episode = int(client.call(reset, Reset.Request(seed=3), proc=proc).episode_id)
+        client.spin_until(lambda: len(steps.get(episode, [])) >= 2, 30.0, "the new episode's step 1", proc)
+    step0, step1 = steps[episode][:2]
+    with SimCore(ENV, seed=3) as core:
+        np.testing.assert_array_equal(step0.observation, core.reset(3))
+        np.testing.assert_array_equal(step1.observation, core.step(np.zeros(1)).observation)
+    with SimCore(ENV, seed=3) as core:  # the held command would have moved it elsewhere
+        core.reset(3)
+        assert not np.array_equal(step1.observation, core.step(np.ones(1)).observation)
+    apart = Time.from_msg(step1.header.stamp) - Time.from_msg(step0.header.stamp)
+    assert apart.nanoseconds >= 0.9 * period * 1e9, (
+        f"step 1 came {apart.nanoseconds / 1e6:.1f} ms after step 0"
+    )
 
 
 def test_divergence_in_a_running_node_truncates_without_nan() -> None:

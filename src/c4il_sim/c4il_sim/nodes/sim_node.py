@@ -36,8 +36,9 @@ Modes:
   (unseeded, as a vectorised Gymnasium env does) and publishes its step 0 right after the last
   step of the one that ended.
 - ``realtime``: steps on a timer every dt / realtime_factor seconds, holding the last valid action
-  (zeros at first; action ids are not checked) or, with ``policy``, the policy's action, and
-  resets by itself when an episode ends. With a policy the node drives itself (the expert); a
+  (zeros at the start of each episode, whose first step comes one period after its step 0; action
+  ids are not checked) or, with ``policy``, the policy's action, and resets by itself when an
+  episode ends. With a policy the node drives itself (the expert); a
   policy needs realtime mode. With ``command_topic:=/NAME/commands`` it also takes actions as
   std_msgs/Float64MultiArray there (in action order), as a ros2_control forward command controller
   does: a robot for `policy_node`. It then publishes ``external_observation``
@@ -275,6 +276,13 @@ class SimNode(Node):
     def _reset(self, seed: int | None) -> NDArray[np.float64]:
         obs = self.core.reset(seed)
         self.counts["episodes"] += 1
+        # In real time, a new episode starts as the first did: commands at zero, and its first step
+        # one period after step 0 is out, so a controller answers the new state, not the last
+        # episode's. (The command held from the last episode, one step long, fells the double
+        # pendulum in 6 steps: a balancing policy commands +-1 most of the time.)
+        self._held_action = np.zeros(self.core.action_dim, dtype=np.float64)
+        if self._timer is not None:
+            self._timer.reset()
         self._publish_step(obs, 0.0, False, False)
         return obs
 
