@@ -16,6 +16,7 @@ import pytest
 import torch
 from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.logger import Logger
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
 from c4il_learner.errors import ExpertDataError
@@ -98,6 +99,7 @@ def test_every_step_of_a_rollout_gets_the_reward_of_its_state_in_its_episodes_co
     )
     capture = _Capture()
     model = PPO("MlpPolicy", venv, n_steps=n_steps, batch_size=64, n_epochs=1, seed=0, device="cpu")
+    model.set_logger(Logger(folder=None, output_formats=[]))  # no empty SB3 folder in the temp dir
     model.learn(total_timesteps=2 * n_steps * 2, callback=[relabel, capture])
     assert len(capture.rollouts) == 2
     first = capture.rollouts[0]
@@ -191,6 +193,7 @@ def test_a_gw_mode_without_states_in_info_says_what_is_missing(tmp_path: Path) -
         log_path=tmp_path / "gw.csv",
     )
     model = PPO("MlpPolicy", venv, n_steps=32, batch_size=32, n_epochs=1, device="cpu")
+    model.set_logger(Logger(folder=None, output_formats=[]))
     with pytest.raises(ExpertDataError, match="gw_state"):
         model.learn(total_timesteps=32, callback=relabel)
     relabel.close()

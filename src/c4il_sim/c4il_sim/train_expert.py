@@ -80,10 +80,13 @@ def train(env_id: str, steps: int, seed: int, out: Path) -> None:
     """Train PPO (MlpPolicy, SB3 defaults: [64, 64] networks) for ``steps`` steps; save to ``out``."""
     import torch
     from stable_baselines3 import PPO
+    from stable_baselines3.common.logger import Logger
 
     torch.set_num_threads(1)
     with SimCore(env_id, seed=seed) as core:
         model = PPO("MlpPolicy", core.env, seed=seed, device="cpu", verbose=0)
+        # SB3's default logger makes an empty temporary folder per run even when it writes nothing.
+        model.set_logger(Logger(folder=None, output_formats=[]))
         model.learn(total_timesteps=steps, progress_bar=False)
     out.parent.mkdir(parents=True, exist_ok=True)
     model.save(out)
