@@ -1,10 +1,12 @@
 # The two commands of the README. Each sets itself up first (scripts/setup.sh).
 VENV := .venv
 BIN := $(VENV)/bin
-# Two pytest-xdist workers, a test file each at a time (a file's module fixtures, its nodes
-# included, start once); tests/conftest.py gives each worker its own ROS domain.
+# Three pytest-xdist workers, a test file each at a time (a file's module fixtures, its nodes
+# included, start once); tests/conftest.py gives each worker its own ROS domain and hands out the
+# slowest files first. Three on 2 cores: much of the suite waits on nodes and processes (2 workers
+# used about 1.1 cores), and three took 681 s against 788 for two, side by side (2026-12-24).
 # `make test PYTEST_ARGS=` runs them one after the other.
-PYTEST_ARGS ?= -n 2 --dist loadfile
+PYTEST_ARGS ?= -n 3 --dist loadfile --no-loadscope-reorder
 
 .PHONY: demo test setup lint typecheck pytest bench bench-setup
 
