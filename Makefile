@@ -2,11 +2,13 @@
 VENV := .venv
 BIN := $(VENV)/bin
 # Three pytest-xdist workers, a test file each at a time (a file's module fixtures, its nodes
-# included, start once); tests/conftest.py gives each worker its own ROS domain and hands out the
-# slowest files first. Three on 2 cores: much of the suite waits on nodes and processes (2 workers
-# used about 1.1 cores), and three took 681 s against 788 for two, side by side (2026-12-24).
+# included, start once); tests/conftest.py gives each worker its own ROS domain. Three on 2 cores:
+# much of the suite waits on nodes and processes, and three took 681 s against 788 for two, side
+# by side (2026-12-24). xdist hands out the files with the most tests first, which mixes graph
+# tests with pure ones; handing out the slowest files first ran the graphs side by side and
+# took 974 s.
 # `make test PYTEST_ARGS=` runs them one after the other.
-PYTEST_ARGS ?= -n 3 --dist loadfile --no-loadscope-reorder
+PYTEST_ARGS ?= -n 3 --dist loadfile
 
 .PHONY: demo test setup lint typecheck pytest bench bench-setup
 

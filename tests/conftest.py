@@ -28,34 +28,3 @@ def ros_domain_id() -> int:
     """The ROS_DOMAIN_ID of this test run (random per run, shared by the nodes it starts)."""
     return int(os.environ["ROS_DOMAIN_ID"])
 
-
-# The files that take the most of a worker's time, slowest first (seconds per file measured with
-# `pytest --durations=0` on 2026-12-24: 226 down to 34; every other file takes under 20). xdist's
-# loadfile hands out files in collection order under `--no-loadscope-reorder` (the Makefile), so
-# these go first and short files fill in at the end, when the workers would otherwise wait for
-# the last long one. A file missing here only runs later; the order changes no result.
-SLOWEST_FIRST = (
-    "test_readme_commands.py",
-    "test_learner_experiment.py",
-    "test_bad_parameters_nodes.py",
-    "test_faults.py",
-    "test_learner_experiment_ray.py",
-    "test_policy_node.py",
-    "test_learner_ros_env.py",
-    "test_workspace_setup.py",
-    "test_node_runtime.py",
-    "test_learner_graph_runner.py",
-    "test_learner_batch_env.py",
-    "test_alignment_both_paths.py",
-    "test_matcher_ties.py",
-    "test_matcher_node_real_robots.py",
-    "test_learner_train_cli.py",
-    "test_matcher_node.py",
-    "test_learner_demo.py",
-    "test_learner_bench_graph.py",
-)
-
-
-def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
-    rank = {name: k for k, name in enumerate(SLOWEST_FIRST)}
-    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))  # stable: a file stays together

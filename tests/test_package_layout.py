@@ -218,10 +218,3 @@ def test_the_tests_map_names_every_test_file_once() -> None:
         f"not on disk {sorted(set(named) - set(on_disk))}, twice {twice}"
     )
 
-
-def test_the_slowest_first_order_names_test_files_that_exist() -> None:
-    from conftest import SLOWEST_FIRST
-
-    on_disk = {p.name for p in (ROOT / "tests").glob("test_*.py")}
-    assert len(set(SLOWEST_FIRST)) == len(SLOWEST_FIRST), "tests/conftest.py: a file named twice"
-    assert not set(SLOWEST_FIRST) - on_disk, f"tests/conftest.py names {sorted(set(SLOWEST_FIRST) - on_disk)}"
