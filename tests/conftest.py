@@ -27,4 +27,3 @@ os.environ.setdefault("MKL_NUM_THREADS", "1")
 def ros_domain_id() -> int:
     """The ROS_DOMAIN_ID of this test run (random per run, shared by the nodes it starts)."""
     return int(os.environ["ROS_DOMAIN_ID"])
-

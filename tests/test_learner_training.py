@@ -190,3 +190,33 @@ def test_a_subprocvecenv_steps_exactly_as_the_dummyvecenv() -> None:
     finally:
         dummy.close()
         sub.close()
+
+
+def test_an_interrupt_swallowed_before_training_still_stops_it(tmp_path: Path) -> None:
+    """A Ctrl-C whose KeyboardInterrupt something caught (a finaliser, a library's catch-all) still
+    stops training at its first step, and the run folder stays one to resume."""
+    import os
+    import signal
+
+    from c4il_learner import cli
+
+    previous = signal.getsignal(signal.SIGINT)
+    cli.watch_interrupts()
+    try:
+        try:
+            os.kill(os.getpid(), signal.SIGINT)
+            for _ in range(100):  # the handler runs between bytecodes of this thread
+                pass
+        except KeyboardInterrupt:
+            pass  # swallowed, as a library's `except BaseException: pass` would
+        assert cli.interrupted()
+        config = TrainConfig(out_dir=str(tmp_path / "run"), **TINY)
+        with pytest.raises(KeyboardInterrupt):
+            train(config, lambda: gym.make("InvertedDoublePendulum-v5"), log=None)
+        assert not (tmp_path / "run" / "summary.json").exists()
+        assert (tmp_path / "run" / "config.json").is_file()
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        cli._INTERRUPTED.clear()
+    # Without an interrupt the same run trains to its end.
+    assert train(config, lambda: gym.make("InvertedDoublePendulum-v5"), log=None).num_timesteps >= 384

@@ -217,4 +217,3 @@ def test_the_tests_map_names_every_test_file_once() -> None:
         f"tests/README.md: missing {sorted(set(on_disk) - set(named))}, "
         f"not on disk {sorted(set(named) - set(on_disk))}, twice {twice}"
     )
-

@@ -55,6 +55,30 @@ COMMANDS: dict[str, tuple[str, str]] = {
 }
 
 
+# Set by the SIGINT handler that `watch_interrupts` installs. A KeyboardInterrupt can be lost on
+# its way: one raised while a finaliser or a library's catch-all runs is swallowed there, and the
+# command went on training (seen once in ~150 interrupts of `c4il train`). Long loops check this.
+_INTERRUPTED = threading.Event()
+
+
+def _interrupt(_signum: int, _frame: Any) -> None:
+    _INTERRUPTED.set()
+    raise KeyboardInterrupt
+
+
+def watch_interrupts() -> None:
+    """From here on SIGINT raises KeyboardInterrupt as Python's own handler does, and is remembered
+    for `interrupted` (only the main thread can set a handler: elsewhere nothing changes)."""
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, _interrupt)
+
+
+def interrupted() -> bool:
+    """Whether this process was sent SIGINT after `watch_interrupts`, even if the KeyboardInterrupt
+    it raised was caught somewhere."""
+    return _INTERRUPTED.is_set()
+
+
 def build_parser() -> tuple[argparse.ArgumentParser, dict[str, argparse.ArgumentParser]]:
     parser = argparse.ArgumentParser(
         prog="c4il",
@@ -100,12 +124,13 @@ def _interrupt_after_imports() -> Iterator[None]:
     def hold(signum: int, _frame: Any) -> None:
         held.append(signum)
 
-    previous = signal.signal(signal.SIGINT, hold)
+    signal.signal(signal.SIGINT, hold)
     try:
         yield
     finally:
-        signal.signal(signal.SIGINT, previous)
+        watch_interrupts()
     if held:
+        _INTERRUPTED.set()
         raise KeyboardInterrupt
 
 

@@ -31,6 +31,7 @@ import gymnasium as gym
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
+from c4il_learner.cli import interrupted
 from c4il_learner.training.config import TrainConfig
 from c4il_learner.training.evaluation import EvalRecord, evaluate, fmt
 from c4il_learner.training.rewards import INFO_R_CORR, INFO_R_ENV
@@ -189,6 +190,16 @@ class EvaluationCallback(BaseCallback):
             f"± {fmt(record.std_return)}  balanced {record.mean_time_balanced_s:.1f} s  "
             f"full episodes {record.full_episodes}/{record.episodes}"
         )
+
+
+class StopWhenInterrupted(BaseCallback):
+    """Raise KeyboardInterrupt at the next step once the process has been sent SIGINT, in case the
+    one the signal raised was swallowed before it reached the training loop (see c4il_learner.cli)."""
+
+    def _on_step(self) -> bool:
+        if interrupted():
+            raise KeyboardInterrupt
+        return True
 
 
 class ProgressCallback(BaseCallback):

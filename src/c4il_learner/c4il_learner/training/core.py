@@ -42,6 +42,7 @@ from c4il_learner.training.callbacks import (
     RecentEpisodes,
     Run,
     RunClock,
+    StopWhenInterrupted,
 )
 from c4il_learner.training.config import TrainConfig
 from c4il_learner.training.evaluation import (
@@ -242,6 +243,7 @@ def train(
     checkpoint = CheckpointCallback(run, (lambda: {"gw": relabel.state()}) if relabel is not None else None)
     # In the order the callbacks act at each step and rollout start (see c4il_learner.training.callbacks).
     callbacks: list[BaseCallback] = [
+        StopWhenInterrupted(),
         EpisodeLogCallback(run, recent),
         evaluation,
         ProgressCallback(run, recent),
