@@ -25,9 +25,7 @@ for p in $PACKAGES; do deps_inputs="$deps_inputs src/$p/setup.py src/$p/setup.cf
 deps_stamp=$(digest $deps_inputs)
 if [ "$(cat "$VENV/.c4il-deps" 2>/dev/null)" != "$deps_stamp" ]; then
   say "installing pinned requirements (first time: about a minute)"
-  # --no-compile: Python compiles what is imported when it is first imported; compiling every
-  # module of every package here took 107 s of the install against 62 without (2026-12-24).
-  "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check --no-compile -r requirements.txt
+  "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check -r requirements.txt
   say "installing c4il_sim, c4il_matcher, c4il_learner (editable)"
   for p in $PACKAGES; do
     "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation \
