@@ -257,6 +257,9 @@ def test_an_interrupt_during_the_imports_waits_for_them_then_stops_the_command()
         reached_the_end = True
     assert reached_the_end
     assert signal.getsignal(signal.SIGINT) is before
+    # Called in process (a test, a Ray worker), the command leaves no mark that would stop the
+    # next training in this process: only `c4il` run as the program watches its interrupts.
+    assert not cli.interrupted()
 
 
 def test_an_interrupt_after_the_command_is_done_leaves_its_status() -> None:

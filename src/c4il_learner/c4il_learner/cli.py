@@ -97,6 +97,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     # `kill -USR1 PID` prints where a command is (every thread's stack) and lets it go on.
     with suppress(OSError, ValueError):
         faulthandler.register(signal.SIGUSR1, file=2, all_threads=True)  # fd 2: stderr as started
+    if argv is None:  # run as the program: the process' signals are ours (not a test's or Ray's)
+        watch_interrupts()
     try:
         return _main(list(sys.argv[1:] if argv is None else argv))
     except KeyboardInterrupt:
@@ -124,13 +126,12 @@ def _interrupt_after_imports() -> Iterator[None]:
     def hold(signum: int, _frame: Any) -> None:
         held.append(signum)
 
-    signal.signal(signal.SIGINT, hold)
+    previous = signal.signal(signal.SIGINT, hold)
     try:
         yield
     finally:
-        watch_interrupts()
+        signal.signal(signal.SIGINT, previous)
     if held:
-        _INTERRUPTED.set()
         raise KeyboardInterrupt
 
 
