@@ -5,8 +5,7 @@ BIN := $(VENV)/bin
 # included, start once); tests/conftest.py gives each worker its own ROS domain. Three on 2 cores:
 # much of the suite waits on nodes and processes, and three took 681 s against 788 for two, side
 # by side (2026-12-24). xdist hands out the files with the most tests first, which mixes graph
-# tests with pure ones; handing out the slowest files first ran the graphs side by side and
-# took 974 s.
+# tests with pure ones.
 # `make test PYTEST_ARGS=` runs them one after the other.
 PYTEST_ARGS ?= -n 3 --dist loadfile
 
