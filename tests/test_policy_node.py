@@ -1,7 +1,6 @@
 """policy_node against a robot: a policy trained by `c4il train` on the double pendulum (shipped in
-bags/policies/double_pendulum) drives sim_node in realtime mode, at twice real time (a 0.05 s
-step every 25 ms; commands at 100 Hz, so 2.5 a step), through a forward command controller's
-topic, and balances the full 1,000 steps, with a return within
+bags/policies/double_pendulum) drives sim_node in real time (dt 0.05 s, commands at 100 Hz)
+through a forward command controller's topic, and balances the full 50 s, with a return within
 the noise of the same policy evaluated in process; the same with its ONNX export, side by side.
 Then its safety on a robot the test plays: it waits for the first joint state, refuses bad ones,
 holds (or zeroes) on stale ones and counts all of it on /diagnostics."""
@@ -33,7 +32,7 @@ ROOT = Path(__file__).resolve().parents[1]
 POLICY = ROOT / "bags" / "policies" / "double_pendulum"
 ENV = "InvertedDoublePendulum-v5"
 COMMANDS = "/forward_command_controller/commands"
-FULL = 1000  # steps of a full episode: 50 s at dt 0.05, 25 s of wall time at twice real time
+FULL = 1000  # steps of a full episode: 50 s at dt 0.05
 
 
 @pytest.fixture(scope="module")
@@ -71,7 +70,7 @@ def test_a_trained_policy_balances_the_robot_through_policy_node(onnx_policy: Pa
     with ExitStack() as stack:
         nodes = []
         for robot, policy in robots.items():
-            sim_params = {"env_id": ENV, "mode": "realtime", "realtime_factor": 2.0, "seed": 0,
+            sim_params = {"env_id": ENV, "mode": "realtime", "realtime_factor": 1.0, "seed": 0,
                           "command_topic": f"/{robot}/commands"}  # fmt: skip
             policy_params = {
                 "policy": policy, "joint_states_topic": f"/{robot}/joint_states",
