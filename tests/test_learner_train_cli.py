@@ -247,6 +247,52 @@ def test_an_interrupt_while_a_command_imports_is_status_130(
     assert "c4il: interrupted" in capsys.readouterr().err
 
 
+def test_an_error_a_library_made_of_an_interrupt_still_ends_as_one(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # In CI, SIGINT reached `c4il export-policy` inside onnxruntime's initialisation, which raised
+    # "ImportError: initialization failed" from the KeyboardInterrupt: exit 1 for a Ctrl-C.
+    from c4il_learner import cli
+
+    def broken_by_an_interrupt(_argv: list[str]) -> int:
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt as exc:
+            raise ImportError("initialization failed") from exc
+
+    monkeypatch.setattr(cli, "_main", broken_by_an_interrupt)
+    assert cli.main(["export-policy"]) == 130
+    assert "interrupted (ImportError: initialization failed)" in capsys.readouterr().err
+
+    def broken(_argv: list[str]) -> int:
+        raise ImportError("initialization failed")
+
+    monkeypatch.setattr(cli, "_main", broken)
+    with pytest.raises(ImportError):  # no interrupt anywhere: the error is the command's own
+        cli.main(["export-policy"])
+
+
+def test_a_commands_lazy_extensions_are_imported_with_it_while_interrupts_are_held(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    from c4il_learner import cli
+
+    before = signal.getsignal(signal.SIGINT)
+    handler_at_import: dict[str, object] = {}
+    real_import = cli.importlib.import_module
+
+    def recording(name: str) -> object:
+        handler_at_import.setdefault(name, signal.getsignal(signal.SIGINT))
+        return real_import(name)
+
+    monkeypatch.setattr(cli.importlib, "import_module", recording)
+    with pytest.raises(SystemExit):  # argparse ends --help with exit 0
+        cli.main(["export-policy", "--help"])
+    for extension in cli.LAZY_EXTENSIONS["export-policy"]:
+        assert extension in handler_at_import, f"{extension} is not imported with export-policy"
+        assert handler_at_import[extension] is not before, f"{extension} is imported with SIGINT not held"
+
+
 def test_an_interrupt_during_the_imports_waits_for_them_then_stops_the_command() -> None:
     # Ctrl-C inside mujoco's initialisation breaks it ("ImportError: initialization failed"); the
     # command holds it until its imports are done and then stops with it.

@@ -53,6 +53,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "a long run of the node graph: every process' memory and every reward",
     ),
 }
+# C extensions a command imports lazily, deep in its work: imported up front with the command, with
+# SIGINT held (an interrupt inside onnxruntime's initialisation turned into "ImportError:
+# initialization failed" and exit 1, once in CI).
+LAZY_EXTENSIONS = {"export-policy": ("onnx", "onnxruntime")}
 
 
 # Set by the SIGINT handler that `watch_interrupts` installs. A KeyboardInterrupt can be lost on
@@ -104,11 +108,33 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("c4il: interrupted", file=sys.stderr)
         return 130
+    except Exception as exc:
+        # An interrupt that a library turned into its own error (an ImportError from an
+        # extension's initialisation, say) is still the user's Ctrl-C, not a failure.
+        if not (interrupted() or _caused_by_interrupt(exc)):
+            raise
+        print(f"c4il: interrupted ({type(exc).__name__}: {exc})", file=sys.stderr)
+        return 130
     finally:
         if argv is None and threading.current_thread() is threading.main_thread():
             # Run as the program, its status is now decided: a Ctrl-C while the interpreter shuts
             # down (a second or more, with torch loaded) would turn it into death by SIGINT (-2).
             signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _caused_by_interrupt(exc: BaseException) -> bool:
+    """Whether a KeyboardInterrupt is among the causes or contexts of ``exc``."""
+    seen: set[int] = set()
+    pending: list[BaseException | None] = [exc]
+    while pending:
+        link = pending.pop()
+        if link is None or id(link) in seen:
+            continue
+        seen.add(id(link))
+        if isinstance(link, KeyboardInterrupt):
+            return True
+        pending += [link.__cause__, link.__context__]
+    return False
 
 
 @contextmanager
@@ -132,6 +158,8 @@ def _interrupt_after_imports() -> Iterator[None]:
     finally:
         signal.signal(signal.SIGINT, previous)
     if held:
+        if previous is _interrupt:  # as if it had come a moment later, to the watching handler
+            _INTERRUPTED.set()
         raise KeyboardInterrupt
 
 
@@ -144,6 +172,8 @@ def _main(argv: list[str]) -> int:
             module = importlib.import_module(COMMANDS[chosen][0])
             # Most commands simulate, some only deep inside (a lazy import): import it here, held.
             importlib.import_module("mujoco")
+            for extension in LAZY_EXTENSIONS.get(chosen, ()):
+                importlib.import_module(extension)
         module.configure(parsers[chosen])
     args = parser.parse_args(argv)
     if args.command is None:
