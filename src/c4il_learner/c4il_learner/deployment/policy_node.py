@@ -33,7 +33,6 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-import rclpy.exceptions
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from numpy.typing import NDArray
 from rclpy.node import Node
@@ -45,7 +44,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from c4il_learner.deployment.deployed_policy import DeployedPolicy, load_deployed
 from c4il_learner.errors import ConfigError
 from c4il_sim.env.observation_layout import ObservationError
-from c4il_sim.nodes.runtime import StartError, descriptor, run_node
+from c4il_sim.nodes.runtime import StartError, declare_all, descriptor, run_node
 
 COMMAND_TYPES = ("forward", "trajectory")
 ON_STALE = ("hold", "zero")
@@ -82,14 +81,7 @@ class PolicyNode(Node):
             ("on_stale", "hold", descriptor("stale joint states: hold the last command, or zero")),
             ("status_period", 1.0, descriptor("seconds between /diagnostics", floats=(0.05, 3600.0))),
         ]  # fmt: skip
-        try:
-            for name, default, desc in declared:
-                self.declare_parameter(name, default, desc)
-        except rclpy.exceptions.ParameterException as exc:
-            raise StartError(f"bad parameter: {exc}") from None
-
-        def get(name: str) -> Any:
-            return self.get_parameter(name).value
+        get = declare_all(self, declared, StartError)
 
         path = str(get("policy"))
         if not path:

@@ -100,6 +100,19 @@ def descriptor(
     return out
 
 
+def declare_all(
+    node: Node, declared: Sequence[tuple[str, Any, ParameterDescriptor]], error: type[Exception]
+) -> Callable[[str], Any]:
+    """Declare each ``(name, default, descriptor)`` on ``node``; a value given that rclpy refuses
+    (a wrong type, out of its range) raises ``error`` naming it. Returns a getter of the values."""
+    try:
+        for name, default, desc in declared:
+            node.declare_parameter(name, default, desc)
+    except ParameterException as exc:
+        raise error(f"bad parameter: {exc}") from None
+    return lambda name: node.get_parameter(name).value
+
+
 #: The policies a user may override on a retunable endpoint: history, depth, reliability.
 _RETUNABLE: Final = QoSOverridingOptions.with_default_policies()
 

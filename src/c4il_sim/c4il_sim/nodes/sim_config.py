@@ -5,15 +5,13 @@ read-only configuration they give (`SimNodeConfig`). The node only wires.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
-import rclpy.exceptions
 from rclpy.node import Node
 
 from c4il_sim.env.batch import MAX_ENVS, MAX_THREADS
 from c4il_sim.env.core import SUPPORTED_ENVS
 from c4il_sim.errors import SimError
-from c4il_sim.nodes.runtime import descriptor
+from c4il_sim.nodes.runtime import declare_all, descriptor
 
 MODES = ("lockstep", "realtime")
 
@@ -167,14 +165,7 @@ def declare_sim_parameters(node: Node) -> SimNodeConfig:
             ),
         ),
     ]
-    try:
-        for name, default, desc in declared:
-            node.declare_parameter(name, default, desc)
-    except rclpy.exceptions.ParameterException as exc:
-        raise SimError(f"bad parameter: {exc}") from None
-
-    def get(name: str) -> Any:
-        return node.get_parameter(name).value
+    get = declare_all(node, declared, SimError)
 
     mode = str(get("mode"))
     if mode not in MODES:
