@@ -286,11 +286,20 @@ def test_a_commands_lazy_extensions_are_imported_with_it_while_interrupts_are_he
         return real_import(name)
 
     monkeypatch.setattr(cli.importlib, "import_module", recording)
-    with pytest.raises(SystemExit):  # argparse ends --help with exit 0
-        cli.main(["export-policy", "--help"])
-    for extension in cli.LAZY_EXTENSIONS["export-policy"]:
-        assert extension in handler_at_import, f"{extension} is not imported with export-policy"
-        assert handler_at_import[extension] is not before, f"{extension} is imported with SIGINT not held"
+    for argv, extensions in (
+        (["export-policy", "--help"], ["onnx", "onnxruntime"]),
+        (["train", "--expert-dataset=DIR", "--help"], ["pyarrow.parquet"]),
+    ):
+        handler_at_import.clear()
+        with pytest.raises(SystemExit):  # argparse ends --help with exit 0
+            cli.main(argv)
+        for extension in extensions:
+            assert extension in handler_at_import, f"{extension} is not imported with {argv}"
+            assert handler_at_import[extension] is not before, f"{extension} is imported with SIGINT not held"
+    handler_at_import.clear()
+    with pytest.raises(SystemExit):
+        cli.main(["train", "--help"])
+    assert "pyarrow.parquet" not in handler_at_import  # only a dataset needs it: a second at start
 
 
 def test_an_interrupt_during_the_imports_waits_for_them_then_stops_the_command() -> None:

@@ -55,8 +55,18 @@ COMMANDS: dict[str, tuple[str, str]] = {
 }
 # C extensions a command imports lazily, deep in its work: imported up front with the command, with
 # SIGINT held (an interrupt inside onnxruntime's initialisation turned into "ImportError:
-# initialization failed" and exit 1, once in CI).
-LAZY_EXTENSIONS = {"export-policy": ("onnx", "onnxruntime")}
+# initialization failed" and exit 1, once in CI). By command, and by an option that needs them.
+LAZY_EXTENSIONS = {
+    "export-policy": ("onnx", "onnxruntime"),
+    "export-dataset": ("pyarrow.parquet",),
+    "--expert-dataset": ("pyarrow.parquet",),  # a LeRobot dataset, read with pyarrow
+}
+
+
+def _lazy_extensions(argv: Sequence[str]) -> list[str]:
+    """The lazy C extensions the command line ``argv`` will import (see LAZY_EXTENSIONS)."""
+    words = {a.split("=", 1)[0] for a in argv}
+    return [e for key, extensions in LAZY_EXTENSIONS.items() if key in words for e in extensions]
 
 
 # Set by the SIGINT handler that `watch_interrupts` installs. A KeyboardInterrupt can be lost on
@@ -172,7 +182,7 @@ def _main(argv: list[str]) -> int:
             module = importlib.import_module(COMMANDS[chosen][0])
             # Most commands simulate, some only deep inside (a lazy import): import it here, held.
             importlib.import_module("mujoco")
-            for extension in LAZY_EXTENSIONS.get(chosen, ()):
+            for extension in _lazy_extensions(argv):
                 importlib.import_module(extension)
         module.configure(parsers[chosen])
     args = parser.parse_args(argv)
