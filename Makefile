@@ -17,7 +17,14 @@ setup:
 demo: setup
 	$(BIN)/c4il demo $(ARGS)
 
-test: setup lint typecheck pytest
+# mypy runs beside pytest, not before it: it needs one core for about 30 s, and the suite leaves
+# a core idle part of the time (it waits on nodes). Its verdict prints when it ends; either
+# failing fails the test command.
+test: setup lint
+	@$(BIN)/mypy > $(VENV)/mypy.log 2>&1 & types=$$!; \
+	$(BIN)/pytest $(PYTEST_ARGS); tests=$$?; \
+	wait $$types; typed=$$?; echo "mypy:"; cat $(VENV)/mypy.log; \
+	[ $$tests -eq 0 ] && [ $$typed -eq 0 ]
 
 lint:
 	$(BIN)/ruff check src tests

@@ -15,26 +15,25 @@ C4IL = str(Path(sys.executable).parent / "c4il")
 
 
 @pytest.mark.timeout(600)
-@pytest.mark.parametrize("mode", ["separate", "composed"])
-def test_graph_experiment_trains_through_the_nodes_and_writes_the_report(tmp_path: Path, mode: str) -> None:
+def test_graph_experiment_trains_through_the_nodes_and_writes_the_report(tmp_path: Path) -> None:
+    """Composed. The separate graph trains an experiment's run in the GWIL test below, and the same
+    graph (`GraphRunner`) with the combined reward in test_learner_batch_env's `c4il train --graph
+    separate` and in test_learner_demo: a separate case here repeated them (23 s of a worker)."""
     out = tmp_path / "graph"
-    cmd = [C4IL, "experiment", "ip2idp", "--graph", mode, "--seeds", "1", "--modes", "combined"]
+    cmd = [C4IL, "experiment", "ip2idp", "--graph", "composed", "--seeds", "1", "--modes", "combined"]
     cmd += ["--timesteps", "2048", "--eval-every", "2048", "--eval-episodes", "1", "--out", str(out)]
     run = subprocess.run(cmd, capture_output=True, text=True, timeout=540)
     assert run.returncode == 0, f"{run.stdout[-3000:]}\n{run.stderr[-2000:]}"
     run_dir = out / "runs" / "combined_s0"
     log = (run_dir / "train.log").read_text()
-    processes = ("sim_node", "matcher_node", "learner_node") if mode == "separate" else ("composed_graph",)
-    for process in processes:
-        assert f"started {process}" in log
+    assert "started composed_graph" in log
     # The learner really trained on the matcher's reward: every training episode has a
     # correspondence return, from CorrespondenceReward messages that crossed DDS.
     episodes = (run_dir / "episodes.csv").read_text().splitlines()
     column = episodes[0].split(",").index("corr_return")
     assert len(episodes) > 1 and all(float(row.split(",")[column]) > 0 for row in episodes[1:])
-    # The matcher's last line counts what it published (composed: in the one process' log).
-    matcher_log = (run_dir / "logs" / "matcher_node.log") if mode == "separate" else run_dir / "train.log"
-    assert "'published'" in matcher_log.read_text()
+    # The matcher's last line counts what it published (in the one process' log).
+    assert "'published'" in log
     summary = json.loads((run_dir / "summary.json").read_text())
     assert summary["num_timesteps"] >= 2048
     assert "| combined | 1/1 |" in (out / "results.md").read_text()
