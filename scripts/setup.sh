@@ -19,13 +19,36 @@ if [ ! -x "$VENV/bin/python" ]; then
   "$PY" -m venv "$VENV"
 fi
 
+# pip unpacks and compiles one wheel after another on one core. requirements.txt pins every
+# dependency, so it installs as two halves of about equal size side by side, each without
+# resolving dependencies: 121 s against 157 s for one install on 2 cores (2026-12-24). `pip check`
+# then confirms that nothing is missing; a plain install of the whole list is the fallback.
+HEAVY_HALF="torch|sympy|ray|PyOpenGL"
+install_pinned() {
+  local pip=("$VENV/bin/python" -m pip install --quiet --disable-pip-version-check --no-deps)
+  grep -iE "^($HEAVY_HALF)==" requirements.txt >"$VENV/.c4il-req-heavy"
+  grep -viE "^($HEAVY_HALF)==" requirements.txt >"$VENV/.c4il-req-rest"
+  "${pip[@]}" -r "$VENV/.c4il-req-heavy" >"$VENV/.c4il-pip-heavy.log" 2>&1 &
+  local heavy=$!
+  local rest=0 heavy_status=0
+  "${pip[@]}" -r "$VENV/.c4il-req-rest" >"$VENV/.c4il-pip-rest.log" 2>&1 || rest=$?
+  wait "$heavy" || heavy_status=$?
+  if [ "$rest" -ne 0 ] || [ "$heavy_status" -ne 0 ]; then
+    grep -hv "^WARNING: Location" "$VENV/.c4il-pip-heavy.log" "$VENV/.c4il-pip-rest.log" >&2
+    echo "setup: installing requirements.txt failed (pip's output above)" >&2
+    exit 1
+  fi
+  "$VENV/bin/python" -m pip check >/dev/null 2>&1 ||
+    "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check -r requirements.txt
+}
+
 PACKAGES="c4il_sim c4il_matcher c4il_learner"
 deps_inputs="requirements.txt"
 for p in $PACKAGES; do deps_inputs="$deps_inputs src/$p/setup.py src/$p/setup.cfg src/$p/package.xml"; done
 deps_stamp=$(digest $deps_inputs)
 if [ "$(cat "$VENV/.c4il-deps" 2>/dev/null)" != "$deps_stamp" ]; then
-  say "installing pinned requirements (first time: about a minute)"
-  "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check -r requirements.txt
+  say "installing pinned requirements (first time: about two minutes)"
+  install_pinned
   say "installing c4il_sim, c4il_matcher, c4il_learner (editable)"
   for p in $PACKAGES; do
     "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation \
