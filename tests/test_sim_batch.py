@@ -202,7 +202,14 @@ def test_sim_node_with_num_envs_steps_them_all_in_one_message(
             np.testing.assert_array_equal(np.asarray(response.observation), latest[i].observation)
         bad = client.call(reset, Reset.Request(env_index=3, seed=1), proc=proc)
         assert not bad.success and "env_index 3 is out of range" in bad.message
-        client.spin_until(lambda: len(got) >= 3, 20.0, "the three resets' rows", proc)
+        # Wait for the three resets' own rows, not for three messages: the batch the node sent at
+        # its start may arrive too, and a reset's row left in flight would be taken for a step's.
+        resets = {(i, latest[i].episode_id, latest[i].step_id) for i in range(3)}
+
+        def seen() -> set[tuple[int, int, int]]:
+            return {(r.env_index, r.episode_id, r.step_id) for m in got for r in step_rows(m)}
+
+        client.spin_until(lambda: resets <= seen(), 20.0, "the three resets' rows", proc)
         got.clear()
 
         rng = np.random.default_rng(1)
