@@ -34,7 +34,7 @@ install_pinned() {
   "${pip[@]}" -r "$VENV/.c4il-req-rest" >"$VENV/.c4il-pip-rest.log" 2>&1 || rest=$?
   wait "$heavy" || heavy_status=$?
   if [ "$rest" -ne 0 ] || [ "$heavy_status" -ne 0 ]; then
-    grep -hv "^WARNING: Location" "$VENV/.c4il-pip-heavy.log" "$VENV/.c4il-pip-rest.log" >&2
+    grep -hv "^WARNING: Location" "$VENV/.c4il-pip-heavy.log" "$VENV/.c4il-pip-rest.log" >&2 || true
     echo "setup: installing requirements.txt failed (pip's output above)" >&2
     exit 1
   fi
